@@ -1,0 +1,441 @@
+//! Environments, objects, scenes and the scene-change process.
+//!
+//! A [`World`] is one agent's world: its [`WorldSpec`], the fixed values of its
+//! objects, and the seed from which every environment and every placement is
+//! drawn. [`World::plan`] draws the whole sequence of [`Layout`]s (cheap and
+//! sequential: which environment, where each object lies, in which order they
+//! are pasted); a [`SceneBuffer`] then renders any layout into a scene, in any
+//! order, on any thread.
+//!
+//! ```
+//! use umwelt_world::{Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
+//! let filter = Filter::Paper1d.coefficients([3]).unwrap();
+//! let spec = WorldSpec {
+//!     shape: [150],
+//!     values: 10,
+//!     objects: vec![[40]],
+//!     sensor: [3],
+//!     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+//!     changes: 350,
+//!     p_env: 0.0,
+//!     placement_tries: 1000,
+//! };
+//! let world = World::new(spec, 42, 0).unwrap();
+//! let plan = world.plan().unwrap();
+//! assert_eq!(plan.len(), 351);
+//! let mut buffer = SceneBuffer::new(&world);
+//! let first = buffer.render(&plan[0]).clone();
+//! assert_eq!(first.shape(), [150]);
+//! ```
+
+use rand::{Rng, RngExt};
+
+use crate::grid::{boxes_overlap, volume};
+use crate::{Grid, Purpose, Saliency, Sensor, WorldError, stream};
+
+/// Owner of an element or entry that lies on no object.
+pub const BACKGROUND: i16 = -1;
+/// Owner of a sensor position whose cells lie on more than one owner.
+pub const MIXED: i16 = -2;
+
+/// Everything that defines a world of dimension `D`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldSpec<const D: usize> {
+    /// Extent of the world along each axis.
+    pub shape: [usize; D],
+    /// Element values are `1..=values`.
+    pub values: u8,
+    /// The shape of each object.
+    pub objects: Vec<[usize; D]>,
+    /// Extent of the sensor.
+    pub sensor: [usize; D],
+    /// The exact saliency test.
+    pub saliency: Saliency,
+    /// Number of scene changes (scenes = changes + 1).
+    pub changes: usize,
+    /// Probability that the environment is redrawn at a change.
+    pub p_env: f64,
+    /// Tries to place the objects without overlap in the first scene.
+    pub placement_tries: u32,
+}
+
+/// What one scene is made of.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Layout<const D: usize> {
+    /// The environment id: the index of the scene at which it was drawn.
+    pub environment: usize,
+    /// The origin of each object.
+    pub placements: Vec<[usize; D]>,
+    /// Object indices in paste order (later ones cover earlier ones).
+    pub paste_order: Vec<usize>,
+}
+
+/// One agent's world: its spec, sensor, fixed objects and seed.
+#[derive(Clone, Debug)]
+pub struct World<const D: usize> {
+    spec: WorldSpec<D>,
+    sensor: Sensor<D>,
+    objects: Vec<Grid<D>>,
+    seed: u64,
+    agent: u64,
+}
+
+fn draw_grid<const D: usize>(rng: &mut impl Rng, shape: [usize; D], values: u8) -> Grid<D> {
+    Grid::from_values(
+        shape,
+        (0..volume(shape)).map(|_| rng.random_range(1..=values)).collect(),
+    )
+}
+
+fn draw_origin<const D: usize>(rng: &mut impl Rng, world: [usize; D], object: [usize; D]) -> [usize; D] {
+    std::array::from_fn(|k| rng.random_range(0..=world[k] - object[k]))
+}
+
+impl<const D: usize> World<D> {
+    /// Validates `spec` and draws the objects of agent `agent` under `seed`.
+    pub fn new(spec: WorldSpec<D>, seed: u64, agent: u64) -> Result<Self, WorldError> {
+        if spec.shape.contains(&0) {
+            return Err(WorldError::EmptyWorld(spec.shape.to_vec()));
+        }
+        if spec.values < 2 {
+            return Err(WorldError::TooFewValues(spec.values));
+        }
+        if !(0.0..=1.0).contains(&spec.p_env) {
+            return Err(WorldError::Probability {
+                key: "scenes.p_env",
+                value: spec.p_env,
+            });
+        }
+        let sensor = Sensor::new(spec.shape, spec.sensor, spec.values)?;
+        if let Some(object) = spec
+            .objects
+            .iter()
+            .find(|o| (0..D).any(|k| o[k] == 0 || o[k] > spec.shape[k]))
+        {
+            return Err(WorldError::ObjectTooLarge {
+                object: object.to_vec(),
+                world: spec.shape.to_vec(),
+            });
+        }
+        let mut rng = stream(seed, agent, 0, Purpose::ObjectValues);
+        let objects = spec
+            .objects
+            .iter()
+            .map(|&shape| draw_grid(&mut rng, shape, spec.values))
+            .collect();
+        Ok(Self {
+            spec,
+            sensor,
+            objects,
+            seed,
+            agent,
+        })
+    }
+
+    /// The spec this world was built from.
+    pub fn spec(&self) -> &WorldSpec<D> {
+        &self.spec
+    }
+
+    /// The agent's sensor.
+    pub fn sensor(&self) -> &Sensor<D> {
+        &self.sensor
+    }
+
+    /// The saliency test.
+    pub fn saliency(&self) -> &Saliency {
+        &self.spec.saliency
+    }
+
+    /// The objects' fixed values.
+    pub fn objects(&self) -> &[Grid<D>] {
+        &self.objects
+    }
+
+    /// Number of scenes: the first one and one per change.
+    pub fn scenes(&self) -> usize {
+        self.spec.changes + 1
+    }
+
+    /// The layout of the first scene: objects placed uniformly without overlap.
+    fn first_layout(&self) -> Result<Layout<D>, WorldError> {
+        let shapes = &self.spec.objects;
+        let mut rng = stream(self.seed, self.agent, 0, Purpose::Placement);
+        for _ in 0..self.spec.placement_tries {
+            let placements: Vec<_> = shapes
+                .iter()
+                .map(|&shape| draw_origin(&mut rng, self.spec.shape, shape))
+                .collect();
+            let overlap = (0..shapes.len()).any(|a| {
+                (a + 1..shapes.len())
+                    .any(|b| boxes_overlap((placements[a], shapes[a]), (placements[b], shapes[b])))
+            });
+            if !overlap {
+                return Ok(Layout {
+                    environment: 0,
+                    paste_order: self.paste_order(0),
+                    placements,
+                });
+            }
+        }
+        Err(WorldError::Placement {
+            count: shapes.len(),
+            shape: shapes[0].to_vec(),
+            world: self.spec.shape.to_vec(),
+            tries: self.spec.placement_tries,
+        })
+    }
+
+    fn paste_order(&self, scene: usize) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.objects.len()).collect();
+        let mut rng = stream(self.seed, self.agent, scene as u64, Purpose::PasteOrder);
+        for i in (1..order.len()).rev() {
+            order.swap(i, rng.random_range(0..=i));
+        }
+        order
+    }
+
+    /// The layout of scene `scene ≥ 1`, given the environment of the scene before.
+    fn changed_layout(&self, scene: usize, environment: usize) -> Layout<D> {
+        let s = scene as u64;
+        let redraw = stream(self.seed, self.agent, s, Purpose::EnvironmentChange).random_bool(self.spec.p_env);
+        let mut rng = stream(self.seed, self.agent, s, Purpose::Placement);
+        Layout {
+            environment: if redraw { scene } else { environment },
+            placements: self
+                .spec
+                .objects
+                .iter()
+                .map(|&shape| draw_origin(&mut rng, self.spec.shape, shape))
+                .collect(),
+            paste_order: self.paste_order(scene),
+        }
+    }
+
+    /// The layouts of every scene: the first one, then one per change, in which
+    /// every object moves and the environment is redrawn with probability `p_env`.
+    pub fn plan(&self) -> Result<Vec<Layout<D>>, WorldError> {
+        let mut plan = Vec::with_capacity(self.scenes());
+        plan.push(self.first_layout()?);
+        for scene in 1..self.scenes() {
+            let environment = plan[scene - 1].environment;
+            plan.push(self.changed_layout(scene, environment));
+        }
+        Ok(plan)
+    }
+
+    /// The element values of environment `id`.
+    pub fn environment(&self, id: usize) -> Grid<D> {
+        let mut rng = stream(self.seed, self.agent, id as u64, Purpose::Environment);
+        draw_grid(&mut rng, self.spec.shape, self.spec.values)
+    }
+
+    /// Which object lies on top of each element (row-major), [`BACKGROUND`] elsewhere.
+    pub fn owners(&self, layout: &Layout<D>) -> Grid<D> {
+        // Owners are stored as object index + 1 (0 = background) to reuse `Grid`.
+        let mut owners = Grid::filled(self.spec.shape, 0);
+        for &k in &layout.paste_order {
+            let patch = Grid::filled(self.spec.objects[k], k as u8 + 1);
+            owners.paste(&patch, layout.placements[k]);
+        }
+        owners
+    }
+
+    /// The owner of sensor position `index` under `owners` (from [`World::owners`]):
+    /// the object index if all its cells lie on that object, [`BACKGROUND`] if all
+    /// lie on background, [`MIXED`] otherwise.
+    pub fn owner_of_position(&self, owners: &Grid<D>, index: usize) -> i16 {
+        let base = self.sensor.base(index);
+        let mut cells = self.sensor.offsets().iter().map(|&o| owners.values()[base + o]);
+        let first = cells.next().unwrap_or(0);
+        if cells.all(|c| c == first) {
+            i16::from(first) - 1
+        } else {
+            MIXED
+        }
+    }
+}
+
+/// Renders layouts into scenes, keeping the current environment between calls.
+#[derive(Debug)]
+pub struct SceneBuffer<'w, const D: usize> {
+    world: &'w World<D>,
+    environment: Option<(usize, Grid<D>)>,
+    scene: Grid<D>,
+}
+
+impl<'w, const D: usize> SceneBuffer<'w, D> {
+    /// An empty buffer for `world`.
+    pub fn new(world: &'w World<D>) -> Self {
+        Self {
+            world,
+            environment: None,
+            scene: Grid::filled(world.spec.shape, 0),
+        }
+    }
+
+    /// The scene of `layout`: its environment with the objects pasted in order.
+    /// The environment is drawn only when it differs from the previous call's.
+    pub fn render(&mut self, layout: &Layout<D>) -> &Grid<D> {
+        let environment = match &mut self.environment {
+            Some((id, grid)) if *id == layout.environment => grid,
+            slot => {
+                let grid = self.world.environment(layout.environment);
+                &mut slot.insert((layout.environment, grid)).1
+            }
+        };
+        self.scene.copy_from(environment);
+        for &k in &layout.paste_order {
+            self.scene.paste(&self.world.objects[k], layout.placements[k]);
+        }
+        &self.scene
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Filter, Rational, Scale};
+
+    fn spec<const D: usize>(shape: [usize; D], object: [usize; D], count: usize, sensor: [usize; D]) -> WorldSpec<D> {
+        let filter = Filter::CenterSurround.coefficients(sensor).unwrap();
+        WorldSpec {
+            shape,
+            values: 10,
+            objects: vec![object; count],
+            sensor,
+            saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+            changes: 50,
+            p_env: 0.05,
+            placement_tries: 1000,
+        }
+    }
+
+    #[test]
+    fn first_scene_has_no_overlap_and_objects_lie_inside() {
+        for seed in 0..200 {
+            let world = World::new(spec([50, 50], [20, 20], 3, [3, 3]), seed, 0).unwrap();
+            let plan = world.plan().unwrap();
+            let first = &plan[0];
+            for a in 0..3 {
+                for b in a + 1..3 {
+                    assert!(!boxes_overlap(
+                        (first.placements[a], [20, 20]),
+                        (first.placements[b], [20, 20])
+                    ));
+                }
+            }
+            for layout in &plan {
+                assert!(layout.placements.iter().all(|p| p[0] <= 30 && p[1] <= 30));
+                let mut order = layout.paste_order.clone();
+                order.sort();
+                assert_eq!(order, vec![0, 1, 2]);
+            }
+        }
+    }
+
+    #[test]
+    fn impossible_placement_is_an_error() {
+        let world = World::new(spec([50, 50], [30, 30], 2, [3, 3]), 1, 0).unwrap();
+        assert!(matches!(world.plan(), Err(WorldError::Placement { tries: 1000, .. })));
+        assert!(matches!(
+            World::new(spec([50], [51], 1, [3]), 1, 0),
+            Err(WorldError::ObjectTooLarge { .. })
+        ));
+    }
+
+    #[test]
+    fn rendered_scene_shows_objects_in_paste_order() {
+        let world = World::new(spec([30, 30], [10, 10], 2, [3, 3]), 3, 0).unwrap();
+        let layout = Layout {
+            environment: 0,
+            placements: vec![[0, 0], [5, 5]],
+            paste_order: vec![1, 0],
+        };
+        let mut buffer = SceneBuffer::new(&world);
+        let scene = buffer.render(&layout).clone();
+        let owners = world.owners(&layout);
+        // Object 0 is pasted last, so it covers object 1 where they overlap.
+        assert_eq!(scene.get([7, 7]), world.objects()[0].get([7, 7]));
+        assert_eq!(owners.get([7, 7]), 1);
+        assert_eq!(scene.get([12, 12]), world.objects()[1].get([7, 7]));
+        assert_eq!(owners.get([12, 12]), 2);
+        assert_eq!(scene.get([20, 2]), world.environment(0).get([20, 2]));
+        assert_eq!(owners.get([20, 2]), 0);
+    }
+
+    #[test]
+    fn owner_of_position_distinguishes_object_background_and_mixed() {
+        let world = World::new(spec([20], [5], 1, [3]), 3, 0).unwrap();
+        let layout = Layout {
+            environment: 0,
+            placements: vec![[10]],
+            paste_order: vec![0],
+        };
+        let owners = world.owners(&layout);
+        assert_eq!(world.owner_of_position(&owners, 10), 0);
+        assert_eq!(world.owner_of_position(&owners, 12), 0);
+        assert_eq!(world.owner_of_position(&owners, 13), MIXED);
+        assert_eq!(world.owner_of_position(&owners, 9), MIXED);
+        assert_eq!(world.owner_of_position(&owners, 7), BACKGROUND);
+    }
+
+    #[test]
+    fn environment_changes_in_about_p_env_of_changes() {
+        let mut changes = 0usize;
+        let mut total = 0usize;
+        let mut s = spec([30], [5], 1, [3]);
+        s.changes = 1000;
+        s.p_env = 0.05;
+        for agent in 0..40 {
+            let world = World::new(s.clone(), 9, agent).unwrap();
+            let plan = world.plan().unwrap();
+            for t in 1..plan.len() {
+                total += 1;
+                if plan[t].environment != plan[t - 1].environment {
+                    assert_eq!(plan[t].environment, t);
+                    changes += 1;
+                }
+            }
+        }
+        // Binomial(40 000, 0.05): mean 2000, sd ≈ 43.6; allow 5 sd.
+        let (n, p) = (total as f64, 0.05);
+        let sd = (n * p * (1.0 - p)).sqrt();
+        assert!((changes as f64 - n * p).abs() < 5.0 * sd, "{changes} of {total}");
+    }
+
+    #[test]
+    fn every_object_moves_at_every_change() {
+        let world = World::new(spec([150], [40], 1, [3]), 5, 0).unwrap();
+        let plan = world.plan().unwrap();
+        let distinct: std::collections::BTreeSet<_> = plan.iter().map(|l| l.placements[0]).collect();
+        // Uniform over 111 positions, 51 draws: nearly all distinct, never one fixed place.
+        assert!(distinct.len() > 30, "{}", distinct.len());
+        // Positions are redrawn independently per scene: the same seed gives the same plan.
+        assert_eq!(plan, world.plan().unwrap());
+    }
+
+    #[test]
+    fn p_env_outside_unit_interval_is_an_error() {
+        for p in [f64::NAN, -0.1, 1.5] {
+            let mut s = spec([30], [5], 1, [3]);
+            s.p_env = p;
+            assert!(matches!(World::new(s, 0, 0), Err(WorldError::Probability { .. })));
+        }
+    }
+
+    #[test]
+    fn environment_is_kept_until_redrawn() {
+        let mut s = spec([30], [5], 1, [3]);
+        s.p_env = 0.0;
+        let world = World::new(s, 2, 0).unwrap();
+        let plan = world.plan().unwrap();
+        assert!(plan.iter().all(|l| l.environment == 0));
+        let mut s = spec([30], [5], 1, [3]);
+        s.p_env = 1.0;
+        let world = World::new(s, 2, 0).unwrap();
+        let plan = world.plan().unwrap();
+        assert!(plan.iter().enumerate().all(|(t, l)| l.environment == t));
+        assert_ne!(world.environment(1), world.environment(2));
+    }
+}

@@ -1,0 +1,219 @@
+//! The sensor: a box of cells moved over the world by the agent's motors.
+//!
+//! A motor configuration `m` is the position of the sensor's first cell; it is
+//! valid wherever the whole sensor lies in the world (`W − S + 1` positions per
+//! axis). Positions are numbered row-major, like grid elements. The sensory
+//! state at a position is the values of its cells, packed into a [`State`] key
+//! so that two states compare equal iff all their cells are equal.
+//!
+//! ```
+//! use umwelt_world::{Grid, Sensor};
+//! let world = Grid::from_values([6], vec![1, 2, 3, 4, 5, 6]);
+//! let sensor = Sensor::new([6], [3], 10).unwrap();
+//! assert_eq!(sensor.len(), 4);
+//! assert_eq!(sensor.cells(sensor.state(&world, 2)), vec![3, 4, 5]);
+//! assert_eq!(sensor.motor(2), [2]);
+//! ```
+
+use crate::grid::{strides, unravel, volume};
+use crate::{Grid, Saliency, WorldError};
+
+/// A motor configuration: the sensor's position, one coordinate per axis.
+pub type Motor<const D: usize> = [i32; D];
+
+/// A sensory state, its cell values packed into one key (`bits` per cell).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct State(pub u128);
+
+/// A box-shaped sensor in a world of a given shape.
+#[derive(Clone, Debug)]
+pub struct Sensor<const D: usize> {
+    shape: [usize; D],
+    motor_shape: [usize; D],
+    /// Flat world offsets of the cells from the sensor's origin, row-major.
+    offsets: Vec<usize>,
+    /// Flat world index of the origin of each position.
+    bases: Vec<usize>,
+    bits: u32,
+}
+
+impl<const D: usize> Sensor<D> {
+    /// A sensor of `shape` in a world of `world` for element values `1..=values`.
+    pub fn new(world: [usize; D], shape: [usize; D], values: u8) -> Result<Self, WorldError> {
+        if (0..D).any(|k| shape[k] == 0 || shape[k] > world[k]) {
+            return Err(WorldError::SensorTooLarge {
+                sensor: shape.to_vec(),
+                world: world.to_vec(),
+            });
+        }
+        let bits = u8::BITS - values.leading_zeros();
+        let cells = volume(shape);
+        if cells as u32 * bits > u128::BITS {
+            return Err(WorldError::StateTooLarge { cells, values });
+        }
+        let world_strides = strides(world);
+        let flat = |coords: [usize; D]| (0..D).map(|k| coords[k] * world_strides[k]).sum();
+        let motor_shape: [usize; D] = std::array::from_fn(|k| world[k] - shape[k] + 1);
+        Ok(Self {
+            shape,
+            motor_shape,
+            offsets: (0..cells).map(|c| flat(unravel(shape, c))).collect(),
+            bases: (0..volume(motor_shape)).map(|p| flat(unravel(motor_shape, p))).collect(),
+            bits,
+        })
+    }
+
+    /// The sensor's extent along each axis.
+    pub fn shape(&self) -> [usize; D] {
+        self.shape
+    }
+
+    /// Number of positions along each axis.
+    pub fn motor_shape(&self) -> [usize; D] {
+        self.motor_shape
+    }
+
+    /// Number of sensor positions.
+    pub fn len(&self) -> usize {
+        self.bases.len()
+    }
+
+    /// Whether there is no position (never true for a valid sensor).
+    pub fn is_empty(&self) -> bool {
+        self.bases.is_empty()
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.offsets.len()
+    }
+
+    /// Flat world offsets of the cells from the sensor's origin, row-major.
+    pub fn offsets(&self) -> &[usize] {
+        &self.offsets
+    }
+
+    /// The flat world index of the first cell at position `index`.
+    pub fn base(&self, index: usize) -> usize {
+        self.bases[index]
+    }
+
+    /// The motor configuration of position `index`.
+    pub fn motor(&self, index: usize) -> Motor<D> {
+        unravel(self.motor_shape, index).map(|c| c as i32)
+    }
+
+    /// The position index of motor configuration `m`, or `None` where the sensor
+    /// would leave the world.
+    pub fn index(&self, m: Motor<D>) -> Option<usize> {
+        let mut index = 0;
+        for k in 0..D {
+            let c = usize::try_from(m[k]).ok().filter(|&c| c < self.motor_shape[k])?;
+            index = index * self.motor_shape[k] + c;
+        }
+        Some(index)
+    }
+
+    fn pack(&self, values: &[u8], base: usize) -> State {
+        State(
+            self.offsets
+                .iter()
+                .enumerate()
+                .map(|(k, &o)| u128::from(values[base + o]) << (k as u32 * self.bits))
+                .fold(0, |a, b| a | b),
+        )
+    }
+
+    /// The sensory state at position `index`.
+    pub fn state(&self, grid: &Grid<D>, index: usize) -> State {
+        self.pack(grid.values(), self.bases[index])
+    }
+
+    /// The cell values of a state, row-major.
+    pub fn cells(&self, state: State) -> Vec<u8> {
+        let mask = (1u128 << self.bits) - 1;
+        (0..self.cell_count())
+            .map(|k| ((state.0 >> (k as u32 * self.bits)) & mask) as u8)
+            .collect()
+    }
+
+    /// Calls `visit(index, state)` for every salient position, in index order.
+    pub fn scan(&self, grid: &Grid<D>, saliency: &Saliency, mut visit: impl FnMut(usize, State)) {
+        let values = grid.values();
+        let weights = saliency.weights();
+        let bound = saliency.bound();
+        for (index, &base) in self.bases.iter().enumerate() {
+            let cells = &values[base..];
+            let response: i64 = weights
+                .iter()
+                .zip(&self.offsets)
+                .map(|(&w, &o)| w * i64::from(cells[o]))
+                .sum();
+            if response > bound {
+                visit(index, self.pack(values, base));
+            }
+        }
+    }
+
+    /// The saliency map of a scene: one flag per position.
+    pub fn salient_map(&self, grid: &Grid<D>, saliency: &Saliency) -> Vec<bool> {
+        let mut map = vec![false; self.len()];
+        self.scan(grid, saliency, |index, _| map[index] = true);
+        map
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Filter, Rational, Scale};
+
+    #[test]
+    fn positions_cover_exactly_where_the_sensor_fits() {
+        let sensor = Sensor::new([50, 50], [3, 3], 10).unwrap();
+        assert_eq!(sensor.motor_shape(), [48, 48]);
+        assert_eq!(sensor.len(), 48 * 48);
+        assert_eq!(sensor.motor(48 + 5), [1, 5]);
+        assert_eq!(sensor.index([1, 5]), Some(53));
+        assert_eq!(sensor.index([48, 0]), None);
+        assert_eq!(sensor.index([0, -1]), None);
+        assert_eq!(sensor.base(53), 50 + 5);
+    }
+
+    #[test]
+    fn too_large_sensor_is_an_error() {
+        assert!(matches!(
+            Sensor::new([150], [151], 10),
+            Err(WorldError::SensorTooLarge { .. })
+        ));
+        assert!(Sensor::new([10, 10], [3, 0], 10).is_err());
+        assert!(matches!(
+            Sensor::new([100, 100], [6, 6], 10),
+            Err(WorldError::StateTooLarge { .. })
+        ));
+    }
+
+    #[test]
+    fn states_are_equal_iff_cells_are_equal() {
+        let world = Grid::from_values([2, 4], vec![1, 2, 1, 2, 3, 4, 3, 4]);
+        let sensor = Sensor::new([2, 4], [2, 2], 10).unwrap();
+        assert_eq!(sensor.state(&world, 0), sensor.state(&world, 2));
+        assert_ne!(sensor.state(&world, 0), sensor.state(&world, 1));
+        assert_eq!(sensor.cells(sensor.state(&world, 1)), vec![2, 1, 4, 3]);
+    }
+
+    #[test]
+    fn scan_agrees_with_is_salient_on_every_position() {
+        let values: Vec<u8> = (0..7 * 9).map(|i| (i * 7 % 10 + 1) as u8).collect();
+        let world = Grid::from_values([7, 9], values);
+        let sensor = Sensor::new([7, 9], [3, 3], 10).unwrap();
+        let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+        let saliency = Saliency::new(&filter, Rational::new(1, 5), Scale::MinMax, 10).unwrap();
+        let map = sensor.salient_map(&world, &saliency);
+        for (index, &salient) in map.iter().enumerate() {
+            let cells = sensor.cells(sensor.state(&world, index));
+            assert_eq!(salient, saliency.is_salient(&cells));
+        }
+        assert!(map.iter().any(|&s| s) && map.iter().any(|&s| !s));
+    }
+}

@@ -1,0 +1,314 @@
+//! The run configuration: a TOML schema, the built-in presets, `--set` overrides
+//! and validation into a typed [`WorldSpec`].
+//!
+//! ```
+//! use umwelt::config::{Config, Source};
+//! let mut table = Source::Preset("sim1".into()).load().unwrap();
+//! umwelt::config::set(&mut table, "scenes.p_env=0.05").unwrap();
+//! let config = Config::from_table(table).unwrap();
+//! assert_eq!(config.scenes.p_env, 0.05);
+//! assert_eq!(config.world.shape, vec![150]);
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use serde::{Deserialize, Serialize};
+use umwelt_world::{Filter, Rational, Saliency, Scale, WorldError, WorldSpec};
+
+/// The built-in presets: name and TOML text.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("sim1", include_str!("../data/presets/sim1.toml")),
+    ("sim1-changing", include_str!("../data/presets/sim1-changing.toml")),
+    ("sim2", include_str!("../data/presets/sim2.toml")),
+];
+
+/// A complete run configuration (see the README's config reference).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// One line saying what this configuration is.
+    #[serde(default)]
+    pub description: String,
+    /// The seed of every random stream (overridden by `--seed`).
+    #[serde(default)]
+    pub seed: u64,
+    /// The world grid.
+    pub world: WorldConfig,
+    /// The objects.
+    pub objects: ObjectsConfig,
+    /// The sensor.
+    pub sensor: SensorConfig,
+    /// The saliency test.
+    pub saliency: SaliencyConfig,
+    /// The scene-change process.
+    pub scenes: ScenesConfig,
+}
+
+/// `[world]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldConfig {
+    /// Extent per axis; its length is the world's dimension.
+    pub shape: Vec<usize>,
+    /// Element values are `1..=values`.
+    #[serde(default = "default_values")]
+    pub values: u8,
+    /// How values are seen as intensities: `minmax`, `div10` or `raw`.
+    #[serde(default)]
+    pub scale: Scale,
+}
+
+fn default_values() -> u8 {
+    10
+}
+
+/// `[objects]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectsConfig {
+    /// Number of objects.
+    pub count: usize,
+    /// Extent of every object.
+    pub shape: Vec<usize>,
+    /// Tries to place the objects without overlap in the first scene.
+    #[serde(default = "default_tries")]
+    pub placement_tries: u32,
+}
+
+fn default_tries() -> u32 {
+    10_000
+}
+
+/// `[sensor]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Extent of the sensor's box of cells.
+    pub shape: Vec<usize>,
+}
+
+/// `[saliency]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaliencyConfig {
+    /// `paper1d`, `paper2d`, `center-surround`, or one coefficient per cell.
+    pub filter: FilterConfig,
+    /// A state is salient iff its filter response is greater than this.
+    pub threshold: f64,
+}
+
+/// A filter by name or by its coefficients.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FilterConfig {
+    /// A named filter.
+    Named(String),
+    /// Coefficients, row-major; each a number or a fraction string such as `"-3/16"`.
+    Coefficients(Vec<Coefficient>),
+}
+
+/// One filter coefficient.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Coefficient {
+    /// A decimal number, read exactly.
+    Number(f64),
+    /// An exact fraction such as `"-1/16"`.
+    Fraction(String),
+}
+
+/// `[scenes]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenesConfig {
+    /// Number of scene changes after the first scene.
+    pub changes: usize,
+    /// Probability that the environment is redrawn at a change.
+    #[serde(default)]
+    pub p_env: f64,
+}
+
+/// Where a configuration comes from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A built-in preset by name.
+    Preset(String),
+    /// A TOML file.
+    File(PathBuf),
+}
+
+impl Source {
+    /// A file if `arg` names an existing file or ends in `.toml`, a preset otherwise.
+    pub fn parse(arg: &str) -> Self {
+        let path = Path::new(arg);
+        if path.extension().is_some_and(|e| e == "toml") || path.is_file() {
+            Source::File(path.to_path_buf())
+        } else {
+            Source::Preset(arg.to_string())
+        }
+    }
+
+    /// A short name: the preset's, or the file's stem.
+    pub fn name(&self) -> String {
+        match self {
+            Source::Preset(name) => name.clone(),
+            Source::File(path) => path
+                .file_stem()
+                .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned()),
+        }
+    }
+
+    /// The TOML table of this source.
+    pub fn load(&self) -> Result<toml::Table> {
+        let (text, origin) = match self {
+            Source::Preset(name) => {
+                let text = PRESETS
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map(|(_, text)| text.to_string())
+                    .ok_or_else(|| {
+                        let names: Vec<_> = PRESETS.iter().map(|(n, _)| *n).collect();
+                        anyhow!("unknown preset `{name}` (presets: {}; or give a FILE.toml)", names.join(", "))
+                    })?;
+                (text, format!("preset {name}"))
+            }
+            Source::File(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {}", path.display()))?;
+                (text, path.display().to_string())
+            }
+        };
+        text.parse::<toml::Table>().map_err(|e| {
+            let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+            let at = line.map(|l| format!(" at line {l}")).unwrap_or_default();
+            anyhow!("{origin}{at}: {}", e.message().trim().replace('\n', " "))
+        })
+    }
+}
+
+/// Applies one `--set KEY=VALUE` override; `VALUE` is TOML (`0.1`, `[5]`, `"x"`),
+/// or a bare string when it does not parse as TOML.
+pub fn set(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let (key, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--set `{assignment}`: expected KEY=VALUE, e.g. scenes.p_env=0.1"))?;
+    let key = key.trim();
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        bail!("--set `{assignment}`: `{key}` is not a dotted key such as scenes.p_env");
+    }
+    let value = value.trim();
+    let value = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let (last, path) = parts.split_last().expect("split yields at least one part");
+    let mut node = table;
+    for (depth, part) in path.iter().enumerate() {
+        node = node
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| anyhow!("--set `{assignment}`: `{}` is not a table", parts[..=depth].join(".")))?;
+    }
+    node.insert(last.to_string(), value);
+    Ok(())
+}
+
+fn key_error(key: &str, message: impl std::fmt::Display) -> anyhow::Error {
+    anyhow!("{key}: {message}")
+}
+
+impl Config {
+    /// Deserialises a table, naming the key at fault on error.
+    pub fn from_table(table: toml::Table) -> Result<Self> {
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.inner().to_string().replace('\n', " ").trim().to_string();
+            if path == "." {
+                anyhow!("config: {message}")
+            } else {
+                key_error(&path, message)
+            }
+        })
+    }
+
+    /// The world's dimension, checked to agree across world, objects and sensor.
+    pub fn dimension(&self) -> Result<usize> {
+        let d = self.world.shape.len();
+        if d == 0 {
+            bail!("world.shape: a world needs at least one axis");
+        }
+        for (key, shape) in [("objects.shape", &self.objects.shape), ("sensor.shape", &self.sensor.shape)] {
+            if shape.len() != d {
+                bail!("{key} {shape:?} has {} axes but world.shape {:?} has {d}", shape.len(), self.world.shape);
+            }
+        }
+        Ok(d)
+    }
+
+    fn filter(&self) -> Result<Filter> {
+        Ok(match &self.saliency.filter {
+            FilterConfig::Named(name) => match name.as_str() {
+                "paper1d" => Filter::Paper1d,
+                "paper2d" => Filter::Paper2d,
+                "center-surround" => Filter::CenterSurround,
+                other => bail!(
+                    "saliency.filter: unknown filter `{other}` (paper1d, paper2d, center-surround, or a list of coefficients)"
+                ),
+            },
+            FilterConfig::Coefficients(coefficients) => Filter::Explicit(
+                coefficients
+                    .iter()
+                    .enumerate()
+                    .map(|(k, c)| {
+                        match c {
+                            Coefficient::Number(x) => Rational::from_f64(*x),
+                            Coefficient::Fraction(s) => Rational::parse(s),
+                        }
+                        .ok_or_else(|| key_error(&format!("saliency.filter[{k}]"), "not a finite number or fraction"))
+                    })
+                    .collect::<Result<_>>()?,
+            ),
+        })
+    }
+
+    /// The typed world spec of dimension `D` (call after [`Config::dimension`]).
+    pub fn world_spec<const D: usize>(&self) -> Result<WorldSpec<D>> {
+        let array = |key: &str, v: &[usize]| -> Result<[usize; D]> {
+            <[usize; D]>::try_from(v).map_err(|_| key_error(key, format!("expected {D} axes")))
+        };
+        let shape = array("world.shape", &self.world.shape)?;
+        let sensor = array("sensor.shape", &self.sensor.shape)?;
+        if (0..D).any(|k| sensor[k] == 0 || sensor[k] > shape[k]) {
+            bail!(WorldError::SensorTooLarge {
+                sensor: sensor.to_vec(),
+                world: shape.to_vec(),
+            });
+        }
+        let p_env = self.scenes.p_env;
+        if !(0.0..=1.0).contains(&p_env) {
+            bail!(WorldError::Probability { key: "scenes.p_env", value: p_env });
+        }
+        let threshold = Rational::from_f64(self.saliency.threshold)
+            .ok_or_else(|| key_error("saliency.threshold", "not a finite number"))?;
+        let (scale, values) = (self.world.scale, self.world.values);
+        if values < 2 {
+            bail!(WorldError::TooFewValues(values));
+        }
+        let coefficients = self.filter()?.coefficients(sensor)?;
+        let saliency = Saliency::new(&coefficients, threshold, scale, values)?;
+        Ok(WorldSpec {
+            shape,
+            values,
+            objects: vec![array("objects.shape", &self.objects.shape)?; self.objects.count],
+            sensor,
+            saliency,
+            changes: self.scenes.changes,
+            p_env,
+            placement_tries: self.objects.placement_tries,
+        })
+    }
+}

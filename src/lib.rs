@@ -1,0 +1,30 @@
+//! # umwelt
+//!
+//! Sensorimotor object discovery after Laflaquière & Hemion (ICDL 2015): a naive
+//! agent explores simulated worlds, stores the sensorimotor transitions of its
+//! first scene, re-checks them in every later scene and discovers objects as
+//! networks of transitions that stay valid.
+//!
+//! This crate is the command line and its facade: configuration and presets
+//! ([`config`]), the `run` pipeline ([`run`]) and the output writers ([`output`]).
+//! The worlds live in [`umwelt_world`].
+//!
+//! ```
+//! use umwelt::run::{RunOptions, run};
+//! let dir = std::env::temp_dir().join("umwelt-lib-doc");
+//! let summary = run(&RunOptions {
+//!     source: "sim1".into(),
+//!     out: Some(dir.clone()),
+//!     sets: vec!["scenes.changes=5".into()],
+//!     ..RunOptions::default()
+//! })
+//! .unwrap();
+//! assert!(summary.memory_size > 0);
+//! assert!(dir.join("summary.json").exists());
+//! ```
+
+pub mod config;
+pub mod output;
+pub mod run;
+
+pub use umwelt_world as world;
