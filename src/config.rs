@@ -19,7 +19,10 @@ use umwelt_world::{Filter, Rational, Saliency, Scale, WorldError, WorldSpec};
 /// The built-in presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
     ("sim1", include_str!("../data/presets/sim1.toml")),
-    ("sim1-changing", include_str!("../data/presets/sim1-changing.toml")),
+    (
+        "sim1-changing",
+        include_str!("../data/presets/sim1-changing.toml"),
+    ),
     ("sim2", include_str!("../data/presets/sim2.toml")),
 ];
 
@@ -169,7 +172,10 @@ impl Source {
                     .map(|(_, text)| text.to_string())
                     .ok_or_else(|| {
                         let names: Vec<_> = PRESETS.iter().map(|(n, _)| *n).collect();
-                        anyhow!("unknown preset `{name}` (presets: {}; or give a FILE.toml)", names.join(", "))
+                        anyhow!(
+                            "unknown preset `{name}` (presets: {}; or give a FILE.toml)",
+                            names.join(", ")
+                        )
                     })?;
                 (text, format!("preset {name}"))
             }
@@ -190,9 +196,9 @@ impl Source {
 /// Applies one `--set KEY=VALUE` override; `VALUE` is TOML (`0.1`, `[5]`, `"x"`),
 /// or a bare string when it does not parse as TOML.
 pub fn set(table: &mut toml::Table, assignment: &str) -> Result<()> {
-    let (key, value) = assignment
-        .split_once('=')
-        .ok_or_else(|| anyhow!("--set `{assignment}`: expected KEY=VALUE, e.g. scenes.p_env=0.1"))?;
+    let (key, value) = assignment.split_once('=').ok_or_else(|| {
+        anyhow!("--set `{assignment}`: expected KEY=VALUE, e.g. scenes.p_env=0.1")
+    })?;
     let key = key.trim();
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
@@ -211,7 +217,12 @@ pub fn set(table: &mut toml::Table, assignment: &str) -> Result<()> {
             .entry(part.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             .as_table_mut()
-            .ok_or_else(|| anyhow!("--set `{assignment}`: `{}` is not a table", parts[..=depth].join(".")))?;
+            .ok_or_else(|| {
+                anyhow!(
+                    "--set `{assignment}`: `{}` is not a table",
+                    parts[..=depth].join(".")
+                )
+            })?;
     }
     node.insert(last.to_string(), value);
     Ok(())
@@ -241,9 +252,16 @@ impl Config {
         if d == 0 {
             bail!("world.shape: a world needs at least one axis");
         }
-        for (key, shape) in [("objects.shape", &self.objects.shape), ("sensor.shape", &self.sensor.shape)] {
+        for (key, shape) in [
+            ("objects.shape", &self.objects.shape),
+            ("sensor.shape", &self.sensor.shape),
+        ] {
             if shape.len() != d {
-                bail!("{key} {shape:?} has {} axes but world.shape {:?} has {d}", shape.len(), self.world.shape);
+                bail!(
+                    "{key} {shape:?} has {} axes but world.shape {:?} has {d}",
+                    shape.len(),
+                    self.world.shape
+                );
             }
         }
         Ok(d)
@@ -268,7 +286,12 @@ impl Config {
                             Coefficient::Number(x) => Rational::from_f64(*x),
                             Coefficient::Fraction(s) => Rational::parse(s),
                         }
-                        .ok_or_else(|| key_error(&format!("saliency.filter[{k}]"), "not a finite number or fraction"))
+                        .ok_or_else(|| {
+                            key_error(
+                                &format!("saliency.filter[{k}]"),
+                                "not a finite number or fraction",
+                            )
+                        })
                     })
                     .collect::<Result<_>>()?,
             ),
@@ -290,7 +313,10 @@ impl Config {
         }
         let p_env = self.scenes.p_env;
         if !(0.0..=1.0).contains(&p_env) {
-            bail!(WorldError::Probability { key: "scenes.p_env", value: p_env });
+            bail!(WorldError::Probability {
+                key: "scenes.p_env",
+                value: p_env
+            });
         }
         let threshold = Rational::from_f64(self.saliency.threshold)
             .ok_or_else(|| key_error("saliency.threshold", "not a finite number"))?;

@@ -6,8 +6,9 @@
 //! networks of transitions that stay valid.
 //!
 //! This crate is the command line and its facade: configuration and presets
-//! ([`config`]), the `run` pipeline ([`run`]) and the output writers ([`output`]).
-//! The worlds live in [`umwelt_world`].
+//! ([`config`]), the `run` pipeline ([`run`]), block metrics ([`metrics`]) and
+//! the output writers ([`output`]). The worlds live in [`umwelt_world`], the
+//! agent's exploration in [`umwelt_explore`].
 //!
 //! ```
 //! use umwelt::run::{RunOptions, run};
@@ -24,7 +25,9 @@
 //! ```
 
 pub mod config;
+pub mod metrics;
 pub mod output;
 pub mod run;
 
+pub use umwelt_explore as explore;
 pub use umwelt_world as world;

@@ -3,8 +3,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use umwelt::config::{Config, PRESETS};
+use umwelt::explore::Algorithm;
 use umwelt::run::{RunOptions, run};
 
 /// Sensorimotor object discovery (Laflaquière & Hemion, ICDL 2015): a naive agent
@@ -35,9 +36,18 @@ enum Command {
         /// Overrides a config key, e.g. --set scenes.p_env=0.1 or --set sensor.shape=[5].
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Validity implementation: the fast offset cliques or the paper's literal checking.
+        #[arg(long, value_enum, default_value_t = AlgorithmArg::Fast)]
+        algorithm: AlgorithmArg,
     },
     /// Lists the built-in presets.
     Presets,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AlgorithmArg {
+    Fast,
+    Literal,
 }
 
 fn threads(n: Option<usize>) -> anyhow::Result<()> {
@@ -45,7 +55,9 @@ fn threads(n: Option<usize>) -> anyhow::Result<()> {
         if n == 0 {
             anyhow::bail!("--threads must be at least 1");
         }
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()?;
     }
     Ok(())
 }
@@ -59,17 +71,33 @@ fn main() -> ExitCode {
             out,
             threads: n,
             sets,
+            algorithm,
         } => threads(n).and_then(|()| {
             let summary = run(&RunOptions {
                 source: config,
                 seed,
                 out,
                 sets,
+                algorithm: match algorithm {
+                    AlgorithmArg::Fast => Algorithm::Fast,
+                    AlgorithmArg::Literal => Algorithm::Literal,
+                },
+                progress: true,
             })?;
+            let blocks = &summary.metrics;
+            let fmt = |b: Option<f64>| b.map_or("-".into(), |b| format!("{b:.3}"));
             println!(
-                "{}: {} memory entries (salient positions of the first scene); outputs in {}",
+                "{}: {} entries over {} scenes; object blocks [{}], background {}; outputs in {}",
                 summary.source,
                 summary.memory_size,
+                summary.scenes,
+                blocks
+                    .object_blocks
+                    .iter()
+                    .map(|&b| fmt(b))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                fmt(blocks.background_block),
                 summary.out.display()
             );
             Ok(())

@@ -20,7 +20,10 @@ use ndarray_npy::{WritableElement, WriteNpyExt};
 use serde::Serialize;
 
 /// Writes through `write` into `path.tmp`, then renames it to `path`.
-fn atomically(path: &Path, write: impl FnOnce(&mut BufWriter<fs::File>) -> Result<()>) -> Result<()> {
+fn atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<fs::File>) -> Result<()>,
+) -> Result<()> {
     let tmp = path.with_extension(format!(
         "{}.tmp",
         path.extension().map_or("".into(), |e| e.to_string_lossy())

@@ -13,20 +13,22 @@
 //!     ..RunOptions::default()
 //! };
 //! let summary = run(&options).unwrap();
-//! let scene: ndarray::ArrayD<u8> = ndarray_npy::read_npy(dir.join("scene.npy")).unwrap();
-//! assert_eq!(scene.shape(), &[50, 50]);
-//! assert!(summary.memory_size > 100);
+//! let c: ndarray::Array2<f64> = ndarray_npy::read_npy(dir.join("C.npy")).unwrap();
+//! assert_eq!(c.nrows(), summary.memory_size);
+//! assert_eq!(summary.scenes, 4);
 //! ```
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Result, bail};
-use ndarray::{ArrayD, IxDyn};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use ndarray::{Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
-use umwelt_world::{SceneBuffer, World};
+use umwelt_explore::{Agent, Algorithm, Counts, snapshots, split};
 
 use crate::config::{Config, Source, set};
+use crate::metrics::{Blocks, blocks};
 use crate::output::{write_json, write_npy};
 
 /// What `umwelt run` was asked to do.
@@ -40,13 +42,21 @@ pub struct RunOptions {
     pub out: Option<PathBuf>,
     /// `KEY=VALUE` overrides, applied in order.
     pub sets: Vec<String>,
+    /// Which validity implementation to run.
+    pub algorithm: Algorithm,
+    /// Show a progress bar (only ever drawn on a terminal).
+    pub progress: bool,
 }
 
 /// Seconds spent per stage.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Timing {
-    /// Building the world and its scene plan, rendering and scanning the first scene.
+    /// Building the world, its scene plan and the memory of the first scene.
     pub world: f64,
+    /// Exploring every scene (rendering, scanning, checking, counting), in parallel batches.
+    pub explore: f64,
+    /// Adding the batches' counts into C and its snapshots.
+    pub merge: f64,
     /// Writing the outputs.
     pub output: f64,
 }
@@ -60,10 +70,16 @@ pub struct Summary {
     pub source: String,
     /// The seed of every stream.
     pub seed: u64,
+    /// The validity implementation used.
+    pub algorithm: &'static str,
     /// The resolved configuration.
     pub config: Config,
-    /// Number of salient positions in the first scene (memory entries).
+    /// Number of memory entries (salient positions of the first scene).
     pub memory_size: usize,
+    /// Number of scenes explored (the first one and one per change).
+    pub scenes: usize,
+    /// Block means of C against the ground truth.
+    pub metrics: Blocks,
     /// Seconds per stage.
     pub timing: Timing,
     /// Where the outputs are.
@@ -94,50 +110,119 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(source.name()));
     match config.dimension()? {
-        1 => run_in::<1>(source, config, out),
-        2 => run_in::<2>(source, config, out),
-        3 => run_in::<3>(source, config, out),
+        1 => run_in::<1>(options, source, config, out),
+        2 => run_in::<2>(options, source, config, out),
+        3 => run_in::<3>(options, source, config, out),
         d => bail!("world.shape: {d}-dimensional worlds are not supported (1, 2 or 3 axes)"),
     }
 }
 
-fn run_in<const D: usize>(source: Source, config: Config, out: PathBuf) -> Result<Summary> {
-    let clock = Instant::now();
-    let world = World::new(config.world_spec::<D>()?, config.seed, 0)?;
-    let plan = world.plan()?;
-    let mut scenes = SceneBuffer::new(&world);
-    let first = scenes.render(&plan[0]).clone();
-    let salient = world.sensor().salient_map(&first, world.saliency());
-    let memory_size = salient.iter().filter(|&&s| s).count();
-    if memory_size == 0 {
-        bail!(
-            "the first scene has no salient position: lower saliency.threshold (now {})",
-            config.saliency.threshold
-        );
+/// Snapshot ends: C after scenes 1, 5, 50 and the last, as in the paper's figures.
+fn snapshot_ends(scenes: usize) -> Vec<usize> {
+    let mut ends: Vec<usize> = [1, 5, 50].into_iter().filter(|&e| e < scenes).collect();
+    ends.push(scenes);
+    ends
+}
+
+fn progress_bar(scenes: usize, enabled: bool) -> ProgressBar {
+    if !enabled {
+        return ProgressBar::hidden();
     }
+    // indicatif draws on stderr only when it is a terminal.
+    ProgressBar::new(scenes as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scenes  {per_sec}  eta {eta}")
+            .expect("valid template"),
+    )
+}
+
+fn run_in<const D: usize>(
+    options: &RunOptions,
+    source: Source,
+    config: Config,
+    out: PathBuf,
+) -> Result<Summary> {
+    let clock = Instant::now();
+    let agent = Agent::new(config.world_spec::<D>()?, config.seed, 0)?;
+    let first = agent.first_scene();
+    let truth = agent.truth();
     let mut timing = Timing {
         world: clock.elapsed().as_secs_f64(),
         ..Timing::default()
     };
 
     let clock = Instant::now();
-    std::fs::create_dir_all(&out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
+    let scenes = agent.plan.len();
+    let ends = snapshot_ends(scenes);
+    let threads = rayon::current_num_threads();
+    let batches = split(scenes, &ends, scenes.div_ceil(4 * threads).max(8));
+    let bar = progress_bar(scenes, options.progress);
+    let counts = agent
+        .explorer(options.algorithm)
+        .explore(&batches, &|done| bar.inc(done as u64));
+    bar.finish_and_clear();
+    timing.explore = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let history = snapshots(&batches, &counts, &ends);
+    let counts: &Counts = history.last().expect("at least one scene");
+    let c = counts.probability();
+    timing.merge = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let world = &agent.world;
+    let memory = &agent.memory;
+    let n = memory.len();
     write_npy(
         &out.join("scene.npy"),
         &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
     )?;
     write_npy(
         &out.join("salient.npy"),
-        &ArrayD::from_shape_vec(IxDyn(&world.sensor().motor_shape()), salient)?,
+        &ArrayD::from_shape_vec(
+            IxDyn(&world.sensor().motor_shape()),
+            world.sensor().salient_map(&first, world.saliency()),
+        )?,
     )?;
+    write_npy(&out.join("C.npy"), &c)?;
+    write_npy(&out.join("counts.npy"), counts.valid())?;
+    write_npy(
+        &out.join("T.npy"),
+        &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
+    )?;
+    let cells = world.sensor().cell_count();
+    let mut entries = Array2::<i32>::zeros((n, D + cells));
+    for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
+        let state = world.sensor().cells(entry.state);
+        for (k, v) in entry
+            .motor
+            .iter()
+            .copied()
+            .chain(state.iter().map(|&x| i32::from(x)))
+            .enumerate()
+        {
+            row[k] = v;
+        }
+    }
+    write_npy(&out.join("memory.npy"), &entries)?;
+    write_npy(
+        &out.join("truth.npy"),
+        &ndarray::Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
+    )?;
+    let metrics = blocks(&c, &truth, world.objects().len());
     timing.output = clock.elapsed().as_secs_f64();
     let summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
         source: source.name(),
         seed: config.seed,
+        algorithm: match options.algorithm {
+            Algorithm::Fast => "fast",
+            Algorithm::Literal => "literal",
+        },
         config,
-        memory_size,
+        memory_size: n,
+        scenes,
+        metrics,
         timing,
         out,
     };

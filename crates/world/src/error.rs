@@ -63,7 +63,9 @@ pub enum WorldError {
         sensor: Vec<usize>,
     },
     /// The filter or threshold cannot be evaluated exactly in 64-bit integers.
-    #[error("saliency: filter and threshold are too fine to be evaluated exactly in 64-bit integers")]
+    #[error(
+        "saliency: filter and threshold are too fine to be evaluated exactly in 64-bit integers"
+    )]
     InexactSaliency,
     /// No state can exceed the threshold.
     #[error(

@@ -63,7 +63,11 @@ impl<const D: usize> Grid<D> {
     /// # Panics
     /// If `values.len()` is not the volume of `shape` (a programming error).
     pub fn from_values(shape: [usize; D], values: Vec<u8>) -> Self {
-        assert_eq!(values.len(), volume(shape), "grid values do not match its shape");
+        assert_eq!(
+            values.len(),
+            volume(shape),
+            "grid values do not match its shape"
+        );
         Self {
             shape,
             strides: strides(shape),

@@ -90,7 +90,9 @@ impl Rational {
         }
         let mut num: i64 = 0;
         for c in int.chars().chain(frac.chars()) {
-            num = num.checked_mul(10)?.checked_add(i64::from(c as u8 - b'0'))?;
+            num = num
+                .checked_mul(10)?
+                .checked_add(i64::from(c as u8 - b'0'))?;
         }
         let scale = exponent - frac.len() as i32;
         let power = 10i64.checked_pow(scale.unsigned_abs())?;
@@ -169,7 +171,10 @@ pub enum Filter {
 
 impl Filter {
     /// The filter's coefficients for a sensor of `shape`, row-major.
-    pub fn coefficients<const D: usize>(&self, shape: [usize; D]) -> Result<Vec<Rational>, WorldError> {
+    pub fn coefficients<const D: usize>(
+        &self,
+        shape: [usize; D],
+    ) -> Result<Vec<Rational>, WorldError> {
         let cells: usize = shape.iter().product();
         let mismatch = |name: &str, needs: String| WorldError::FilterShape {
             filter: name.to_string(),
@@ -177,9 +182,11 @@ impl Filter {
             sensor: shape.to_vec(),
         };
         match self {
-            Filter::Paper1d if shape[..] == [3] => {
-                Ok(vec![Rational::new(-1, 2), Rational::new(1, 1), Rational::new(-1, 2)])
-            }
+            Filter::Paper1d if shape[..] == [3] => Ok(vec![
+                Rational::new(-1, 2),
+                Rational::new(1, 1),
+                Rational::new(-1, 2),
+            ]),
             Filter::Paper1d => Err(mismatch("paper1d", "[3]".into())),
             Filter::Paper2d if shape[..] == [3, 3] => Ok([-1, -3, -1, -3, 16, -3, -1, -3, -1]
                 .into_iter()
@@ -222,7 +229,9 @@ impl Saliency {
     ) -> Result<Self, WorldError> {
         let overflow = WorldError::InexactSaliency;
         let lcm = filter.iter().try_fold(1i64, |l, f| {
-            (l / gcd(l, f.den)).checked_mul(f.den).ok_or(WorldError::InexactSaliency)
+            (l / gcd(l, f.den))
+                .checked_mul(f.den)
+                .ok_or(WorldError::InexactSaliency)
         })?;
         let (a, b) = scale.affine(values);
         let (tn, td) = (threshold.num, threshold.den);
@@ -233,7 +242,10 @@ impl Saliency {
             .map(|&n| n.checked_mul(td))
             .collect::<Option<Vec<_>>>()
             .ok_or(overflow.clone())?;
-        let sum: i64 = numerators.iter().try_fold(0i64, |s, &n| s.checked_add(n)).ok_or(overflow.clone())?;
+        let sum: i64 = numerators
+            .iter()
+            .try_fold(0i64, |s, &n| s.checked_add(n))
+            .ok_or(overflow.clone())?;
         let bound = tn
             .checked_mul(lcm)
             .and_then(|v| v.checked_mul(b))
@@ -242,7 +254,9 @@ impl Saliency {
         // Every response must be representable too.
         weights
             .iter()
-            .try_fold(0i64, |s, &w| s.checked_add(w.checked_abs()?.checked_mul(i64::from(values))?))
+            .try_fold(0i64, |s, &w| {
+                s.checked_add(w.checked_abs()?.checked_mul(i64::from(values))?)
+            })
             .ok_or(overflow)?;
         let saliency = Self { weights, bound };
         if saliency.max_response(values) <= saliency.bound {
@@ -278,7 +292,11 @@ impl Saliency {
 
     /// The integer response `Σ_k w_k x_k` of a state.
     pub fn response(&self, cells: &[u8]) -> i64 {
-        self.weights.iter().zip(cells).map(|(&w, &x)| w * i64::from(x)).sum()
+        self.weights
+            .iter()
+            .zip(cells)
+            .map(|(&w, &x)| w * i64::from(x))
+            .sum()
     }
 
     /// Whether the state with these cell values is salient.
@@ -288,7 +306,10 @@ impl Saliency {
 
     /// The largest response any state of values `1..=values` can give.
     pub fn max_response(&self, values: u8) -> i64 {
-        self.weights.iter().map(|&w| w.max(w * i64::from(values))).sum()
+        self.weights
+            .iter()
+            .map(|&w| w.max(w * i64::from(values)))
+            .sum()
     }
 }
 

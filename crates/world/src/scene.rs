@@ -83,11 +83,17 @@ pub struct World<const D: usize> {
 fn draw_grid<const D: usize>(rng: &mut impl Rng, shape: [usize; D], values: u8) -> Grid<D> {
     Grid::from_values(
         shape,
-        (0..volume(shape)).map(|_| rng.random_range(1..=values)).collect(),
+        (0..volume(shape))
+            .map(|_| rng.random_range(1..=values))
+            .collect(),
     )
 }
 
-fn draw_origin<const D: usize>(rng: &mut impl Rng, world: [usize; D], object: [usize; D]) -> [usize; D] {
+fn draw_origin<const D: usize>(
+    rng: &mut impl Rng,
+    world: [usize; D],
+    object: [usize; D],
+) -> [usize; D] {
     std::array::from_fn(|k| rng.random_range(0..=world[k] - object[k]))
 }
 
@@ -198,7 +204,8 @@ impl<const D: usize> World<D> {
     /// The layout of scene `scene ≥ 1`, given the environment of the scene before.
     fn changed_layout(&self, scene: usize, environment: usize) -> Layout<D> {
         let s = scene as u64;
-        let redraw = stream(self.seed, self.agent, s, Purpose::EnvironmentChange).random_bool(self.spec.p_env);
+        let redraw = stream(self.seed, self.agent, s, Purpose::EnvironmentChange)
+            .random_bool(self.spec.p_env);
         let mut rng = stream(self.seed, self.agent, s, Purpose::Placement);
         Layout {
             environment: if redraw { scene } else { environment },
@@ -246,7 +253,11 @@ impl<const D: usize> World<D> {
     /// lie on background, [`MIXED`] otherwise.
     pub fn owner_of_position(&self, owners: &Grid<D>, index: usize) -> i16 {
         let base = self.sensor.base(index);
-        let mut cells = self.sensor.offsets().iter().map(|&o| owners.values()[base + o]);
+        let mut cells = self
+            .sensor
+            .offsets()
+            .iter()
+            .map(|&o| owners.values()[base + o]);
         let first = cells.next().unwrap_or(0);
         if cells.all(|c| c == first) {
             i16::from(first) - 1
@@ -286,7 +297,8 @@ impl<'w, const D: usize> SceneBuffer<'w, D> {
         };
         self.scene.copy_from(environment);
         for &k in &layout.paste_order {
-            self.scene.paste(&self.world.objects[k], layout.placements[k]);
+            self.scene
+                .paste(&self.world.objects[k], layout.placements[k]);
         }
         &self.scene
     }
@@ -297,7 +309,12 @@ mod tests {
     use super::*;
     use crate::{Filter, Rational, Scale};
 
-    fn spec<const D: usize>(shape: [usize; D], object: [usize; D], count: usize, sensor: [usize; D]) -> WorldSpec<D> {
+    fn spec<const D: usize>(
+        shape: [usize; D],
+        object: [usize; D],
+        count: usize,
+        sensor: [usize; D],
+    ) -> WorldSpec<D> {
         let filter = Filter::CenterSurround.coefficients(sensor).unwrap();
         WorldSpec {
             shape,
@@ -337,7 +354,10 @@ mod tests {
     #[test]
     fn impossible_placement_is_an_error() {
         let world = World::new(spec([50, 50], [30, 30], 2, [3, 3]), 1, 0).unwrap();
-        assert!(matches!(world.plan(), Err(WorldError::Placement { tries: 1000, .. })));
+        assert!(matches!(
+            world.plan(),
+            Err(WorldError::Placement { tries: 1000, .. })
+        ));
         assert!(matches!(
             World::new(spec([50], [51], 1, [3]), 1, 0),
             Err(WorldError::ObjectTooLarge { .. })
@@ -401,14 +421,18 @@ mod tests {
         // Binomial(40 000, 0.05): mean 2000, sd ≈ 43.6; allow 5 sd.
         let (n, p) = (total as f64, 0.05);
         let sd = (n * p * (1.0 - p)).sqrt();
-        assert!((changes as f64 - n * p).abs() < 5.0 * sd, "{changes} of {total}");
+        assert!(
+            (changes as f64 - n * p).abs() < 5.0 * sd,
+            "{changes} of {total}"
+        );
     }
 
     #[test]
     fn every_object_moves_at_every_change() {
         let world = World::new(spec([150], [40], 1, [3]), 5, 0).unwrap();
         let plan = world.plan().unwrap();
-        let distinct: std::collections::BTreeSet<_> = plan.iter().map(|l| l.placements[0]).collect();
+        let distinct: std::collections::BTreeSet<_> =
+            plan.iter().map(|l| l.placements[0]).collect();
         // Uniform over 111 positions, 51 draws: nearly all distinct, never one fixed place.
         assert!(distinct.len() > 30, "{}", distinct.len());
         // Positions are redrawn independently per scene: the same seed gives the same plan.
@@ -420,7 +444,10 @@ mod tests {
         for p in [f64::NAN, -0.1, 1.5] {
             let mut s = spec([30], [5], 1, [3]);
             s.p_env = p;
-            assert!(matches!(World::new(s, 0, 0), Err(WorldError::Probability { .. })));
+            assert!(matches!(
+                World::new(s, 0, 0),
+                Err(WorldError::Probability { .. })
+            ));
         }
     }
 

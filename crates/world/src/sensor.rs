@@ -58,7 +58,9 @@ impl<const D: usize> Sensor<D> {
             shape,
             motor_shape,
             offsets: (0..cells).map(|c| flat(unravel(shape, c))).collect(),
-            bases: (0..volume(motor_shape)).map(|p| flat(unravel(motor_shape, p))).collect(),
+            bases: (0..volume(motor_shape))
+                .map(|p| flat(unravel(motor_shape, p)))
+                .collect(),
             bits,
         })
     }
@@ -107,9 +109,9 @@ impl<const D: usize> Sensor<D> {
     /// would leave the world.
     pub fn index(&self, m: Motor<D>) -> Option<usize> {
         let mut index = 0;
-        for k in 0..D {
-            let c = usize::try_from(m[k]).ok().filter(|&c| c < self.motor_shape[k])?;
-            index = index * self.motor_shape[k] + c;
+        for (&c, &extent) in m.iter().zip(&self.motor_shape) {
+            let c = usize::try_from(c).ok().filter(|&c| c < extent)?;
+            index = index * extent + c;
         }
         Some(index)
     }

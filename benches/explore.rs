@@ -1,0 +1,92 @@
+//! The explorer against its floor: per-scene and whole-run times of the fast
+//! and literal paths on sim2, a scan-only baseline that renders every scene and
+//! reads every sensor position once, and a 200-agent batch on 1 and 2 threads.
+//!
+//! `cargo bench --bench explore`
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rayon::prelude::*;
+use umwelt::config::{Config, Source};
+use umwelt_explore::{Agent, Algorithm};
+use umwelt_world::{SceneBuffer, WorldSpec};
+
+fn sim2() -> WorldSpec<2> {
+    let table = Source::Preset("sim2".into()).load().unwrap();
+    Config::from_table(table)
+        .unwrap()
+        .world_spec::<2>()
+        .unwrap()
+}
+
+fn single_agent(c: &mut Criterion) {
+    let agent = Agent::new(sim2(), 1, 0).unwrap();
+    let scenes = agent.plan.len();
+    let mut group = c.benchmark_group("explore/sim2");
+    group.throughput(Throughput::Elements(scenes as u64));
+    group.bench_function("scan-only", |b| {
+        let sensor = agent.world.sensor();
+        b.iter(|| {
+            let mut buffer = SceneBuffer::new(&agent.world);
+            let mut acc = 0u128;
+            for layout in &agent.plan {
+                let scene = buffer.render(layout);
+                for p in 0..sensor.len() {
+                    acc ^= sensor.state(scene, p).0;
+                }
+            }
+            black_box(acc)
+        })
+    });
+    group.bench_function("fast", |b| {
+        let explorer = agent.explorer(Algorithm::Fast);
+        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})))
+    });
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(20));
+    group.bench_function("literal-20-scenes", |b| {
+        let explorer = agent.explorer(Algorithm::Literal);
+        b.iter(|| black_box(explorer.batch(0..20, |_, _, _| {})))
+    });
+    group.finish();
+}
+
+fn many_agents(c: &mut Criterion) {
+    let spec = sim2();
+    let mut group = c.benchmark_group("explore/sim2-200-agents");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(200));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        group.bench_with_input(BenchmarkId::new("threads", threads), &threads, |b, _| {
+            b.iter(|| {
+                pool.install(|| {
+                    (0..200u64)
+                        .into_par_iter()
+                        .map(|a| {
+                            let agent = Agent::new(spec.clone(), 1, a).unwrap();
+                            let scenes = agent.plan.len();
+                            agent
+                                .explorer(Algorithm::Fast)
+                                .batch(0..scenes, |_, _, _| {})
+                                .scenes()
+                        })
+                        .sum::<u32>()
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = explore;
+    config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
+    targets = single_agent, many_agents
+}
+criterion_main!(explore);

@@ -1,0 +1,222 @@
+//! The explorer: one agent's scenes checked against its memory, in parallel
+//! batches whose counts merge exactly.
+//!
+//! An [`Agent`] is a world, its scene plan and the memory of its first scene.
+//! [`Explorer::batch`] explores a range of scenes in order on one thread;
+//! [`Explorer::explore`] runs batches (from [`split`]) across rayon's threads,
+//! and [`snapshots`] adds their integer counts in scene order, so the result is
+//! the same for any thread count and any batch size.
+//!
+//! ```
+//! use umwelt_explore::{Agent, Algorithm, snapshots, split};
+//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! let filter = Filter::Paper1d.coefficients([3]).unwrap();
+//! let spec = WorldSpec {
+//!     shape: [150],
+//!     values: 10,
+//!     objects: vec![[40]],
+//!     sensor: [3],
+//!     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+//!     changes: 50,
+//!     p_env: 0.0,
+//!     placement_tries: 1000,
+//! };
+//! let agent = Agent::new(spec, 7, 0).unwrap();
+//! let explorer = agent.explorer(Algorithm::Fast);
+//! let ends = [5, 51];
+//! let batches = split(51, &ends, 8);
+//! let counts = snapshots(&batches, &explorer.explore(&batches, &|_| {}), &ends);
+//! assert_eq!(counts[0].scenes(), 5);
+//! assert_eq!(counts[1].scenes(), 51);
+//! // Sequential and parallel exploration agree exactly.
+//! assert_eq!(counts[1], explorer.batch(0..51, |_, _, _| {}));
+//! ```
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+use umwelt_world::{Grid, Layout, SceneBuffer, World, WorldSpec};
+
+use crate::{Counts, ExploreError, Matcher, Memory, Tally, Validity, literal};
+
+/// Which implementation decides validity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Algorithm {
+    /// The paper's active checking (the reference).
+    Literal,
+    /// Offset cliques over salient positions.
+    #[default]
+    Fast,
+}
+
+/// One agent: its world, its scene plan, and the memory of its first scene.
+#[derive(Clone, Debug)]
+pub struct Agent<const D: usize> {
+    /// The agent's world.
+    pub world: World<D>,
+    /// The layout of every scene.
+    pub plan: Vec<Layout<D>>,
+    /// The memory of the first scene.
+    pub memory: Memory<D>,
+}
+
+impl<const D: usize> Agent<D> {
+    /// Builds agent `agent`'s world under `seed`, plans its scenes and memorises the first.
+    pub fn new(spec: WorldSpec<D>, seed: u64, agent: u64) -> Result<Self, ExploreError> {
+        let world = World::new(spec, seed, agent)?;
+        let plan = world.plan()?;
+        let first = SceneBuffer::new(&world).render(&plan[0]).clone();
+        let memory = Memory::from_scene(world.sensor(), world.saliency(), &first)?;
+        Ok(Self {
+            world,
+            plan,
+            memory,
+        })
+    }
+
+    /// The first scene.
+    pub fn first_scene(&self) -> Grid<D> {
+        SceneBuffer::new(&self.world).render(&self.plan[0]).clone()
+    }
+
+    /// The ground truth of each entry in the first scene: the object index if
+    /// all its cells lay on that object, `BACKGROUND` (−1) if all lay on
+    /// background, `MIXED` (−2) otherwise.
+    pub fn truth(&self) -> Vec<i16> {
+        let owners = self.world.owners(&self.plan[0]);
+        self.memory
+            .entries()
+            .iter()
+            .map(|e| self.world.owner_of_position(&owners, e.position))
+            .collect()
+    }
+
+    /// An explorer of this agent's scenes.
+    pub fn explorer(&self, algorithm: Algorithm) -> Explorer<'_, D> {
+        Explorer {
+            world: &self.world,
+            plan: &self.plan,
+            memory: &self.memory,
+            algorithm,
+        }
+    }
+}
+
+/// Explores an agent's scenes against its memory.
+#[derive(Clone, Copy, Debug)]
+pub struct Explorer<'a, const D: usize> {
+    world: &'a World<D>,
+    plan: &'a [Layout<D>],
+    memory: &'a Memory<D>,
+    algorithm: Algorithm,
+}
+
+impl<'a, const D: usize> Explorer<'a, D> {
+    /// An explorer of `plan`'s scenes in `world` against `memory`.
+    pub fn new(
+        world: &'a World<D>,
+        plan: &'a [Layout<D>],
+        memory: &'a Memory<D>,
+        algorithm: Algorithm,
+    ) -> Self {
+        Self {
+            world,
+            plan,
+            memory,
+            algorithm,
+        }
+    }
+
+    /// Explores `scenes` in order on this thread; `observe(index, scene, validity)`
+    /// sees every scene and its validity.
+    pub fn batch(
+        &self,
+        scenes: Range<usize>,
+        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+    ) -> Counts {
+        let n = self.memory.len();
+        let (sensor, saliency) = (self.world.sensor(), self.world.saliency());
+        let mut buffer = SceneBuffer::new(self.world);
+        let mut tally = Tally::new(n, scenes.len() as u32);
+        let mut validity = Validity::new(n);
+        let mut matcher = match self.algorithm {
+            Algorithm::Fast => Some(Matcher::new(self.memory, sensor)),
+            Algorithm::Literal => None,
+        };
+        for index in scenes {
+            let scene = buffer.render(&self.plan[index]);
+            match &mut matcher {
+                Some(m) => m.validity(self.memory, sensor, saliency, scene, &mut validity),
+                None => validity = literal(self.memory, sensor, scene),
+            }
+            tally.add(&validity);
+            observe(index, scene, &validity);
+        }
+        tally.counts()
+    }
+
+    /// Explores `batches` (ranges of scene indices) in parallel, one [`Counts`]
+    /// per batch, in order; `progress(scenes)` is called as each batch ends.
+    pub fn explore(
+        &self,
+        batches: &[Range<usize>],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Vec<Counts> {
+        batches
+            .par_iter()
+            .map(|range| {
+                let counts = self.batch(range.clone(), |_, _, _| {});
+                progress(range.len());
+                counts
+            })
+            .collect()
+    }
+}
+
+/// Splits scenes `0..scenes` into consecutive batches of at most `batch` scenes,
+/// none straddling one of `ends`, so that the counts after each end are sums of
+/// whole batches (see [`snapshots`]).
+pub fn split(scenes: usize, ends: &[usize], batch: usize) -> Vec<Range<usize>> {
+    let mut cuts: Vec<usize> = ends
+        .iter()
+        .copied()
+        .filter(|&e| e > 0 && e < scenes)
+        .collect();
+    cuts.push(scenes);
+    cuts.sort_unstable();
+    cuts.dedup();
+    let mut start = 0;
+    let mut batches = Vec::new();
+    for cut in cuts {
+        while start < cut {
+            let end = (start + batch.max(1)).min(cut);
+            batches.push(start..end);
+            start = end;
+        }
+    }
+    batches
+}
+
+/// The counts after scenes `0..end` for each `end` of `ends`, adding up the
+/// counts of `batches` (from [`split`] with the same ends) in scene order.
+///
+/// # Panics
+/// If an end falls inside a batch.
+pub fn snapshots(batches: &[Range<usize>], counts: &[Counts], ends: &[usize]) -> Vec<Counts> {
+    let n = counts.first().map_or(0, Counts::len);
+    let mut total = Counts::zeros(n);
+    let mut next = batches.iter().zip(counts).peekable();
+    ends.iter()
+        .map(|&end| {
+            while let Some((range, c)) = next.next_if(|(range, _)| range.end <= end) {
+                assert!(range.start < end, "batches out of order");
+                total.merge(c);
+            }
+            assert!(
+                next.peek().is_none_or(|(range, _)| range.start >= end),
+                "scene {end} falls inside a batch"
+            );
+            total.clone()
+        })
+        .collect()
+}

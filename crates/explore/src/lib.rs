@@ -1,0 +1,56 @@
+//! # umwelt-explore
+//!
+//! The agent of Laflaquière & Hemion (ICDL 2015) at work: it memorises the
+//! salient sensorimotor experiences of its first scene ([`Memory`]), checks
+//! every transition `(s_i, Δm_ij, s_j)` in each later scene ([`literal`], the
+//! paper's active checking, and [`Matcher`], the fast offset-clique form), and
+//! counts in how many scenes each one held ([`Counts`], [`Tally`]). The
+//! [`Explorer`] runs batches of scenes across threads and merges their counts
+//! exactly.
+//!
+//! ```
+//! use umwelt_explore::{Agent, Algorithm};
+//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+//! let spec = WorldSpec {
+//!     shape: [50, 50],
+//!     values: 10,
+//!     objects: vec![[20, 20]; 3],
+//!     sensor: [3, 3],
+//!     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+//!     changes: 20,
+//!     p_env: 0.05,
+//!     placement_tries: 10_000,
+//! };
+//! let agent = Agent::new(spec, 1, 0).unwrap();
+//! let counts = agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});
+//! let c = counts.probability();
+//! // An entry's transition to itself holds wherever its state is seen.
+//! assert!(c.diag().iter().all(|&p| p > 0.0));
+//! ```
+
+mod counts;
+mod explorer;
+mod memory;
+mod validity;
+
+pub use counts::{Counts, Tally};
+pub use explorer::{Agent, Algorithm, Explorer, snapshots, split};
+pub use memory::{Entry, Memory};
+pub use validity::{Matcher, Validity, literal};
+
+use thiserror::Error;
+use umwelt_world::WorldError;
+
+/// Why an agent cannot explore.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ExploreError {
+    /// The world is not valid.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// The first scene has no salient position.
+    #[error(
+        "the first scene has no salient position: lower saliency.threshold or change the filter"
+    )]
+    EmptyMemory,
+}

@@ -1,0 +1,118 @@
+//! The agent's memory: one entry `(m_i, s_i)` per salient position of the first scene.
+//!
+//! Entries are in the order of their positions (row-major). Two positions with
+//! the same state give two entries; entries sharing a state form a *class*, so
+//! that a sensed state is looked up once per position. The transition from
+//! entry `i` to entry `j` is `Δm_ij = m_j − m_i`.
+//!
+//! ```
+//! use umwelt_explore::Memory;
+//! use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor};
+//! let filter = Filter::Paper1d.coefficients([3]).unwrap();
+//! let saliency = Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap();
+//! let scene = Grid::from_values([8], vec![1, 9, 1, 5, 5, 1, 9, 1]);
+//! let sensor = Sensor::new([8], [3], 10).unwrap();
+//! let memory = Memory::from_scene(&sensor, &saliency, &scene).unwrap();
+//! // (1, 9, 1) is salient at positions 0 and 5: two entries, one class.
+//! assert_eq!(memory.len(), 2);
+//! assert_eq!(memory.transition(0, 1), [5]);
+//! assert_eq!(memory.members(memory.entries()[0].state), Some(&[0, 1][..]));
+//! ```
+
+use rustc_hash::FxHashMap;
+use umwelt_world::{Grid, Motor, Saliency, Sensor, State};
+
+use crate::ExploreError;
+
+/// One memory entry: a salient position of the first scene and its state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Entry<const D: usize> {
+    /// The motor configuration `m_i`.
+    pub motor: Motor<D>,
+    /// The sensor position index of `m_i`.
+    pub position: usize,
+    /// The sensory state `s_i`.
+    pub state: State,
+}
+
+/// The agent's memory of its first scene.
+#[derive(Clone, Debug)]
+pub struct Memory<const D: usize> {
+    entries: Vec<Entry<D>>,
+    classes: FxHashMap<State, u32>,
+    members: Vec<Vec<u32>>,
+}
+
+impl<const D: usize> Memory<D> {
+    /// The memory of `scene`: one entry per salient position; an error if there is none.
+    pub fn from_scene(
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        scene: &Grid<D>,
+    ) -> Result<Self, ExploreError> {
+        let mut entries = Vec::new();
+        sensor.scan(scene, saliency, |position, state| {
+            entries.push(Entry {
+                motor: sensor.motor(position),
+                position,
+                state,
+            });
+        });
+        if entries.is_empty() {
+            return Err(ExploreError::EmptyMemory);
+        }
+        Ok(Self::from_entries(entries))
+    }
+
+    /// A memory of the given entries (they need not come from one scene).
+    pub fn from_entries(entries: Vec<Entry<D>>) -> Self {
+        let mut classes = FxHashMap::default();
+        let mut members: Vec<Vec<u32>> = Vec::new();
+        for (i, entry) in entries.iter().enumerate() {
+            let next = members.len() as u32;
+            let class = *classes.entry(entry.state).or_insert(next);
+            if class == next {
+                members.push(Vec::new());
+            }
+            members[class as usize].push(i as u32);
+        }
+        Self {
+            entries,
+            classes,
+            members,
+        }
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether the memory holds no entry.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The entries, in position order.
+    pub fn entries(&self) -> &[Entry<D>] {
+        &self.entries
+    }
+
+    /// The entries whose state is `state`, if any.
+    pub fn members(&self, state: State) -> Option<&[u32]> {
+        self.classes
+            .get(&state)
+            .map(|&c| self.members[c as usize].as_slice())
+    }
+
+    /// Number of distinct states.
+    pub fn classes(&self) -> usize {
+        self.members.len()
+    }
+
+    /// `Δm_ij = m_j − m_i`.
+    pub fn transition(&self, i: usize, j: usize) -> Motor<D> {
+        let (a, b) = (self.entries[i].motor, self.entries[j].motor);
+        std::array::from_fn(|k| b[k] - a[k])
+    }
+}

@@ -1,0 +1,229 @@
+//! Per-scene validity of every memory transition, in two implementations that
+//! give identical results.
+//!
+//! Transition `(i, j)` is valid in a scene iff there is a position `p` with
+//! `S(p) = s_i` such that `p + Δm_ij` is a sensor position with `S(p + Δm_ij) = s_j`.
+//!
+//! - [`literal`] is the paper's active checking: at every position whose state
+//!   equals some `s_i`, perform every `Δm_ij` and compare what is sensed with `s_j`.
+//! - [`Matcher`] is the fast form: `(i, j)` is valid iff the offset sets
+//!   `{p − m_i : S(p) = s_i}` and `{q − m_j : S(q) = s_j}` intersect. Each offset
+//!   shared by several entries is a *clique* of valid transitions (a rigid object
+//!   moved by `d` puts all its entries on offset `d`). Since saliency depends on
+//!   the state alone, only salient positions can match a memory state, so the
+//!   fast form looks up salient positions only.
+//!
+//! ```
+//! use umwelt_explore::{Matcher, Memory, Validity, literal};
+//! use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor};
+//! let filter = Filter::Paper1d.coefficients([3]).unwrap();
+//! let saliency = Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap();
+//! let sensor = Sensor::new([10], [3], 10).unwrap();
+//! let first = Grid::from_values([10], vec![1, 9, 1, 1, 1, 1, 8, 1, 1, 1]);
+//! let memory = Memory::from_scene(&sensor, &saliency, &first).unwrap();
+//! // The pattern moved right by 2: both entries are still 5 apart, on offset 2.
+//! let moved = Grid::from_values([10], vec![1, 1, 1, 9, 1, 1, 1, 1, 8, 1]);
+//! let mut fast = Validity::new(memory.len());
+//! Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, &moved, &mut fast);
+//! assert_eq!(fast, literal(&memory, &sensor, &moved));
+//! assert!(fast.get(0, 1) && fast.get(1, 0));
+//! ```
+
+use umwelt_world::{Grid, Saliency, Sensor, strides, volume};
+
+use crate::Memory;
+
+/// An `n × n` bit matrix: `get(i, j)` says whether transition `(i, j)` is valid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Validity {
+    n: usize,
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl Validity {
+    /// All transitions of an `n`-entry memory, none valid.
+    pub fn new(n: usize) -> Self {
+        let words = n.div_ceil(64);
+        Self {
+            n,
+            words,
+            bits: vec![0; n * words],
+        }
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the memory is empty.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// 64-bit words per row.
+    pub fn words(&self) -> usize {
+        self.words
+    }
+
+    /// Marks every transition invalid.
+    pub fn clear(&mut self) {
+        self.bits.fill(0);
+    }
+
+    /// Whether `(i, j)` is valid.
+    pub fn get(&self, i: usize, j: usize) -> bool {
+        self.bits[i * self.words + j / 64] >> (j % 64) & 1 == 1
+    }
+
+    /// Marks `(i, j)` valid.
+    pub fn set(&mut self, i: usize, j: usize) {
+        self.bits[i * self.words + j / 64] |= 1 << (j % 64);
+    }
+
+    /// Row `i` as bits, entry `j` at bit `j % 64` of word `j / 64`.
+    pub fn row(&self, i: usize) -> &[u64] {
+        &self.bits[i * self.words..(i + 1) * self.words]
+    }
+
+    fn row_mut(&mut self, i: usize) -> &mut [u64] {
+        &mut self.bits[i * self.words..(i + 1) * self.words]
+    }
+
+    /// Number of valid transitions.
+    pub fn count(&self) -> usize {
+        self.bits.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
+
+/// The paper's active checking, literally: for every position `p` and every
+/// entry `i` with `S(p) = s_i`, perform every `Δm_ij` and compare with `s_j`.
+pub fn literal<const D: usize>(
+    memory: &Memory<D>,
+    sensor: &Sensor<D>,
+    scene: &Grid<D>,
+) -> Validity {
+    let entries = memory.entries();
+    let mut validity = Validity::new(entries.len());
+    for p in 0..sensor.len() {
+        let sensed = sensor.state(scene, p);
+        let m = sensor.motor(p);
+        for (i, entry) in entries.iter().enumerate() {
+            if entry.state != sensed {
+                continue;
+            }
+            for (j, target) in entries.iter().enumerate() {
+                let dm = memory.transition(i, j);
+                let q = std::array::from_fn(|k| m[k] + dm[k]);
+                if sensor
+                    .index(q)
+                    .is_some_and(|q| sensor.state(scene, q) == target.state)
+                {
+                    validity.set(i, j);
+                }
+            }
+        }
+    }
+    validity
+}
+
+/// The fast validity of one scene: offset cliques, with reusable scratch space.
+///
+/// Offsets `p − m_i` are keyed in a dense table over every possible offset
+/// (`Π (2 P_k − 1)` slots for `P_k` positions per axis: 9 025 slots, 72 KB, for
+/// the paper's 2D world), stamped per scene so that it is never cleared.
+#[derive(Clone, Debug)]
+pub struct Matcher {
+    /// Flat offset key of each sensor position.
+    position_keys: Vec<usize>,
+    /// Flat offset key of each entry's motor configuration.
+    entry_keys: Vec<usize>,
+    /// Added to `position_key − entry_key` to make it non-negative.
+    shift: usize,
+    /// Per offset: the scene stamp (high 32 bits) and the clique id (low 32 bits).
+    slots: Vec<u64>,
+    stamp: u64,
+    cliques: Vec<Vec<u32>>,
+    used: usize,
+    members: Vec<u64>,
+}
+
+impl Matcher {
+    /// Scratch space for `memory` under `sensor`.
+    pub fn new<const D: usize>(memory: &Memory<D>, sensor: &Sensor<D>) -> Self {
+        let span = sensor.motor_shape().map(|p| 2 * p - 1);
+        let key_strides = strides(span);
+        let key = |m: [i32; D]| -> usize { (0..D).map(|k| m[k] as usize * key_strides[k]).sum() };
+        let shift = key(sensor.motor_shape().map(|p| p as i32 - 1));
+        Self {
+            position_keys: (0..sensor.len()).map(|p| key(sensor.motor(p))).collect(),
+            entry_keys: memory.entries().iter().map(|e| key(e.motor)).collect(),
+            shift,
+            slots: vec![0; volume(span)],
+            stamp: 0,
+            cliques: Vec::new(),
+            used: 0,
+            members: vec![0; memory.len().div_ceil(64)],
+        }
+    }
+
+    /// Writes the validity of every transition in `scene` into `out`.
+    pub fn validity<const D: usize>(
+        &mut self,
+        memory: &Memory<D>,
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        scene: &Grid<D>,
+        out: &mut Validity,
+    ) {
+        if self.stamp == u64::from(u32::MAX) {
+            self.slots.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.used = 0;
+        let Self {
+            position_keys,
+            entry_keys,
+            shift,
+            slots,
+            stamp,
+            cliques,
+            used,
+            ..
+        } = self;
+        sensor.scan(scene, saliency, |p, state| {
+            let Some(members) = memory.members(state) else {
+                return;
+            };
+            for &i in members {
+                let slot = &mut slots[position_keys[p] + *shift - entry_keys[i as usize]];
+                let clique = if *slot >> 32 == *stamp {
+                    *slot as u32 as usize
+                } else {
+                    *slot = *stamp << 32 | *used as u64;
+                    if *used == cliques.len() {
+                        cliques.push(Vec::new());
+                    }
+                    cliques[*used].clear();
+                    *used += 1;
+                    *used - 1
+                };
+                cliques[clique].push(i);
+            }
+        });
+        out.clear();
+        for clique in &self.cliques[..self.used] {
+            self.members.fill(0);
+            for &i in clique {
+                self.members[i as usize / 64] |= 1 << (i % 64);
+            }
+            for &i in clique {
+                for (word, &bits) in out.row_mut(i as usize).iter_mut().zip(&self.members) {
+                    *word |= bits;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! Properties of the explorer: the fast path equals the paper's literal
+//! algorithm on random worlds of every dimension, and counts merge exactly.
+
+use proptest::prelude::*;
+use umwelt_explore::{
+    Agent, Algorithm, Counts, Matcher, Memory, Validity, literal, snapshots, split,
+};
+use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
+
+/// A random filter with small integer coefficients; threshold 0.
+fn saliency(coefficients: &[i64], values: u8) -> Option<Saliency> {
+    let filter: Vec<Rational> = coefficients.iter().map(|&c| Rational::new(c, 2)).collect();
+    Saliency::new(
+        &Filter::Explicit(filter)
+            .coefficients([coefficients.len()])
+            .ok()?,
+        Rational::new(0, 1),
+        Scale::Raw,
+        values,
+    )
+    .ok()
+}
+
+/// Random world shapes and sensors of dimension D with few values.
+fn grids<const D: usize>(
+    max_extent: usize,
+) -> impl Strategy<Value = (Grid<D>, Grid<D>, [usize; D], Vec<i64>, u8)> {
+    (2u8..=4, proptest::array::uniform::<_, D>(3..=max_extent)).prop_flat_map(
+        move |(values, shape)| {
+            let sensor = proptest::array::uniform::<_, D>(1usize..=3)
+                .prop_map(move |s| std::array::from_fn(|k| s[k].min(shape[k])));
+            let n = volume(shape);
+            (
+                proptest::collection::vec(1..=values, n),
+                proptest::collection::vec(1..=values, n),
+                sensor,
+                Just(values),
+            )
+                .prop_flat_map(move |(a, b, sensor, values)| {
+                    let cells = volume(sensor);
+                    (
+                        Just(Grid::from_values(shape, a)),
+                        Just(Grid::from_values(shape, b)),
+                        Just(sensor),
+                        proptest::collection::vec(-2i64..=2, cells),
+                        Just(values),
+                    )
+                })
+        },
+    )
+}
+
+/// Fast validity of `scene` against the memory of `first`, and the literal one.
+fn both<const D: usize>(
+    first: &Grid<D>,
+    scene: &Grid<D>,
+    sensor: [usize; D],
+    filter: &[i64],
+    values: u8,
+) -> Option<(Validity, Validity)> {
+    let sensor = Sensor::new(first.shape(), sensor, values).ok()?;
+    let saliency = saliency(filter, values)?;
+    let memory = Memory::from_scene(&sensor, &saliency, first).ok()?;
+    let mut fast = Validity::new(memory.len());
+    Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, scene, &mut fast);
+    Some((fast, literal(&memory, &sensor, scene)))
+}
+
+/// `scene` with a box of `first` copied to another place (a moved "object").
+fn moved<const D: usize>(first: &Grid<D>, scene: &Grid<D>, shift: [usize; D]) -> Grid<D> {
+    let shape = first.shape();
+    let mut out = scene.clone();
+    let patch_shape: [usize; D] = std::array::from_fn(|k| (shape[k] - shift[k]).max(1));
+    let mut values = Vec::new();
+    for index in 0..volume(patch_shape) {
+        values.push(first.get(umwelt_world::unravel(patch_shape, index)));
+    }
+    out.paste(
+        &Grid::from_values(patch_shape, values),
+        std::array::from_fn(|k| shape[k] - patch_shape[k]),
+    );
+    out
+}
+
+fn fast_equals_literal<const D: usize>(max_extent: usize) -> impl Strategy<Value = ()> {
+    (
+        grids::<D>(max_extent),
+        proptest::array::uniform::<_, D>(0usize..3),
+    )
+        .prop_map(|((first, other, sensor, filter, values), shift)| {
+            for scene in [&first, &other, &moved(&first, &other, shift)] {
+                if let Some((fast, literal)) = both(&first, scene, sensor, &filter, values) {
+                    assert_eq!(fast, literal);
+                }
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn fast_equals_literal_in_1d(() in fast_equals_literal::<1>(40)) {}
+
+    #[test]
+    fn fast_equals_literal_in_2d(() in fast_equals_literal::<2>(9)) {}
+
+    #[test]
+    fn fast_equals_literal_in_3d(() in fast_equals_literal::<3>(5)) {}
+}
+
+fn sim2_like(changes: usize, p_env: f64) -> WorldSpec<2> {
+    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+    WorldSpec {
+        shape: [24, 24],
+        values: 3,
+        objects: vec![[10, 10]; 2],
+        sensor: [3, 3],
+        saliency: Saliency::new(&filter, Rational::new(1, 5), Scale::MinMax, 3).unwrap(),
+        changes,
+        p_env,
+        placement_tries: 1000,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Whole explorations (objects at the edges, overlaps, environment changes):
+    /// the fast explorer counts exactly what the literal one counts.
+    #[test]
+    fn fast_and_literal_explorations_count_the_same(seed in 0u64..1000, p_env in 0.0f64..0.5) {
+        let agent = Agent::new(sim2_like(12, p_env), seed, 3).unwrap();
+        let fast = agent.explorer(Algorithm::Fast).batch(0..13, |_, _, _| {});
+        let literal = agent.explorer(Algorithm::Literal).batch(0..13, |_, _, _| {});
+        prop_assert_eq!(fast, literal);
+    }
+
+    /// Batches merged in any order give the counts of one sequential pass.
+    #[test]
+    fn merging_batches_in_any_order_is_sequential(
+        seed in 0u64..1000,
+        cuts in proptest::collection::btree_set(1usize..40, 0..6),
+        order in Just(()).prop_perturb(|_, mut rng| rng.random::<u64>()),
+    ) {
+        let agent = Agent::new(sim2_like(40, 0.1), seed, 0).unwrap();
+        let explorer = agent.explorer(Algorithm::Fast);
+        let sequential = explorer.batch(0..41, |_, _, _| {});
+        let mut bounds: Vec<usize> = std::iter::once(0).chain(cuts).chain(std::iter::once(41)).collect();
+        bounds.dedup();
+        let mut batches: Vec<Counts> = bounds.windows(2).map(|w| explorer.batch(w[0]..w[1], |_, _, _| {})).collect();
+        // A deterministic shuffle driven by `order`.
+        let mut state = order;
+        for i in (1..batches.len()).rev() {
+            state = umwelt_world::mix(state);
+            batches.swap(i, (state % (i as u64 + 1)) as usize);
+        }
+        let mut merged = Counts::zeros(agent.memory.len());
+        for b in &batches {
+            merged.merge(b);
+        }
+        prop_assert_eq!(merged, sequential);
+    }
+}
+
+#[test]
+fn one_and_two_threads_count_the_same() {
+    let agent = Agent::new(sim2_like(100, 0.05), 11, 0).unwrap();
+    let explorer = agent.explorer(Algorithm::Fast);
+    let run = |threads: usize, batch: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let ends = [1, 5, 50, 101];
+                let batches = split(101, &ends, batch);
+                snapshots(&batches, &explorer.explore(&batches, &|_| {}), &ends)
+            })
+    };
+    let one = run(1, 101);
+    assert_eq!(one, run(2, 7));
+    assert_eq!(one, run(2, 1));
+    assert_eq!(one[3], explorer.batch(0..101, |_, _, _| {}));
+}
+
+#[test]
+fn the_first_scene_validates_every_transition() {
+    let agent = Agent::new(sim2_like(3, 0.0), 5, 0).unwrap();
+    for algorithm in [Algorithm::Fast, Algorithm::Literal] {
+        let counts = agent.explorer(algorithm).batch(0..1, |_, _, _| {});
+        assert!(counts.valid().iter().all(|&c| c == 1));
+    }
+}

@@ -1,0 +1,51 @@
+//! Block means of C against the ground truth (the experimenter's view).
+//!
+//! ```
+//! use ndarray::arr2;
+//! use umwelt::metrics::blocks;
+//! let c = arr2(&[[1.0, 1.0, 0.2], [1.0, 1.0, 0.3], [0.2, 0.3, 1.0]]);
+//! let b = blocks(&c, &[0, 0, -1], 1);
+//! assert_eq!(b.object_blocks, vec![Some(1.0)]);
+//! assert_eq!(b.background_block, None); // one background entry: no off-diagonal pair
+//! ```
+
+use ndarray::Array2;
+use serde::Serialize;
+use umwelt_world::BACKGROUND;
+
+/// Mean of C over each true block's off-diagonal pairs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Blocks {
+    /// For each object, the mean of C over pairs of distinct entries on it
+    /// (`null` when it has fewer than two entries).
+    pub object_blocks: Vec<Option<f64>>,
+    /// The same over background entries.
+    pub background_block: Option<f64>,
+}
+
+fn block_mean(c: &Array2<f64>, truth: &[i16], label: i16) -> Option<f64> {
+    let members: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] == label).collect();
+    let pairs = members.len() * members.len().saturating_sub(1);
+    (pairs > 0).then(|| {
+        let sum: f64 = members
+            .iter()
+            .flat_map(|&i| {
+                members
+                    .iter()
+                    .filter(move |&&j| j != i)
+                    .map(move |&j| c[[i, j]])
+            })
+            .sum();
+        sum / pairs as f64
+    })
+}
+
+/// Block means of `c` for `objects` objects under `truth` (object index, −1 background, −2 mixed).
+pub fn blocks(c: &Array2<f64>, truth: &[i16], objects: usize) -> Blocks {
+    Blocks {
+        object_blocks: (0..objects as i16)
+            .map(|k| block_mean(c, truth, k))
+            .collect(),
+        background_block: block_mean(c, truth, BACKGROUND),
+    }
+}

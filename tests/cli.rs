@@ -1,0 +1,186 @@
+//! The command line as a user meets it: outputs, determinism and bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn umwelt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_umwelt"))
+        .args(args)
+        .output()
+        .expect("umwelt runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("umwelt-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn run(preset: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", preset, "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    umwelt(&args)
+}
+
+#[test]
+fn presets_are_listed_with_a_description() {
+    let out = umwelt(&["presets"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3);
+    for (line, name) in lines.iter().zip(["sim1", "sim1-changing", "sim2"]) {
+        assert!(
+            line.starts_with(name) && line.len() > name.len() + 20,
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn run_writes_every_output() {
+    let dir = tmp("outputs");
+    let out = run("sim2", &dir, &["--set", "scenes.changes=10"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "summary.json",
+        "scene.npy",
+        "salient.npy",
+        "C.npy",
+        "counts.npy",
+        "T.npy",
+        "memory.npy",
+        "truth.npy",
+    ] {
+        assert!(dir.join(file).is_file(), "{file} missing");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let n = summary["memory_size"].as_u64().unwrap() as usize;
+    assert_eq!(summary["scenes"], 11);
+    let c: ndarray::Array2<f64> = ndarray_npy::read_npy(dir.join("C.npy")).unwrap();
+    let counts: ndarray::Array2<u32> = ndarray_npy::read_npy(dir.join("counts.npy")).unwrap();
+    let t: ndarray::Array3<i32> = ndarray_npy::read_npy(dir.join("T.npy")).unwrap();
+    let memory: ndarray::Array2<i32> = ndarray_npy::read_npy(dir.join("memory.npy")).unwrap();
+    let truth: ndarray::Array1<i32> = ndarray_npy::read_npy(dir.join("truth.npy")).unwrap();
+    let salient: ndarray::ArrayD<bool> = ndarray_npy::read_npy(dir.join("salient.npy")).unwrap();
+    assert_eq!(c.dim(), (n, n));
+    assert_eq!(counts.mapv(|x| f64::from(x) / 11.0), c);
+    assert_eq!(t.dim(), (n, n, 2));
+    assert_eq!(memory.dim(), (n, 2 + 9));
+    assert_eq!(truth.len(), n);
+    assert!(truth.iter().all(|&t| (-2..3).contains(&t)));
+    assert_eq!(salient.iter().filter(|&&s| s).count(), n);
+    // T[i][j] = m_j − m_i, read against memory's positions.
+    assert_eq!(t[[3, 7, 0]], memory[[7, 0]] - memory[[3, 0]]);
+    assert_eq!(t[[3, 7, 1]], memory[[7, 1]] - memory[[3, 1]]);
+    for stage in ["world", "explore", "merge", "output"] {
+        assert!(summary["timing"][stage].as_f64().unwrap() >= 0.0);
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes_whatever_the_threads() {
+    let (a, b, c) = (tmp("same-a"), tmp("same-b"), tmp("same-c"));
+    assert!(
+        run("sim2", &a, &["--seed", "5", "--threads", "1"])
+            .status
+            .success()
+    );
+    assert!(
+        run("sim2", &b, &["--seed", "5", "--threads", "2"])
+            .status
+            .success()
+    );
+    assert!(run("sim2", &c, &["--seed", "6"]).status.success());
+    for file in [
+        "scene.npy",
+        "salient.npy",
+        "C.npy",
+        "counts.npy",
+        "T.npy",
+        "memory.npy",
+        "truth.npy",
+    ] {
+        let read = |d: &Path| std::fs::read(d.join(file)).unwrap();
+        assert_eq!(read(&a), read(&b), "{file} differs across thread counts");
+        if file == "scene.npy" {
+            assert_ne!(read(&a), read(&c), "another seed gives the same scene");
+        }
+    }
+}
+
+#[test]
+fn literal_and_fast_write_the_same_counts() {
+    let (a, b) = (tmp("literal"), tmp("fast"));
+    let set = ["--set", "scenes.changes=30"];
+    assert!(
+        run(
+            "sim2",
+            &a,
+            &[&set[..], &["--algorithm", "literal"]].concat()
+        )
+        .status
+        .success()
+    );
+    assert!(
+        run("sim2", &b, &[&set[..], &["--algorithm", "fast"]].concat())
+            .status
+            .success()
+    );
+    assert_eq!(
+        std::fs::read(a.join("counts.npy")).unwrap(),
+        std::fs::read(b.join("counts.npy")).unwrap()
+    );
+}
+
+/// Bad input: a one-line message naming the problem, exit code 2, no panic.
+#[test]
+fn bad_input_is_one_line_and_exit_code_2() {
+    let dir = tmp("bad");
+    let cases: &[(&[&str], &str)] = &[
+        (&["--set", "world.shapee=[3]"], "world.shapee"),
+        (&["--set", "sensor.shape=[200]"], "sensor.shape"),
+        (
+            &["--set", "objects.shape=[149]", "--set", "objects.count=2"],
+            "placed",
+        ),
+        (&["--set", "saliency.threshold=0.99"], "no salient position"),
+        (&["--set", "saliency.threshold=1"], "saliency.threshold"),
+        (&["--set", "scenes.p_env=nan"], "scenes.p_env"),
+        (&["--set", "scenes.p_env=1.5"], "scenes.p_env"),
+        (&["--set", "scenes.p_env=-0.1"], "scenes.p_env"),
+        (&["--set", "p_env"], "KEY=VALUE"),
+        (&["--set", "scenes..p_env=1"], "dotted key"),
+        (&["--set", "seed.x=1"], "not a table"),
+        (&["--set", "scenes.changes=-1"], "scenes.changes"),
+        (&["--set", "saliency.filter=nofilter"], "saliency.filter"),
+        (&["--set", "saliency.filter=[1, 2]"], "saliency.filter"),
+        (&["--threads", "0"], "--threads"),
+    ];
+    for (args, needle) in cases {
+        let out = run("sim1", &dir, args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr} should name {needle}"
+        );
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    let out = umwelt(&["run", "nosuchpreset"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
+    let bad = std::env::temp_dir().join(format!("umwelt-bad-{}.toml", std::process::id()));
+    std::fs::write(&bad, "[world\nshape = 3").unwrap();
+    let out = umwelt(&["run", bad.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("line 1"), "{stderr}");
+}

@@ -1,0 +1,159 @@
+//! The paper's setups behave as the paper reports.
+
+use umwelt::config::{Config, Source};
+use umwelt::metrics::blocks;
+use umwelt_explore::{Agent, Algorithm};
+use umwelt_world::{SceneBuffer, World, WorldSpec};
+
+fn spec<const D: usize>(preset: &str, sets: &[&str]) -> WorldSpec<D> {
+    let mut table = Source::Preset(preset.into()).load().unwrap();
+    for s in sets {
+        umwelt::config::set(&mut table, s).unwrap();
+    }
+    Config::from_table(table)
+        .unwrap()
+        .world_spec::<D>()
+        .unwrap()
+}
+
+/// Block means of one agent's C.
+fn agent_blocks<const D: usize>(spec: &WorldSpec<D>, seed: u64) -> umwelt::metrics::Blocks {
+    let agent = Agent::new(spec.clone(), seed, 0).unwrap();
+    let scenes = agent.plan.len();
+    let c = agent
+        .explorer(Algorithm::Fast)
+        .batch(0..scenes, |_, _, _| {})
+        .probability();
+    blocks(&c, &agent.truth(), spec.objects.len())
+}
+
+fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+#[test]
+fn mean_salient_positions_of_the_first_sim1_scene_is_148_times_0_159() {
+    // P(2b − a − c ≥ 8) for uniform a, b, c in 1..=10 is 159/1000.
+    let spec = spec::<1>("sim1", &[]);
+    let counts: Vec<f64> = (0..2000)
+        .map(|seed| {
+            let world = World::new(spec.clone(), seed, 0).unwrap();
+            let plan = world.plan().unwrap();
+            let scene = SceneBuffer::new(&world).render(&plan[0]).clone();
+            world
+                .sensor()
+                .salient_map(&scene, world.saliency())
+                .iter()
+                .filter(|&&s| s)
+                .count() as f64
+        })
+        .collect();
+    let m = mean(&counts);
+    let sd =
+        (counts.iter().map(|c| (c - m).powi(2)).sum::<f64>() / (counts.len() - 1) as f64).sqrt();
+    let se = sd / (counts.len() as f64).sqrt();
+    let expected = 148.0 * 0.159;
+    assert!(
+        (m - expected).abs() < 4.0 * se,
+        "mean {m:.3} ± {se:.3}, expected {expected}"
+    );
+}
+
+#[test]
+fn sim1_object_block_is_exactly_one_and_background_about_0_55() {
+    let spec = spec::<1>("sim1", &[]);
+    let mut backgrounds = Vec::new();
+    for seed in 0..40 {
+        let b = agent_blocks(&spec, seed);
+        if let Some(object) = b.object_blocks[0] {
+            assert_eq!(object, 1.0, "seed {seed}");
+        }
+        backgrounds.extend(b.background_block);
+    }
+    let m = mean(&backgrounds);
+    assert!((0.45..0.65).contains(&m), "background {m}");
+}
+
+#[test]
+fn sim1_changing_background_falls_well_under_0_1() {
+    let spec = spec::<1>("sim1-changing", &[]);
+    let mut backgrounds = Vec::new();
+    for seed in 0..40 {
+        let b = agent_blocks(&spec, seed);
+        if let Some(object) = b.object_blocks[0] {
+            assert_eq!(object, 1.0, "seed {seed}");
+        }
+        backgrounds.extend(b.background_block);
+    }
+    // The first environment lasts Geometric(0.05) scenes: mean 20 of 351.
+    let m = mean(&backgrounds);
+    assert!(m < 0.1, "background {m}");
+}
+
+#[test]
+fn sim2_objects_about_0_65_background_about_0_03() {
+    let spec = spec::<2>("sim2", &[]);
+    let mut objects = Vec::new();
+    let mut backgrounds = Vec::new();
+    for seed in 0..8 {
+        let b = agent_blocks(&spec, seed);
+        objects.extend(b.object_blocks.iter().flatten());
+        backgrounds.extend(b.background_block);
+    }
+    let (o, bg) = (mean(&objects), mean(&backgrounds));
+    assert!((0.6..0.7).contains(&o), "objects {o}");
+    assert!(objects.iter().all(|&b| b > 0.5 && b < 0.8), "{objects:?}");
+    assert!(bg < 0.08, "background {bg}");
+}
+
+#[test]
+fn a_3d_world_scans_and_reports_its_salient_positions() {
+    let mut table = Source::Preset("sim1".into()).load().unwrap();
+    for s in [
+        "world.shape=[12, 10, 8]",
+        "objects.shape=[4, 4, 3]",
+        "objects.count=2",
+        "sensor.shape=[3, 3, 3]",
+        "saliency.filter=center-surround",
+        "saliency.threshold=0.3",
+        "scenes.changes=20",
+    ] {
+        umwelt::config::set(&mut table, s).unwrap();
+    }
+    let config = Config::from_table(table).unwrap();
+    assert_eq!(config.dimension().unwrap(), 3);
+    let spec = config.world_spec::<3>().unwrap();
+    let agent = Agent::new(spec, 3, 0).unwrap();
+    let sensor = agent.world.sensor();
+    assert_eq!(sensor.motor_shape(), [10, 8, 6]);
+    let scene = agent.first_scene();
+    let map = sensor.salient_map(&scene, agent.world.saliency());
+    let salient: Vec<usize> = (0..map.len()).filter(|&p| map[p]).collect();
+    assert!(!salient.is_empty());
+    assert_eq!(salient.len(), agent.memory.len());
+    for (entry, &p) in agent.memory.entries().iter().zip(&salient) {
+        assert_eq!(entry.position, p);
+        let cells = sensor.cells(sensor.state(&scene, p));
+        assert!(agent.world.saliency().is_salient(&cells));
+    }
+    let fast = agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});
+    let literal = agent
+        .explorer(Algorithm::Literal)
+        .batch(0..21, |_, _, _| {});
+    assert_eq!(fast, literal);
+}
+
+#[test]
+fn the_same_config_and_seed_give_the_same_scene_bytes() {
+    let spec = spec::<2>("sim2", &[]);
+    let render = |seed| {
+        let world = World::new(spec.clone(), seed, 0).unwrap();
+        let plan = world.plan().unwrap();
+        let mut buffer = SceneBuffer::new(&world);
+        plan.iter()
+            .flat_map(|l| buffer.render(l).values().to_vec())
+            .collect::<Vec<u8>>()
+    };
+    assert_eq!(render(4), render(4));
+    assert_ne!(render(4), render(5));
+}
