@@ -26,16 +26,18 @@ fn single_agent(c: &mut Criterion) {
     let scenes = agent.plan.len();
     let mut group = c.benchmark_group("explore/sim2");
     group.throughput(Throughput::Elements(scenes as u64));
+    // The floor: render every scene and read every sensor position once (the
+    // filter response everywhere, the state of every salient position).
     group.bench_function("scan-only", |b| {
-        let sensor = agent.world.sensor();
+        let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
         b.iter(|| {
             let mut buffer = SceneBuffer::new(&agent.world);
+            let mut scratch = Vec::new();
             let mut acc = 0u128;
             for layout in &agent.plan {
-                let scene = buffer.render(layout);
-                for p in 0..sensor.len() {
-                    acc ^= sensor.state(scene, p).0;
-                }
+                sensor.scan(buffer.render(layout), saliency, &mut scratch, |_, s| {
+                    acc ^= s.0
+                });
             }
             black_box(acc)
         })

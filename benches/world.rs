@@ -32,11 +32,12 @@ fn scenes<const D: usize>(c: &mut Criterion, preset: &str) {
     group.bench_function("render+scan", |b| {
         b.iter(|| {
             let mut buffer = SceneBuffer::new(&world);
-            let mut salient = 0usize;
+            let (mut salient, mut scratch) = (0usize, Vec::new());
             for layout in &plan {
+                let scene = buffer.render(layout);
                 world
                     .sensor()
-                    .scan(buffer.render(layout), world.saliency(), |_, _| salient += 1);
+                    .scan(scene, world.saliency(), &mut scratch, |_, _| salient += 1);
             }
             salient
         })

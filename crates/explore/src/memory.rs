@@ -51,7 +51,7 @@ impl<const D: usize> Memory<D> {
         scene: &Grid<D>,
     ) -> Result<Self, ExploreError> {
         let mut entries = Vec::new();
-        sensor.scan(scene, saliency, |position, state| {
+        sensor.scan(scene, saliency, &mut Vec::new(), |position, state| {
             entries.push(Entry {
                 motor: sensor.motor(position),
                 position,

@@ -147,6 +147,7 @@ pub struct Matcher {
     cliques: Vec<Vec<u32>>,
     used: usize,
     members: Vec<u64>,
+    responses: Vec<i32>,
 }
 
 impl Matcher {
@@ -165,6 +166,7 @@ impl Matcher {
             cliques: Vec::new(),
             used: 0,
             members: vec![0; memory.len().div_ceil(64)],
+            responses: Vec::new(),
         }
     }
 
@@ -191,9 +193,10 @@ impl Matcher {
             stamp,
             cliques,
             used,
+            responses,
             ..
         } = self;
-        sensor.scan(scene, saliency, |p, state| {
+        sensor.scan(scene, saliency, responses, |p, state| {
             let Some(members) = memory.members(state) else {
                 return;
             };

@@ -19,6 +19,9 @@ pub enum WorldError {
         /// World extent.
         world: Vec<usize>,
     },
+    /// More sensor positions than scans can index.
+    #[error("world.shape {0:?} has more than 2^31 sensor positions")]
+    TooManyPositions(Vec<usize>),
     /// The packed state key would need more than 128 bits.
     #[error(
         "sensor.shape: {cells} cells with values 1..={values} exceed the 128-bit sensory state key"
@@ -64,7 +67,7 @@ pub enum WorldError {
     },
     /// The filter or threshold cannot be evaluated exactly in 64-bit integers.
     #[error(
-        "saliency: filter and threshold are too fine to be evaluated exactly in 64-bit integers"
+        "saliency: filter and threshold are too fine to be evaluated exactly in 32-bit integers"
     )]
     InexactSaliency,
     /// No state can exceed the threshold.

@@ -213,9 +213,12 @@ impl Filter {
 }
 
 /// The exact saliency test, compiled to integers: `Σ_k w_k x_k > bound`.
+///
+/// Construction guarantees that every response `Σ_k |w_k| · V` fits an `i32`,
+/// so scans may accumulate responses in 32-bit lanes.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Saliency {
-    weights: Vec<i64>,
+    weights: Vec<i32>,
     bound: i64,
 }
 
@@ -251,13 +254,17 @@ impl Saliency {
             .and_then(|v| v.checked_mul(b))
             .and_then(|v| v.checked_add(td.checked_mul(a)?.checked_mul(sum)?))
             .ok_or(overflow.clone())?;
-        // Every response must be representable too.
-        weights
+        // Every response must fit 32 bits.
+        let largest = weights
             .iter()
             .try_fold(0i64, |s, &w| {
                 s.checked_add(w.checked_abs()?.checked_mul(i64::from(values))?)
             })
-            .ok_or(overflow)?;
+            .ok_or(overflow.clone())?;
+        if largest > i64::from(i32::MAX) {
+            return Err(overflow);
+        }
+        let weights = weights.into_iter().map(|w| w as i32).collect();
         let saliency = Self { weights, bound };
         if saliency.max_response(values) <= saliency.bound {
             let max = filter
@@ -281,7 +288,7 @@ impl Saliency {
     }
 
     /// The integer weights `w_k`.
-    pub fn weights(&self) -> &[i64] {
+    pub fn weights(&self) -> &[i32] {
         &self.weights
     }
 
@@ -295,7 +302,7 @@ impl Saliency {
         self.weights
             .iter()
             .zip(cells)
-            .map(|(&w, &x)| w * i64::from(x))
+            .map(|(&w, &x)| i64::from(w) * i64::from(x))
             .sum()
     }
 
@@ -308,7 +315,7 @@ impl Saliency {
     pub fn max_response(&self, values: u8) -> i64 {
         self.weights
             .iter()
-            .map(|&w| w.max(w * i64::from(values)))
+            .map(|&w| i64::from(w).max(i64::from(w) * i64::from(values)))
             .sum()
     }
 }

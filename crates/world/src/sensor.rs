@@ -21,7 +21,8 @@ use crate::{Grid, Saliency, WorldError};
 /// A motor configuration: the sensor's position, one coordinate per axis.
 pub type Motor<const D: usize> = [i32; D];
 
-/// A sensory state, its cell values packed into one key (`bits` per cell).
+/// A sensory state, its cell values packed into one key: a power-of-two number
+/// of bits per cell (4 for values up to 15), cell `k` in the `k`-th field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct State(pub u128);
 
@@ -34,7 +35,11 @@ pub struct Sensor<const D: usize> {
     offsets: Vec<usize>,
     /// Flat world index of the origin of each position.
     bases: Vec<usize>,
+    /// Bits per cell in a [`State`].
     bits: u32,
+    /// `(offset, shift)` of the cells packed into the low and high 64-bit halves.
+    low: Vec<(usize, u32)>,
+    high: Vec<(usize, u32)>,
 }
 
 impl<const D: usize> Sensor<D> {
@@ -46,7 +51,7 @@ impl<const D: usize> Sensor<D> {
                 world: world.to_vec(),
             });
         }
-        let bits = u8::BITS - values.leading_zeros();
+        let bits = (u8::BITS - values.leading_zeros()).next_power_of_two();
         let cells = volume(shape);
         if cells as u32 * bits > u128::BITS {
             return Err(WorldError::StateTooLarge { cells, values });
@@ -54,13 +59,26 @@ impl<const D: usize> Sensor<D> {
         let world_strides = strides(world);
         let flat = |coords: [usize; D]| (0..D).map(|k| coords[k] * world_strides[k]).sum();
         let motor_shape: [usize; D] = std::array::from_fn(|k| world[k] - shape[k] + 1);
+        if volume(motor_shape) > i32::MAX as usize {
+            return Err(WorldError::TooManyPositions(world.to_vec()));
+        }
+        let offsets: Vec<usize> = (0..cells).map(|c| flat(unravel(shape, c))).collect();
+        let fields = |half: u32| {
+            (0..cells)
+                .map(|k| (offsets[k], k as u32 * bits))
+                .filter(|&(_, at)| at / 64 == half)
+                .map(|(o, at)| (o, at % 64))
+                .collect()
+        };
         Ok(Self {
             shape,
             motor_shape,
-            offsets: (0..cells).map(|c| flat(unravel(shape, c))).collect(),
+            low: fields(0),
+            high: fields(1),
             bases: (0..volume(motor_shape))
                 .map(|p| flat(unravel(motor_shape, p)))
                 .collect(),
+            offsets,
             bits,
         })
     }
@@ -117,13 +135,13 @@ impl<const D: usize> Sensor<D> {
     }
 
     fn pack(&self, values: &[u8], base: usize) -> State {
-        State(
-            self.offsets
-                .iter()
-                .enumerate()
-                .map(|(k, &o)| u128::from(values[base + o]) << (k as u32 * self.bits))
-                .fold(0, |a, b| a | b),
-        )
+        let cells = &values[base..];
+        let half = |fields: &[(usize, u32)]| {
+            fields.iter().fold(0u64, |word, &(o, shift)| {
+                word | u64::from(cells[o]) << shift
+            })
+        };
+        State(u128::from(half(&self.low)) | u128::from(half(&self.high)) << 64)
     }
 
     /// The sensory state at position `index`.
@@ -139,20 +157,43 @@ impl<const D: usize> Sensor<D> {
             .collect()
     }
 
-    /// Calls `visit(index, state)` for every salient position, in index order.
-    pub fn scan(&self, grid: &Grid<D>, saliency: &Saliency, mut visit: impl FnMut(usize, State)) {
+    /// The integer filter response at every position, into `out` (resized).
+    ///
+    /// Positions along the last axis are contiguous in the world, so each row of
+    /// positions is a sum of shifted, weighted slices of the world: one
+    /// vectorisable pass per sensor cell.
+    pub fn responses(&self, grid: &Grid<D>, saliency: &Saliency, out: &mut Vec<i32>) {
         let values = grid.values();
-        let weights = saliency.weights();
-        let bound = saliency.bound();
-        for (index, &base) in self.bases.iter().enumerate() {
-            let cells = &values[base..];
-            let response: i64 = weights
-                .iter()
-                .zip(&self.offsets)
-                .map(|(&w, &o)| w * i64::from(cells[o]))
-                .sum();
+        let row = self.motor_shape[D - 1];
+        out.resize(self.len(), 0);
+        for (r, acc) in out.chunks_exact_mut(row).enumerate() {
+            let base = self.bases[r * row];
+            acc.fill(0);
+            for (&w, &o) in saliency.weights().iter().zip(&self.offsets) {
+                for (a, &x) in acc.iter_mut().zip(&values[base + o..base + o + row]) {
+                    *a += w * i32::from(x);
+                }
+            }
+        }
+    }
+
+    /// Calls `visit(index, state)` for every salient position, in index order;
+    /// `scratch` holds the responses (see [`Sensor::responses`]).
+    pub fn scan(
+        &self,
+        grid: &Grid<D>,
+        saliency: &Saliency,
+        scratch: &mut Vec<i32>,
+        mut visit: impl FnMut(usize, State),
+    ) {
+        self.responses(grid, saliency, scratch);
+        // Responses fit i32 (see `Saliency`), so clamping keeps `r > bound` exact.
+        let bound = saliency
+            .bound()
+            .clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
+        for (index, &response) in scratch.iter().enumerate() {
             if response > bound {
-                visit(index, self.pack(values, base));
+                visit(index, self.pack(grid.values(), self.bases[index]));
             }
         }
     }
@@ -160,7 +201,9 @@ impl<const D: usize> Sensor<D> {
     /// The saliency map of a scene: one flag per position.
     pub fn salient_map(&self, grid: &Grid<D>, saliency: &Saliency) -> Vec<bool> {
         let mut map = vec![false; self.len()];
-        self.scan(grid, saliency, |index, _| map[index] = true);
+        self.scan(grid, saliency, &mut Vec::new(), |index, _| {
+            map[index] = true
+        });
         map
     }
 }

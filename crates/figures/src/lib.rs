@@ -1,0 +1,74 @@
+//! PNG figures for umwelt, drawn from plain arrays and labels.
+//!
+//! This crate knows nothing of worlds or agents: every figure takes `ndarray` views or slices,
+//! a title and axis labels, and writes one PNG. Figures:
+//!
+//! - [`heatmap`]: a matrix (e.g. the transition probabilities C) with a colour bar, row 0 on
+//!   top, optional cluster boundaries; [`panel_grid`]: several matrices side by side sharing
+//!   one colour bar (e.g. C after scenes 1, 5, 50 and 351).
+//! - [`scene`]: a 1D or 2D world, objects tinted by hue with their values kept visible, with
+//!   optional markers (e.g. salient sensor positions).
+//! - [`binary_map`]: a boolean grid such as the saliency map, counted in its legend.
+//! - [`line_band`]: mean lines with 95 % interval bands, for Monte Carlo studies.
+//! - [`histogram`]: values binned by Freedman–Diaconis or given bins.
+//!
+//! Rendering is pure Rust: text uses the DejaVu Sans fonts bundled in the crate (licence in
+//! `fonts/LICENSE-DejaVu.txt`), so no fontconfig or system library is needed. Every figure is
+//! written atomically: to a temporary file in the same directory, then renamed, so a PNG at the
+//! path is always complete. Bad input (empty arrays, mismatched shapes, NaN where a value is
+//! needed, an empty range) is a one-line [`FigureError`] naming the file, never a panic; in
+//! heatmaps NaN and infinite cells are drawn in [`MISSING`] grey instead.
+//!
+//! # Example
+//!
+//! ```
+//! use ndarray::Array2;
+//! use umwelt_figures::{Colormap, Heatmap, heatmap};
+//!
+//! let dir = std::env::temp_dir().join(format!("umwelt-figures-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! // A 27 × 27 matrix: one block of 7 entries at 1, the rest at 0.55.
+//! let c = Array2::from_shape_fn((27, 27), |(i, j)| if i < 7 && j < 7 { 1.0 } else { 0.55 });
+//! let path = dir.join("C.png");
+//! heatmap(
+//!     &path,
+//!     &Heatmap {
+//!         title: "Transition probabilities C",
+//!         x_label: "entry j",
+//!         y_label: "entry i",
+//!         value_label: "P(stable transition)",
+//!         range: Some((0.0, 1.0)),
+//!         colormap: Colormap::Viridis,
+//!         boundaries: &[7],
+//!         ..Heatmap::new(c.view())
+//!     },
+//! )?;
+//! assert!(path.exists());
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+#![warn(missing_docs)]
+
+mod axes;
+mod binary;
+mod canvas;
+mod chart;
+mod colormap;
+mod error;
+mod font;
+mod heatmap;
+mod key;
+mod output;
+mod plots;
+mod raster;
+mod scene;
+mod validate;
+
+pub use binary::{BinaryMap, FALSE_COLOR, TRUE_COLOR, binary_map};
+pub use canvas::Rgb;
+pub use colormap::{Colormap, MISSING};
+pub use error::FigureError;
+pub use heatmap::{Heatmap, HeatmapPanel, PanelGrid, heatmap, panel_grid};
+pub use plots::{Bins, Histogram, LineBand, Series, histogram, line_band};
+pub use scene::{Scene, scene, shade};
