@@ -46,6 +46,9 @@ pub struct Config {
     pub saliency: SaliencyConfig,
     /// The scene-change process.
     pub scenes: ScenesConfig,
+    /// The spectral clustering of C.
+    #[serde(default)]
+    pub cluster: ClusterConfig,
 }
 
 /// `[world]`
@@ -130,6 +133,68 @@ pub struct ScenesConfig {
     /// Probability that the environment is redrawn at a change.
     #[serde(default)]
     pub p_env: f64,
+}
+
+/// `[cluster]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClusterConfig {
+    /// Number of clusters, or `"auto"` for the largest eigengap.
+    #[serde(default)]
+    pub k: ClusterCount,
+    /// k-means restarts; the one of least inertia is kept.
+    #[serde(default = "default_restarts")]
+    pub restarts: usize,
+    /// Largest k that `"auto"` may choose.
+    #[serde(default = "default_max_k")]
+    pub max_k: usize,
+}
+
+impl Default for ClusterConfig {
+    fn default() -> Self {
+        Self {
+            k: ClusterCount::default(),
+            restarts: default_restarts(),
+            max_k: default_max_k(),
+        }
+    }
+}
+
+fn default_restarts() -> usize {
+    10
+}
+
+fn default_max_k() -> usize {
+    10
+}
+
+/// A number of clusters, or automatic.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ClusterCount {
+    /// Exactly this many clusters.
+    Fixed(usize),
+    /// The largest eigengap (`"auto"`).
+    #[default]
+    #[serde(with = "auto")]
+    Auto,
+}
+
+mod auto {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str("auto")
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+        match String::deserialize(d)?.as_str() {
+            "auto" => Ok(()),
+            other => Err(D::Error::custom(format!(
+                "expected a number or \"auto\", got \"{other}\""
+            ))),
+        }
+    }
 }
 
 /// Where a configuration comes from.

@@ -25,9 +25,11 @@
 //! ```
 
 pub mod config;
+pub mod figures;
 pub mod metrics;
 pub mod output;
 pub mod run;
+pub mod study;
 
 pub use umwelt_explore as explore;
 pub use umwelt_world as world;

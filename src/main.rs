@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use umwelt::config::{Config, PRESETS};
 use umwelt::explore::Algorithm;
-use umwelt::run::{RunOptions, run};
+use umwelt::run::{RunOptions, Summary, run};
+use umwelt::study::{StudyOptions, merge, study};
 
 /// Sensorimotor object discovery (Laflaquière & Hemion, ICDL 2015): a naive agent
 /// explores simulated worlds and discovers objects as networks of transitions
@@ -20,14 +21,17 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Runs one agent on a preset or a TOML config and writes its outputs to DIR.
+    /// Runs one agent per config (a preset or a TOML file): explores, clusters C and writes
+    /// summary.json, the .npy matrices and figures/*.png.
     Run {
-        /// A preset name (see `umwelt presets`) or a FILE.toml.
-        config: String,
+        /// Presets (see `umwelt presets`) or FILE.toml, e.g. `sim1 sim1-changing sim2`.
+        #[arg(required = true, value_name = "PRESET|FILE.toml")]
+        configs: Vec<String>,
         /// Seed of every random stream (default: the config's `seed`).
         #[arg(long)]
         seed: Option<u64>,
-        /// Output directory (default: out/<preset or file stem>).
+        /// Output directory (default: out/<preset or file stem>); with several configs,
+        /// each writes to DIR/<preset or file stem>.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Worker threads (default: one per core).
@@ -36,12 +40,65 @@ enum Command {
         /// Overrides a config key, e.g. --set scenes.p_env=0.1 or --set sensor.shape=[5].
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Number of clusters, or `auto` for the largest eigengap (default: the config's cluster.k).
+        #[arg(long, value_name = "N|auto")]
+        k: Option<String>,
         /// Validity implementation: the fast offset cliques or the paper's literal checking.
         #[arg(long, value_enum, default_value_t = AlgorithmArg::Fast)]
         algorithm: AlgorithmArg,
     },
+    /// Runs a Monte Carlo study: N agents per sweep point (the Cartesian product of the
+    /// sweeps), writing runs.csv (a row per agent), summary.csv (mean, std, 95 % interval per
+    /// point and metric) and figures/*.png. Resumable and shardable.
+    Study {
+        /// A preset name or a FILE.toml.
+        #[arg(value_name = "PRESET|FILE.toml")]
+        config: String,
+        /// Agents per sweep point.
+        #[arg(long, value_name = "N")]
+        agents: usize,
+        /// Sweeps a key over values, e.g. --sweep scenes.p_env=0,0.05,0.1 (repeatable).
+        #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
+        sweeps: Vec<String>,
+        /// Overrides a config key before sweeping (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Seed of every random stream (default: the config's `seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output directory (default: out/study-<preset or file stem>).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Worker threads (default: one per core).
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        /// Runs only part I of N (0-based); combine the parts with `umwelt merge`.
+        #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Continues the study in DIR from the blocks already on disk.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Combines the shards of a study (their output directories) into the files one run writes.
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Where to write runs.csv, summary.csv and figures/ (default: the first DIR).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Lists the built-in presets.
     Presets,
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let parse = || -> Option<(usize, usize)> {
+        let (i, n) = text.split_once('/')?;
+        let (i, n) = (i.trim().parse().ok()?, n.trim().parse().ok()?);
+        (n > 0 && i < n).then_some((i, n))
+    };
+    parse().ok_or_else(|| format!("`{text}` is not I/N with 0 ≤ I < N"))
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -62,46 +119,105 @@ fn threads(n: Option<usize>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A few lines for a person: what was found and where the files are.
+fn report(summary: &Summary) {
+    let m = &summary.metrics;
+    let fmt = |b: Option<f64>| b.map_or("-".into(), |b| format!("{b:.3}"));
+    let objects: Vec<String> = m.blocks.object_blocks.iter().map(|&b| fmt(b)).collect();
+    println!(
+        "{}: {} memory entries over {} scenes, k = {} clusters, ARI {:.3}, objects recovered {}/{}",
+        summary.source,
+        summary.memory_size,
+        summary.scenes,
+        summary.k,
+        m.ari,
+        m.objects_recovered,
+        objects.len()
+    );
+    println!(
+        "  mean C: objects [{}], background {}; outputs in {} (figures/ for the panels)",
+        objects.join(", "),
+        fmt(m.blocks.background_block),
+        summary.out.display()
+    );
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {
-            config,
+            configs,
             seed,
             out,
             threads: n,
-            sets,
+            mut sets,
+            k,
             algorithm,
         } => threads(n).and_then(|()| {
-            let summary = run(&RunOptions {
-                source: config,
-                seed,
-                out,
-                sets,
-                algorithm: match algorithm {
-                    AlgorithmArg::Fast => Algorithm::Fast,
-                    AlgorithmArg::Literal => Algorithm::Literal,
-                },
-                progress: true,
-            })?;
-            let blocks = &summary.metrics;
-            let fmt = |b: Option<f64>| b.map_or("-".into(), |b| format!("{b:.3}"));
-            println!(
-                "{}: {} entries over {} scenes; object blocks [{}], background {}; outputs in {}",
-                summary.source,
-                summary.memory_size,
-                summary.scenes,
-                blocks
-                    .object_blocks
-                    .iter()
-                    .map(|&b| fmt(b))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                fmt(blocks.background_block),
-                summary.out.display()
-            );
+            sets.extend(k.map(|k| format!("cluster.k={k}")));
+            let several = configs.len() > 1;
+            for source in configs {
+                let out = match (&out, several) {
+                    (Some(dir), true) => {
+                        Some(dir.join(umwelt::config::Source::parse(&source).name()))
+                    }
+                    (dir, _) => dir.clone(),
+                };
+                report(&run(&RunOptions {
+                    source,
+                    seed,
+                    out,
+                    sets: sets.clone(),
+                    algorithm: match algorithm {
+                        AlgorithmArg::Fast => Algorithm::Fast,
+                        AlgorithmArg::Literal => Algorithm::Literal,
+                    },
+                    progress: true,
+                })?);
+            }
             Ok(())
         }),
+        Command::Study {
+            config,
+            agents,
+            sweeps,
+            sets,
+            seed,
+            out,
+            threads: n,
+            shard,
+            resume,
+        } => threads(n).and_then(|()| {
+            let done = study(&StudyOptions {
+                source: config,
+                agents,
+                sweeps,
+                sets,
+                seed,
+                out,
+                shard,
+                resume,
+                progress: true,
+            })?;
+            match shard {
+                Some((i, n)) if n > 1 => println!(
+                    "shard {i}/{n}: {} agents computed; outputs in {} (combine the shards with umwelt merge)",
+                    done.computed,
+                    done.out.display()
+                ),
+                _ => println!(
+                    "{} agents ({} computed now); runs.csv, summary.csv and figures/ in {}",
+                    done.rows,
+                    done.computed,
+                    done.out.display()
+                ),
+            }
+            Ok(())
+        }),
+        Command::Merge { dirs, out } => {
+            let out = out.unwrap_or_else(|| dirs[0].clone());
+            merge(&dirs, &out).map(|rows| println!("{rows} agents merged into {}", out.display()))
+        }
         Command::Presets => PRESETS.iter().try_for_each(|(name, text)| {
             let config = Config::from_table(text.parse()?)?;
             println!("{name:<14} {}", config.description);

@@ -51,6 +51,11 @@ where
     atomically(path, |w| Ok(array.write_npy(w)?))
 }
 
+/// Writes a text file.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    atomically(path, |w| Ok(w.write_all(text.as_bytes())?))
+}
+
 /// Writes a value as pretty JSON.
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     atomically(path, |w| {

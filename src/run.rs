@@ -23,11 +23,17 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use ndarray::{Array2, Array3, ArrayD, IxDyn};
+use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
-use umwelt_explore::{Agent, Algorithm, Counts, snapshots, split};
+use umwelt_cluster::{
+    Clustering, K, SpectralOptions, adjusted_rand_index, cluster_means, objects_recovered,
+    order_by_cluster, spectral,
+};
+use umwelt_explore::{Agent, Algorithm, snapshots, split};
+use umwelt_world::MIXED;
 
-use crate::config::{Config, Source, set};
+use crate::config::{ClusterCount, Config, Source, set};
+use crate::figures::{Panels, draw};
 use crate::metrics::{Blocks, blocks};
 use crate::output::{write_json, write_npy};
 
@@ -57,8 +63,25 @@ pub struct Timing {
     pub explore: f64,
     /// Adding the batches' counts into C and its snapshots.
     pub merge: f64,
-    /// Writing the outputs.
+    /// Spectral clustering of C, its reordering and the metrics.
+    pub cluster: f64,
+    /// Writing the arrays, the figures and the summary.
     pub output: f64,
+}
+
+/// Metrics of C and of its clustering against the ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct Metrics {
+    /// Block means of C over the true objects and the background.
+    #[serde(flatten)]
+    pub blocks: Blocks,
+    /// Adjusted Rand index of the clusters against the truth, over non-mixed entries.
+    pub ari: f64,
+    /// True objects recovered: among non-mixed entries, one cluster holds ≥ 90 %
+    /// of the object's entries, and they make ≥ 90 % of that cluster.
+    pub objects_recovered: usize,
+    /// Mean of C within each cluster (off-diagonal), in cluster order.
+    pub cluster_means: Vec<f64>,
 }
 
 /// `summary.json`.
@@ -78,8 +101,16 @@ pub struct Summary {
     pub memory_size: usize,
     /// Number of scenes explored (the first one and one per change).
     pub scenes: usize,
-    /// Block means of C against the ground truth.
-    pub metrics: Blocks,
+    /// Number of clusters.
+    pub k: usize,
+    /// The leading eigenvalues of the normalised affinity, descending.
+    pub eigenvalues: Vec<f64>,
+    /// The cluster of each memory entry.
+    pub labels: Vec<usize>,
+    /// The ground truth of each entry: object index, −1 background, −2 mixed.
+    pub truth: Vec<i16>,
+    /// Metrics against the ground truth.
+    pub metrics: Metrics,
     /// Seconds per stage.
     pub timing: Timing,
     /// Where the outputs are.
@@ -163,13 +194,27 @@ fn run_in<const D: usize>(
     timing.explore = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
-    let history = snapshots(&batches, &counts, &ends);
-    let counts: &Counts = history.last().expect("at least one scene");
+    let history: Vec<_> = ends
+        .iter()
+        .copied()
+        .zip(snapshots(&batches, &counts, &ends))
+        .collect();
+    let counts = &history.last().expect("at least one scene").1;
     let c = counts.probability();
     timing.merge = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let objects = agent.world.objects().len();
+    let (clustering, metrics) = cluster(&config, &c, &truth, objects)?;
+    let order = order_by_cluster(&similarity(&c), &clustering.labels);
+    let boundaries: Vec<usize> = (1..order.len())
+        .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
+        .collect();
+    timing.cluster = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    std::fs::create_dir_all(out.join("figures"))
+        .with_context(|| format!("cannot create {}", out.join("figures").display()))?;
     let world = &agent.world;
     let memory = &agent.memory;
     let n = memory.len();
@@ -194,22 +239,36 @@ fn run_in<const D: usize>(
     let mut entries = Array2::<i32>::zeros((n, D + cells));
     for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
         let state = world.sensor().cells(entry.state);
-        for (k, v) in entry
+        let values = entry
             .motor
             .iter()
             .copied()
-            .chain(state.iter().map(|&x| i32::from(x)))
-            .enumerate()
-        {
+            .chain(state.iter().map(|&x| i32::from(x)));
+        for (k, v) in values.enumerate() {
             row[k] = v;
         }
     }
     write_npy(&out.join("memory.npy"), &entries)?;
+    let column = |v: &[i64]| Array1::from_vec(v.to_vec());
     write_npy(
         &out.join("truth.npy"),
-        &ndarray::Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
+        &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
     )?;
-    let metrics = blocks(&c, &truth, world.objects().len());
+    let labels: Vec<i64> = clustering.labels.iter().map(|&l| l as i64).collect();
+    write_npy(&out.join("labels.npy"), &column(&labels))?;
+    let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
+    write_npy(&out.join("order.npy"), &column(&order_column))?;
+    draw(
+        &out.join("figures"),
+        &agent,
+        &Panels {
+            history: &history,
+            order: &order,
+            boundaries: &boundaries,
+            k: clustering.k,
+            scale: config.world.scale,
+        },
+    )?;
     timing.output = clock.elapsed().as_secs_f64();
     let summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
@@ -222,6 +281,10 @@ fn run_in<const D: usize>(
         config,
         memory_size: n,
         scenes,
+        k: clustering.k,
+        eigenvalues: clustering.eigenvalues,
+        labels: clustering.labels,
+        truth,
         metrics,
         timing,
         out,
@@ -229,4 +292,55 @@ fn run_in<const D: usize>(
     // The summary is written last: its presence marks a complete output.
     write_json(&summary.out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// C as the clustering's similarity matrix. C is symmetric by construction:
+/// `(i, j)` and `(j, i)` hold in the same scenes (their offset sets meet).
+fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
+    sprs::CsMat::csr_from_dense(c.view(), 0.0)
+}
+
+/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
+/// clustering against the truth (object index, −1 background, −2 mixed).
+pub fn cluster(
+    config: &Config,
+    c: &Array2<f64>,
+    truth: &[i16],
+    objects: usize,
+) -> Result<(Clustering, Metrics)> {
+    let options = SpectralOptions {
+        k: match config.cluster.k {
+            ClusterCount::Fixed(k) => K::Fixed(k),
+            ClusterCount::Auto => K::Auto,
+        },
+        seed: config.seed,
+        restarts: config.cluster.restarts,
+        max_k: config.cluster.max_k,
+        solver: None,
+    };
+    let similarity = similarity(c);
+    let clustering =
+        spectral(&similarity, &options).map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+    let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
+    let class = |t: i16| if t < 0 { objects } else { t as usize };
+    let ari = adjusted_rand_index(
+        &scored.iter().map(|&i| class(truth[i])).collect::<Vec<_>>(),
+        &scored
+            .iter()
+            .map(|&i| clustering.labels[i])
+            .collect::<Vec<_>>(),
+    );
+    // Recovery is judged like the ARI, over non-mixed entries.
+    let object_truth: Vec<Option<usize>> = scored
+        .iter()
+        .map(|&i| usize::try_from(truth[i]).ok())
+        .collect();
+    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
+    let metrics = Metrics {
+        blocks: blocks(c, truth, objects),
+        ari,
+        objects_recovered: objects_recovered(&object_truth, &scored_labels),
+        cluster_means: cluster_means(&similarity, &clustering.labels, clustering.k),
+    };
+    Ok((clustering, metrics))
 }

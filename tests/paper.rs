@@ -16,6 +16,58 @@ fn spec<const D: usize>(preset: &str, sets: &[&str]) -> WorldSpec<D> {
         .unwrap()
 }
 
+/// One agent explored, clustered as its config says, and measured.
+fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) {
+    let spec = config.world_spec::<D>().unwrap();
+    let objects = spec.objects.len();
+    let agent = Agent::new(spec, seed, 0).unwrap();
+    let scenes = agent.plan.len();
+    let c = agent
+        .explorer(Algorithm::Fast)
+        .batch(0..scenes, |_, _, _| {})
+        .probability();
+    assert_eq!(c, c.t(), "C is symmetric by construction");
+    let mut config = config.clone();
+    config.seed = seed;
+    let (clustering, metrics) = umwelt::run::cluster(&config, &c, &agent.truth(), objects).unwrap();
+    (clustering.k, metrics.ari, metrics.objects_recovered)
+}
+
+fn config(preset: &str, sets: &[&str]) -> Config {
+    let mut table = Source::Preset(preset.into()).load().unwrap();
+    for s in sets {
+        umwelt::config::set(&mut table, s).unwrap();
+    }
+    Config::from_table(table).unwrap()
+}
+
+#[test]
+fn sim1_clusters_match_the_truth_in_nearly_every_seed() {
+    for preset in ["sim1", "sim1-changing"] {
+        let config = config(preset, &[]);
+        let perfect = (0..40)
+            .filter(|&seed| clustered::<1>(&config, seed).1 == 1.0)
+            .count();
+        assert!(perfect >= 38, "{preset}: ARI = 1 in {perfect} of 40 seeds");
+    }
+}
+
+#[test]
+fn sim2_clusters_are_the_three_objects_and_the_background() {
+    let fixed = config("sim2", &[]);
+    let auto = config("sim2", &["cluster.k=auto"]);
+    let mut perfect = 0;
+    let mut fours = 0;
+    for seed in 0..10 {
+        let (k, ari, recovered) = clustered::<2>(&fixed, seed);
+        assert_eq!(k, 4);
+        perfect += usize::from(ari == 1.0 && recovered == 3);
+        fours += usize::from(clustered::<2>(&auto, seed).0 == 4);
+    }
+    assert!(perfect >= 9, "ARI = 1 in {perfect} of 10 seeds");
+    assert!(fours >= 9, "auto chose k = 4 in {fours} of 10 seeds");
+}
+
 /// Block means of one agent's C.
 fn agent_blocks<const D: usize>(spec: &WorldSpec<D>, seed: u64) -> umwelt::metrics::Blocks {
     let agent = Agent::new(spec.clone(), seed, 0).unwrap();

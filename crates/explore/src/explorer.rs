@@ -162,10 +162,28 @@ impl<'a, const D: usize> Explorer<'a, D> {
         batches: &[Range<usize>],
         progress: &(dyn Fn(usize) + Sync),
     ) -> Vec<Counts> {
+        self.explore_with(batches, progress, |_| {
+            |_: usize, _: &Grid<D>, _: &Validity| {}
+        })
+    }
+
+    /// [`Explorer::explore`] with an observer per batch: `observer(range)` makes
+    /// the function that sees each of the batch's scenes and its validity, on the
+    /// batch's thread (e.g. a recorder encoding the scene's messages).
+    pub fn explore_with<O, F>(
+        &self,
+        batches: &[Range<usize>],
+        progress: &(dyn Fn(usize) + Sync),
+        observer: F,
+    ) -> Vec<Counts>
+    where
+        F: Fn(&Range<usize>) -> O + Sync,
+        O: FnMut(usize, &Grid<D>, &Validity),
+    {
         batches
             .par_iter()
             .map(|range| {
-                let counts = self.batch(range.clone(), |_, _, _| {});
+                let counts = self.batch(range.clone(), observer(range));
                 progress(range.len());
                 counts
             })

@@ -1,0 +1,440 @@
+//! The normalised affinity `L = D^-1/2 A D^-1/2` of Ng, Jordan & Weiss (2002),
+//! built from a validated similarity matrix, and its connected components.
+//!
+//! The affinity `A` is the similarity with its diagonal set to 0; `D` holds
+//! the degrees `d_i = Σ_{j≠i} A_ij`. An *isolated* entry (`d_i = 0`) has a zero
+//! row and column in `L` (the convention `0^-1/2 = 0`), so it is a connected
+//! component of its own whose only eigenvalue is 0.
+//!
+//! ```
+//! use sprs::TriMat;
+//! use umwelt_cluster::affinity::NormalisedAffinity;
+//! // Two entries linked with similarity 0.5, and an isolated third one.
+//! let mut t = TriMat::new((3, 3));
+//! t.add_triplet(0, 1, 0.5);
+//! t.add_triplet(1, 0, 0.5);
+//! t.add_triplet(2, 2, 1.0); // the diagonal is ignored
+//! let affinity = NormalisedAffinity::new(&t.to_csr()).unwrap();
+//! assert_eq!(affinity.degrees(), &[0.5, 0.5, 0.0]);
+//! assert_eq!(affinity.components(), &[vec![0, 1], vec![2]]);
+//! ```
+
+use crate::ClusterError;
+use faer::{Mat, MatRef};
+use sprs::{CsMat, CsMatView};
+use std::borrow::Cow;
+
+/// Largest accepted relative difference between an entry and its transpose:
+/// `|s_ij - s_ji| <= SYMMETRY_TOLERANCE * max(|s_ij|, |s_ji|)`. The caller is
+/// expected to pass an exactly symmetrised matrix such as `(C + Cᵀ)/2`; pairs
+/// within the tolerance are averaged, so the affinity is exactly symmetric.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
+
+/// A symmetric matrix with an empty diagonal in compressed sparse row form,
+/// the operator the eigensolvers work on.
+#[derive(Clone, Debug)]
+pub(crate) struct SymmetricCsr {
+    /// Row start offsets into `indices` and `values` (`n + 1` of them).
+    indptr: Vec<usize>,
+    /// Column of every stored value, sorted within a row.
+    indices: Vec<usize>,
+    /// The stored values.
+    values: Vec<f64>,
+}
+
+impl SymmetricCsr {
+    /// Order of the matrix.
+    pub(crate) fn n(&self) -> usize {
+        self.indptr.len() - 1
+    }
+
+    /// `M X` for a block of column vectors `X`. The block is processed row by
+    /// row (row-major copies of `X` and of the result), so the matrix is read
+    /// once per block rather than once per vector.
+    pub(crate) fn apply_block(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let (n, b) = (x.nrows(), x.ncols());
+        let mut rows = vec![0.0; n * b];
+        for j in 0..b {
+            for i in 0..n {
+                rows[i * b + j] = x[(i, j)];
+            }
+        }
+        let mut out = vec![0.0; n * b];
+        for (i, acc) in out.chunks_exact_mut(b.max(1)).enumerate().take(n) {
+            for p in self.indptr[i]..self.indptr[i + 1] {
+                let (v, xj) = (
+                    self.values[p],
+                    &rows[self.indices[p] * b..(self.indices[p] + 1) * b],
+                );
+                for (a, x) in acc.iter_mut().zip(xj) {
+                    *a += v * x;
+                }
+            }
+        }
+        Mat::from_fn(n, b, |i, j| out[i * b + j])
+    }
+
+    /// The matrix as a dense `n × n` matrix.
+    pub(crate) fn to_dense(&self) -> Mat<f64> {
+        let mut dense = Mat::zeros(self.n(), self.n());
+        for i in 0..self.n() {
+            for p in self.indptr[i]..self.indptr[i + 1] {
+                dense[(i, self.indices[p])] = self.values[p];
+            }
+        }
+        dense
+    }
+}
+
+/// The normalised affinity of a similarity matrix, with its degrees and
+/// connected components.
+#[derive(Clone, Debug)]
+pub struct NormalisedAffinity {
+    /// `L` without its (zero) diagonal; only positive entries are stored.
+    operator: SymmetricCsr,
+    /// `d_i = Σ_{j≠i} A_ij`.
+    degrees: Vec<f64>,
+    /// Connected components of the graph of positive off-diagonal entries.
+    components: Vec<Vec<usize>>,
+}
+
+impl NormalisedAffinity {
+    /// Validates `similarity` and builds its normalised affinity.
+    ///
+    /// The matrix may be stored as CSR or CSC. It must be square, non-empty,
+    /// finite, non-negative and symmetric within [`SYMMETRY_TOLERANCE`]; the
+    /// first offending entry (in row-major order) is reported otherwise.
+    pub fn new(similarity: &CsMat<f64>) -> Result<Self, ClusterError> {
+        let (rows, cols) = similarity.shape();
+        if rows != cols {
+            return Err(ClusterError::NotSquare { rows, cols });
+        }
+        if rows == 0 {
+            return Err(ClusterError::Empty);
+        }
+        let csr: Cow<'_, CsMat<f64>> = if similarity.is_csr() {
+            Cow::Borrowed(similarity)
+        } else {
+            Cow::Owned(similarity.to_csr())
+        };
+        check_entries(csr.view())?;
+        let symmetric = symmetrised(csr.view())?;
+        Ok(Self::from_symmetric(symmetric))
+    }
+
+    /// Builds `L` from the symmetrised affinity (diagonal already removed).
+    fn from_symmetric(affinity: SymmetricCsr) -> Self {
+        let degrees: Vec<f64> = (0..affinity.n())
+            .map(|i| {
+                affinity.values[affinity.indptr[i]..affinity.indptr[i + 1]]
+                    .iter()
+                    .sum()
+            })
+            .collect();
+        let scale: Vec<f64> = degrees
+            .iter()
+            .map(|&d| if d > 0.0 { d.sqrt().recip() } else { 0.0 })
+            .collect();
+        let mut operator = affinity;
+        for i in 0..operator.n() {
+            for p in operator.indptr[i]..operator.indptr[i + 1] {
+                // `scale[i] * scale[j]` is commutative, so L stays exactly symmetric.
+                operator.values[p] *= scale[i] * scale[operator.indices[p]];
+            }
+        }
+        let components = connected_components(&operator);
+        Self {
+            operator,
+            degrees,
+            components,
+        }
+    }
+
+    /// Number of entries (the order of the matrix).
+    pub fn n(&self) -> usize {
+        self.operator.n()
+    }
+
+    /// Number of stored (positive, off-diagonal) values of `L`.
+    pub fn nnz(&self) -> usize {
+        self.operator.values.len()
+    }
+
+    /// The degrees `d_i = Σ_{j≠i} A_ij` of the (symmetrised) affinity.
+    pub fn degrees(&self) -> &[f64] {
+        &self.degrees
+    }
+
+    /// The connected components of the graph whose edges are the positive
+    /// off-diagonal similarities: each sorted ascending, ordered by their
+    /// smallest entry. An isolated entry is a component of its own.
+    pub fn components(&self) -> &[Vec<usize>] {
+        &self.components
+    }
+
+    /// Size of the largest connected component.
+    pub fn largest_component(&self) -> usize {
+        self.components.iter().map(Vec::len).max().unwrap_or(0)
+    }
+
+    /// `L` restricted to component `c`, in the component's local indices
+    /// (its members in ascending order).
+    pub(crate) fn component_operator(&self, c: usize) -> Cow<'_, SymmetricCsr> {
+        let members = &self.components[c];
+        if members.len() == self.n() {
+            return Cow::Borrowed(&self.operator);
+        }
+        let mut local = vec![usize::MAX; self.n()];
+        for (l, &g) in members.iter().enumerate() {
+            local[g] = l;
+        }
+        let op = &self.operator;
+        let mut indptr = Vec::with_capacity(members.len() + 1);
+        indptr.push(0);
+        let mut indices = Vec::new();
+        let mut values = Vec::new();
+        for &g in members {
+            // `local` is increasing on the component, so columns stay sorted.
+            for p in op.indptr[g]..op.indptr[g + 1] {
+                indices.push(local[op.indices[p]]);
+                values.push(op.values[p]);
+            }
+            indptr.push(indices.len());
+        }
+        Cow::Owned(SymmetricCsr {
+            indptr,
+            indices,
+            values,
+        })
+    }
+}
+
+/// Rejects non-finite and negative entries.
+fn check_entries(csr: CsMatView<'_, f64>) -> Result<(), ClusterError> {
+    for (row, vec) in csr.outer_iterator().enumerate() {
+        for (col, &value) in vec.iter() {
+            if !value.is_finite() {
+                return Err(ClusterError::NonFinite { row, col, value });
+            }
+            if value < 0.0 {
+                return Err(ClusterError::Negative { row, col, value });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks symmetry and returns `(S + Sᵀ)/2` without its diagonal, keeping
+/// only positive values.
+fn symmetrised(csr: CsMatView<'_, f64>) -> Result<SymmetricCsr, ClusterError> {
+    let transposed = csr.transpose_view().to_csr();
+    let n = csr.rows();
+    let mut indptr = Vec::with_capacity(n + 1);
+    indptr.push(0);
+    let mut indices = Vec::with_capacity(csr.nnz());
+    let mut values = Vec::with_capacity(csr.nnz());
+    for (row, (a, b)) in csr
+        .outer_iterator()
+        .zip(transposed.outer_iterator())
+        .enumerate()
+    {
+        let (mut a, mut b) = (a.iter().peekable(), b.iter().peekable());
+        loop {
+            // Merge the row of S with the row of Sᵀ; a missing value is 0.
+            let (col, value, transposed) = match (a.peek(), b.peek()) {
+                (None, None) => break,
+                (Some(&(i, &x)), Some(&(j, &y))) if i == j => {
+                    a.next();
+                    b.next();
+                    (i, x, y)
+                }
+                (Some(&(i, &x)), Some(&(j, _))) if i < j => {
+                    a.next();
+                    (i, x, 0.0)
+                }
+                (Some(&(i, &x)), None) => {
+                    a.next();
+                    (i, x, 0.0)
+                }
+                (_, Some(&(j, &y))) => {
+                    b.next();
+                    (j, 0.0, y)
+                }
+            };
+            if (value - transposed).abs() > SYMMETRY_TOLERANCE * value.max(transposed) {
+                return Err(ClusterError::NotSymmetric {
+                    row,
+                    col,
+                    value,
+                    transposed,
+                });
+            }
+            let mean = (value + transposed) / 2.0;
+            if col != row && mean > 0.0 {
+                indices.push(col);
+                values.push(mean);
+            }
+        }
+        indptr.push(indices.len());
+    }
+    Ok(SymmetricCsr {
+        indptr,
+        indices,
+        values,
+    })
+}
+
+/// Connected components by breadth-first search from each unvisited entry
+/// in index order.
+fn connected_components(op: &SymmetricCsr) -> Vec<Vec<usize>> {
+    let n = op.n();
+    let mut seen = vec![false; n];
+    let mut components = Vec::new();
+    for start in 0..n {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        let mut members = vec![start];
+        let mut next = 0;
+        while next < members.len() {
+            let i = members[next];
+            next += 1;
+            for &j in &op.indices[op.indptr[i]..op.indptr[i + 1]] {
+                if !seen[j] {
+                    seen[j] = true;
+                    members.push(j);
+                }
+            }
+        }
+        members.sort_unstable();
+        components.push(members);
+    }
+    components
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sprs::TriMat;
+
+    fn matrix(n: usize, entries: &[(usize, usize, f64)]) -> CsMat<f64> {
+        let mut t = TriMat::new((n, n));
+        for &(i, j, v) in entries {
+            t.add_triplet(i, j, v);
+        }
+        t.to_csr()
+    }
+
+    #[test]
+    fn rejects_bad_matrices() {
+        let rect: CsMat<f64> = CsMat::zero((2, 3));
+        assert_eq!(
+            NormalisedAffinity::new(&rect).unwrap_err(),
+            ClusterError::NotSquare { rows: 2, cols: 3 }
+        );
+        let empty: CsMat<f64> = CsMat::zero((0, 0));
+        assert_eq!(
+            NormalisedAffinity::new(&empty).unwrap_err(),
+            ClusterError::Empty
+        );
+        let nan = matrix(2, &[(0, 1, f64::NAN), (1, 0, f64::NAN)]);
+        assert!(matches!(
+            NormalisedAffinity::new(&nan).unwrap_err(),
+            ClusterError::NonFinite { row: 0, col: 1, .. }
+        ));
+        let inf = matrix(2, &[(1, 1, f64::INFINITY)]);
+        assert!(matches!(
+            NormalisedAffinity::new(&inf).unwrap_err(),
+            ClusterError::NonFinite { row: 1, col: 1, .. }
+        ));
+        let negative = matrix(2, &[(0, 1, -0.5), (1, 0, -0.5)]);
+        assert_eq!(
+            NormalisedAffinity::new(&negative).unwrap_err(),
+            ClusterError::Negative {
+                row: 0,
+                col: 1,
+                value: -0.5
+            }
+        );
+        let one_sided = matrix(3, &[(0, 2, 0.5)]);
+        assert_eq!(
+            NormalisedAffinity::new(&one_sided).unwrap_err(),
+            ClusterError::NotSymmetric {
+                row: 0,
+                col: 2,
+                value: 0.5,
+                transposed: 0.0
+            }
+        );
+        let skewed = matrix(2, &[(0, 1, 0.5), (1, 0, 0.5 + 1e-9)]);
+        assert!(matches!(
+            NormalisedAffinity::new(&skewed).unwrap_err(),
+            ClusterError::NotSymmetric { row: 0, col: 1, .. }
+        ));
+    }
+
+    #[test]
+    fn symmetrises_within_tolerance_and_normalises() {
+        let s = matrix(
+            3,
+            &[
+                (0, 0, 1.0),
+                (0, 1, 0.5),
+                (1, 0, 0.5 * (1.0 + 1e-13)),
+                (1, 2, 0.25),
+                (2, 1, 0.25),
+                (0, 2, 0.0),
+                (2, 0, 0.0),
+            ],
+        );
+        let a = NormalisedAffinity::new(&s).unwrap();
+        let d = a.degrees();
+        assert!((d[0] - 0.5).abs() < 1e-12 && (d[1] - 0.75).abs() < 1e-12);
+        assert_eq!(d[2], 0.25);
+        // The explicit zeros and the diagonal are not stored.
+        assert_eq!(a.nnz(), 4);
+        let dense = a.operator.to_dense();
+        assert_eq!(dense[(0, 1)], dense[(1, 0)]);
+        assert!((dense[(1, 2)] - 0.25 / (0.75f64 * 0.25).sqrt()).abs() < 1e-12);
+        assert_eq!(dense[(0, 0)], 0.0);
+    }
+
+    #[test]
+    fn csc_input_is_accepted() {
+        let s = matrix(3, &[(0, 1, 0.5), (1, 0, 0.5), (1, 2, 0.2), (2, 1, 0.2)]);
+        let a = NormalisedAffinity::new(&s).unwrap();
+        let b = NormalisedAffinity::new(&s.to_csc()).unwrap();
+        assert_eq!(a.degrees(), b.degrees());
+        assert_eq!(a.operator.values, b.operator.values);
+    }
+
+    #[test]
+    fn components_in_order_with_local_operators() {
+        let s = matrix(
+            6,
+            &[
+                (0, 3, 1.0),
+                (3, 0, 1.0),
+                (1, 4, 2.0),
+                (4, 1, 2.0),
+                (4, 5, 1.0),
+                (5, 4, 1.0),
+            ],
+        );
+        let a = NormalisedAffinity::new(&s).unwrap();
+        assert_eq!(a.components(), &[vec![0, 3], vec![1, 4, 5], vec![2]]);
+        assert_eq!(a.largest_component(), 3);
+        let op = a.component_operator(1);
+        assert_eq!(op.n(), 3);
+        let dense = op.to_dense();
+        assert!((dense[(0, 1)] - 2.0 / (2.0f64 * 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!(dense[(0, 2)], 0.0);
+        let x = Mat::from_fn(3, 2, |i, j| (i + 2 * j) as f64);
+        let y = op.apply_block(x.as_ref());
+        let expected = &dense * &x;
+        assert!((&y - &expected).norm_max() < 1e-15);
+        assert_eq!(op.apply_block(x.as_ref().subcols(0, 0)).ncols(), 0);
+        assert_eq!(a.component_operator(2).n(), 1);
+    }
+}

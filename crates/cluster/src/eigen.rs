@@ -1,0 +1,557 @@
+//! The leading eigenpairs (largest eigenvalues) of a normalised affinity,
+//! by a dense or a sparse iterative solver.
+//!
+//! * [`Solver::Dense`]: faer's dense self-adjoint eigendecomposition of each
+//!   connected component (`O(n³)` time, `O(n²)` memory); exact.
+//! * [`Solver::Sparse`]: thick-restart block Lanczos on the sparse operator.
+//!   The basis grows by blocks of `wanted + OVERSAMPLING` vectors (`L` applied
+//!   to a whole block per pass over the matrix), each made orthonormal to the
+//!   basis by block Gram–Schmidt applied twice (full reorthogonalisation);
+//!   Rayleigh–Ritz gives the Ritz pairs, and a restart keeps the leading Ritz
+//!   vectors and grows again from their residuals. It stops when every pair
+//!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
+//!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
+//!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
+//!   eigenvalues; the random starting block has a fixed seed.
+//!
+//! Both solve each connected component separately and merge the spectra, so
+//! a disconnected graph is handled exactly: every component of two or more
+//! entries has eigenvalue exactly `1` with eigenvector `∝ √d` on the
+//! component (set exactly, not left to the solver), an isolated entry `i`
+//! contributes the eigenpair `(0, e_i)`, and equal eigenvalues (such as
+//! those exact 1s and 0s) are ordered by component (by smallest entry), then
+//! by rank within the component. Each eigenvector is signed so that its
+//! entry of largest magnitude is positive.
+//!
+//! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere),
+//! so results are bit-identical whatever the number of threads; callers get
+//! their parallelism across independent clusterings (agents, sweeps).
+//!
+//! ```
+//! use umwelt_cluster::affinity::NormalisedAffinity;
+//! use umwelt_cluster::eigen::{leading_eigenpairs, Solver};
+//! use umwelt_cluster::synthetic::PlantedBlocks;
+//! let similarity = PlantedBlocks::dense(vec![30, 30], vec![0.8, 0.6], 0.01).sample(1);
+//! let affinity = NormalisedAffinity::new(&similarity).unwrap();
+//! let dense = leading_eigenpairs(&affinity, 3, 3, Solver::Dense).unwrap();
+//! let sparse = leading_eigenpairs(&affinity, 3, 3, Solver::Sparse).unwrap();
+//! assert_eq!(dense.values[0], 1.0);
+//! for (d, s) in dense.values.iter().zip(&sparse.values) {
+//!     assert!((d - s).abs() < 1e-9);
+//! }
+//! ```
+
+use crate::ClusterError;
+use crate::affinity::{NormalisedAffinity, SymmetricCsr};
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, ColMut, Mat, MatRef, Par};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
+
+/// Largest connected component (in entries) that [`Solver::for_affinity`]
+/// still hands to the dense solver; larger ones go to the sparse solver.
+///
+/// Chosen by measurement (`benches/cluster.rs`: planted 4-block matrices
+/// like simulation 2's C, 2-core machine, release build, criterion medians):
+///
+/// | n     | stored values        | dense (all pairs) | sparse, 11 values (`Auto`) | sparse, 4 pairs (`Fixed(4)`) |
+/// |-------|----------------------|-------------------|----------------------------|------------------------------|
+/// | 350   | 122 k (every pair)   | 24.7 ms           | 24.3 ms                    | 10.1 ms                      |
+/// | 500   | 250 k (every pair)   | 58.9 ms           | 41.6 ms                    | 18.5 ms                      |
+/// | 2000  | 4.0 M (every pair)   | 3.52 s            | 512 ms                     | 247 ms                       |
+/// | 20000 | 2.2 M (sparse blocks)| — (≈ 1 h, 6.4 GB) | ≈ 5 s (not benched)        | 624 ms                       |
+///
+/// With every pair stored (the paper's C) the default `Auto` request breaks
+/// even near n = 350 and the sparse solver wins clearly from 500 on; the
+/// switch sits at 400, so a simulation-2-sized C (≈ 350 entries) stays on
+/// the exact dense path, which needs no iteration and no tolerance.
+pub const DENSE_MAX_N: usize = 400;
+
+/// Largest residual `‖L y − θ y‖` the sparse solver accepts for an eigenpair
+/// whose eigenvector is wanted (`‖L‖ ≤ 1`). The eigenvalue is then within
+/// this distance of a true one, and within its square over the gap to the
+/// rest of the spectrum.
+pub const RESIDUAL_TOLERANCE: f64 = 1e-10;
+
+/// Largest residual the sparse solver accepts for a pair whose eigenvalue
+/// only is wanted (the eigengap of [`K::Auto`](crate::K::Auto)): the
+/// eigenvalue is then within this distance of a true one (in practice within
+/// about 1e-4, as the error shrinks with the residual's square). Tighter
+/// values cost many restarts in the dense bulk of a large spectrum.
+pub const VALUE_TOLERANCE: f64 = 1e-3;
+
+/// Extra vectors in the sparse solver's block beyond the wanted pairs.
+pub const OVERSAMPLING: usize = 8;
+
+/// The sparse solver's Krylov basis holds this many blocks before a restart
+/// (and at least [`MIN_BASIS`] vectors).
+const KRYLOV_BLOCKS: usize = 4;
+
+/// Smallest Krylov basis of the sparse solver before a restart.
+const MIN_BASIS: usize = 64;
+
+/// Restarts after which the sparse solver gives up.
+const MAX_RESTARTS: usize = 500;
+
+/// A new basis vector is dropped as linearly dependent when projecting out
+/// the basis leaves less than this fraction of its norm.
+const DROP_TOLERANCE: f64 = 1e-10;
+
+/// Seed of the sparse solver's random starting block. The eigenpairs do not
+/// depend on the clustering seed.
+const START_SEED: u64 = 0x5EED_5EED_5EED_5EED;
+
+/// Which eigensolver computes the embedding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Solver {
+    /// Dense self-adjoint eigendecomposition (faer), per connected component.
+    Dense,
+    /// Thick-restart block Lanczos on the sparse operator, per connected
+    /// component.
+    Sparse,
+}
+
+impl Solver {
+    /// The solver used when none is asked for: [`Solver::Dense`] when the
+    /// largest connected component has at most [`DENSE_MAX_N`] entries,
+    /// [`Solver::Sparse`] otherwise.
+    pub fn for_affinity(affinity: &NormalisedAffinity) -> Self {
+        if affinity.largest_component() <= DENSE_MAX_N {
+            Solver::Dense
+        } else {
+            Solver::Sparse
+        }
+    }
+}
+
+impl fmt::Display for Solver {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Solver::Dense => "dense",
+            Solver::Sparse => "sparse",
+        })
+    }
+}
+
+/// The leading eigenpairs of a normalised affinity.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Eigenpairs {
+    /// Eigenvalues, descending.
+    pub values: Vec<f64>,
+    /// How many leading pairs have accurate eigenvectors (residual at most
+    /// [`RESIDUAL_TOLERANCE`]); the others only have accurate eigenvalues
+    /// (residual at most [`VALUE_TOLERANCE`]). The dense solver makes every
+    /// pair accurate.
+    pub accurate: usize,
+    /// Unit eigenvectors, column-major: vector `j` is
+    /// `vectors[j * n..(j + 1) * n]`.
+    vectors: Vec<f64>,
+    /// Length of each eigenvector.
+    n: usize,
+}
+
+impl Eigenpairs {
+    /// The unit eigenvector of `values[j]`.
+    ///
+    /// # Panics
+    /// If `j >= values.len()`.
+    pub fn vector(&self, j: usize) -> &[f64] {
+        assert!(j < self.values.len(), "eigenvector {j} was not computed");
+        &self.vectors[j * self.n..(j + 1) * self.n]
+    }
+}
+
+/// The leading eigenpairs of one connected component, in its local indices.
+struct Spectrum {
+    /// Eigenvalues, descending.
+    values: Vec<f64>,
+    /// Unit eigenvectors, one column per eigenvalue.
+    vectors: Mat<f64>,
+    /// How many leading pairs have residual at most `RESIDUAL_TOLERANCE`.
+    accurate: usize,
+}
+
+impl Spectrum {
+    /// Overwrites the leading pair with the exact one of a connected
+    /// component: eigenvalue 1, eigenvector `√d / ‖√d‖` on its members.
+    fn set_perron_pair(&mut self, degrees: &[f64], members: &[usize]) {
+        let norm = members.iter().map(|&g| degrees[g]).sum::<f64>().sqrt();
+        self.values[0] = 1.0;
+        for (l, &g) in members.iter().enumerate() {
+            self.vectors[(l, 0)] = degrees[g].sqrt() / norm;
+        }
+    }
+}
+
+/// The `min(count, n)` leading eigenpairs of `affinity` (largest eigenvalues
+/// first), of which at least the first `min(vectors, count, n)` have accurate
+/// eigenvectors, computed by `solver` on each connected component and merged
+/// as the module documentation describes.
+///
+/// Fails only when the sparse solver does not converge.
+pub fn leading_eigenpairs(
+    affinity: &NormalisedAffinity,
+    count: usize,
+    vectors: usize,
+    solver: Solver,
+) -> Result<Eigenpairs, ClusterError> {
+    let n = affinity.n();
+    let count = count.min(n);
+    let mut spectra = Vec::with_capacity(affinity.components().len());
+    for (c, members) in affinity.components().iter().enumerate() {
+        let wanted = count.min(members.len());
+        let spectrum = if members.len() == 1 {
+            Spectrum {
+                values: vec![0.0],
+                vectors: Mat::from_fn(1, 1, |_, _| 1.0),
+                accurate: 1,
+            }
+        } else {
+            let op = affinity.component_operator(c);
+            let solved = match solver {
+                Solver::Dense => {
+                    dense_leading(op.to_dense().as_ref(), wanted).map(|(values, vectors)| {
+                        Spectrum {
+                            values,
+                            vectors,
+                            accurate: wanted,
+                        }
+                    })
+                }
+                Solver::Sparse => block_lanczos(&op, wanted, vectors.min(wanted)),
+            };
+            let mut spectrum = solved.ok_or(ClusterError::NoConvergence {
+                solver,
+                size: members.len(),
+            })?;
+            spectrum.set_perron_pair(affinity.degrees(), members);
+            spectrum
+        };
+        spectra.push(spectrum);
+    }
+    // Merge: by eigenvalue descending, then component, then rank.
+    let mut candidates: Vec<(f64, usize, usize)> = spectra
+        .iter()
+        .enumerate()
+        .flat_map(|(c, spectrum)| {
+            spectrum
+                .values
+                .iter()
+                .enumerate()
+                .map(move |(r, &v)| (v, c, r))
+        })
+        .collect();
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    candidates.truncate(count);
+    let mut pairs = Eigenpairs {
+        values: candidates.iter().map(|&(v, _, _)| v).collect(),
+        accurate: candidates
+            .iter()
+            .take_while(|&&(_, c, r)| r < spectra[c].accurate)
+            .count(),
+        vectors: vec![0.0; n * count],
+        n,
+    };
+    for (j, &(_, c, r)) in candidates.iter().enumerate() {
+        let column = &mut pairs.vectors[j * n..(j + 1) * n];
+        let local = spectra[c].vectors.col(r);
+        for (l, &g) in affinity.components()[c].iter().enumerate() {
+            column[g] = local[l];
+        }
+        orient(column);
+    }
+    Ok(pairs)
+}
+
+/// The `count` largest eigenvalues (descending) and their eigenvectors of the
+/// symmetric matrix `a` (its lower triangle is read), or `None` if the dense
+/// solver fails.
+fn dense_leading(a: MatRef<'_, f64>, count: usize) -> Option<(Vec<f64>, Mat<f64>)> {
+    let n = a.nrows();
+    let mut s = Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let params = Default::default();
+    let mut mem = MemBuffer::new(self_adjoint_evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::Yes,
+        Par::Seq,
+        params,
+    ));
+    self_adjoint_evd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        params,
+    )
+    .ok()?;
+    // faer returns eigenvalues in ascending order.
+    let s = s.column_vector();
+    let values = (0..count).map(|j| s[n - 1 - j]).collect();
+    let vectors = Mat::from_fn(n, count, |i, j| u[(i, n - 1 - j)]);
+    Some((values, vectors))
+}
+
+/// The `count` leading eigenpairs of a component's operator by thick-restart
+/// block Lanczos, at least the first `tight` of them accurate; `None` if it
+/// does not converge within `MAX_RESTARTS`.
+///
+/// The basis grows block by block (`L` times the newest block, made
+/// orthonormal to the whole basis) up to `max_dim` vectors; Rayleigh–Ritz then
+/// gives the Ritz pairs `(Θ, Y)`. A restart keeps the `block` leading Ritz
+/// vectors and grows the basis again from their residuals `R = L Y − Y Θ`,
+/// so that `L Y = Y Θ + R` holds in the new basis and nothing the basis knew
+/// about the wanted pairs is lost.
+fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectrum> {
+    let n = op.n();
+    let block = n.min(count + OVERSAMPLING);
+    let max_dim = n.min((block + KRYLOV_BLOCKS * block).max(MIN_BASIS));
+    let mut q = Mat::<f64>::zeros(n, max_dim);
+    let mut aq = Mat::<f64>::zeros(n, max_dim);
+    let mut d = 0;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
+    let mut next = Mat::from_fn(n, block, |_, _| rng.random_range(-1.0..1.0));
+    for _ in 0..MAX_RESTARTS {
+        // Grow the basis from `next`.
+        let mut invariant = false;
+        while d < max_dim {
+            let new = {
+                let basis = q.as_ref().subcols(0, d);
+                orthonormalise(basis, orthonormalise(basis, next))
+            };
+            let take = new.ncols().min(max_dim - d);
+            if take == 0 {
+                // The basis spans an invariant subspace.
+                invariant = true;
+                break;
+            }
+            let new = new.as_ref().subcols(0, take);
+            let images = op.apply_block(new);
+            q.as_mut().subcols_mut(d, take).copy_from(new);
+            aq.as_mut().subcols_mut(d, take).copy_from(&images);
+            next = images;
+            d += take;
+        }
+        // Rayleigh–Ritz on the basis.
+        let (basis, images) = (q.as_ref().subcols(0, d), aq.as_ref().subcols(0, d));
+        let mut t = Mat::<f64>::zeros(d, d);
+        matmul(
+            t.as_mut(),
+            Accum::Replace,
+            basis.transpose(),
+            images,
+            1.0,
+            Par::Seq,
+        );
+        let t = Mat::from_fn(d, d, |i, j| 0.5 * (t[(i, j)] + t[(j, i)]));
+        let ritz = block.min(d);
+        if ritz < count {
+            return None;
+        }
+        let (theta, s) = dense_leading(t.as_ref(), ritz)?;
+        let mut y = Mat::<f64>::zeros(n, ritz);
+        let mut ay = Mat::<f64>::zeros(n, ritz);
+        matmul(y.as_mut(), Accum::Replace, basis, s.as_ref(), 1.0, Par::Seq);
+        matmul(
+            ay.as_mut(),
+            Accum::Replace,
+            images,
+            s.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let residuals = Mat::from_fn(n, ritz, |i, j| ay[(i, j)] - theta[j] * y[(i, j)]);
+        let norms: Vec<f64> = (0..count).map(|j| residuals.col(j).norm_l2()).collect();
+        let converged = norms.iter().enumerate().all(|(j, &r)| {
+            r <= if j < tight {
+                RESIDUAL_TOLERANCE
+            } else {
+                VALUE_TOLERANCE
+            }
+        });
+        if converged || invariant || d == n {
+            let accurate = norms
+                .iter()
+                .take_while(|&&r| r <= RESIDUAL_TOLERANCE)
+                .count();
+            y.truncate(n, count);
+            return Some(Spectrum {
+                values: theta[..count].to_vec(),
+                vectors: y,
+                accurate,
+            });
+        }
+        q.as_mut().subcols_mut(0, ritz).copy_from(&y);
+        aq.as_mut().subcols_mut(0, ritz).copy_from(&ay);
+        next = residuals;
+        d = ritz;
+    }
+    None
+}
+
+/// One round of block Gram–Schmidt: projects `block` off the orthonormal
+/// `basis`, then orthonormalises its columns among themselves (modified
+/// Gram–Schmidt), dropping those that keep less than `DROP_TOLERANCE` of
+/// their norm. Applied twice, the result is orthonormal to working precision
+/// ("twice is enough").
+fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
+    let before: Vec<f64> = (0..block.ncols()).map(|j| block.col(j).norm_l2()).collect();
+    if basis.ncols() > 0 {
+        let mut h = Mat::<f64>::zeros(basis.ncols(), block.ncols());
+        matmul(
+            h.as_mut(),
+            Accum::Replace,
+            basis.transpose(),
+            block.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        matmul(
+            block.as_mut(),
+            Accum::Add,
+            basis,
+            h.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+    }
+    let mut kept: Vec<usize> = Vec::with_capacity(block.ncols());
+    for (j, &before) in before.iter().enumerate() {
+        for &i in &kept {
+            let (x, w) = block.two_cols_mut(i, j);
+            let x = contiguous(x);
+            let w = contiguous(w);
+            let r: f64 = x.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+            for (wk, xk) in w.iter_mut().zip(x.iter()) {
+                *wk -= r * xk;
+            }
+        }
+        let norm = block.col(j).norm_l2();
+        if norm > DROP_TOLERANCE * before && norm > 0.0 {
+            for w in block.col_as_slice_mut(j) {
+                *w /= norm;
+            }
+            kept.push(j);
+        }
+    }
+    Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
+}
+
+/// A column of an owned matrix as a slice (owned matrices are column-major).
+fn contiguous(c: ColMut<'_, f64>) -> &mut [f64] {
+    c.try_as_col_major_mut()
+        .expect("columns of an owned matrix are contiguous")
+        .as_slice_mut()
+}
+
+/// Signs `v` so that its entry of largest magnitude (the first one on ties)
+/// is positive.
+fn orient(v: &mut [f64]) {
+    let mut best = 0;
+    for (i, x) in v.iter().enumerate() {
+        if x.abs() > v[best].abs() {
+            best = i;
+        }
+    }
+    if v[best] < 0.0 {
+        for x in v.iter_mut() {
+            *x = -*x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::PlantedBlocks;
+    use sprs::TriMat;
+
+    #[test]
+    fn components_are_merged_in_order() {
+        // Component {0, 2} (weight 1), component {1, 3, 4} (a path), isolated 5.
+        let mut t = TriMat::new((6, 6));
+        for &(i, j, v) in &[(0, 2, 1.0), (1, 3, 0.5), (3, 4, 0.5)] {
+            t.add_triplet(i, j, v);
+            t.add_triplet(j, i, v);
+        }
+        let affinity = NormalisedAffinity::new(&t.to_csr()).unwrap();
+        for solver in [Solver::Dense, Solver::Sparse] {
+            let pairs = leading_eigenpairs(&affinity, 6, 6, solver).unwrap();
+            // Spectra: {1, -1}, {1, 0, -1}, {0}.
+            let expected = [1.0, 1.0, 0.0, 0.0, -1.0, -1.0];
+            for (v, e) in pairs.values.iter().zip(expected) {
+                assert!((v - e).abs() < 1e-12, "{:?}", pairs.values);
+            }
+            assert_eq!(pairs.accurate, 6);
+            // Equal eigenvalues: by component. The Perron vectors are exact.
+            let h = 0.5f64.sqrt();
+            let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-15);
+            assert!(close(pairs.vector(0), &[h, 0.0, h, 0.0, 0.0, 0.0]));
+            let p = pairs.vector(1);
+            assert_eq!((p[0], p[2], p[5]), (0.0, 0.0, 0.0));
+            assert!((p[3] - h).abs() < 1e-15 && (p[1] - 0.5).abs() < 1e-15);
+            // Eigenvalue 0 twice: the path's (1, 0, -1)/√2 and the isolated
+            // entry's e_5 (in an order left to rounding).
+            let (z, e) = if pairs.vector(2)[5] == 1.0 {
+                (pairs.vector(3), pairs.vector(2))
+            } else {
+                (pairs.vector(2), pairs.vector(3))
+            };
+            assert_eq!(e, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+            assert!(
+                (z[1].abs() - h).abs() < 1e-12 && (z[1] + z[4]).abs() < 1e-12 && z[3].abs() < 1e-12
+            );
+        }
+    }
+
+    #[test]
+    fn count_is_clamped_and_vectors_are_unit() {
+        let s = PlantedBlocks::dense(vec![10, 15], vec![0.9, 0.4], 0.05).sample(2);
+        let affinity = NormalisedAffinity::new(&s).unwrap();
+        let pairs = leading_eigenpairs(&affinity, 40, 0, Solver::Dense).unwrap();
+        assert_eq!(pairs.values.len(), 25);
+        for j in 0..25 {
+            let norm: f64 = pairs.vector(j).iter().map(|x| x * x).sum();
+            assert!((norm - 1.0).abs() < 1e-12);
+        }
+        // The sparse solver on a component no larger than its basis is exact.
+        let sparse = leading_eigenpairs(&affinity, 40, 0, Solver::Sparse).unwrap();
+        assert_eq!(sparse.accurate, 25);
+        for (d, s) in pairs.values.iter().zip(&sparse.values) {
+            assert!((d - s).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn solver_by_size() {
+        let small = PlantedBlocks::dense(vec![DENSE_MAX_N], vec![0.5], 0.0).sample(0);
+        let affinity = NormalisedAffinity::new(&small).unwrap();
+        assert_eq!(Solver::for_affinity(&affinity), Solver::Dense);
+        // Two components of DENSE_MAX_N entries: still dense.
+        let two = PlantedBlocks {
+            inter: 0.0,
+            ..PlantedBlocks::dense(vec![DENSE_MAX_N; 2], vec![0.5, 0.5], 0.0)
+        };
+        let affinity = NormalisedAffinity::new(&two.sample(0)).unwrap();
+        assert_eq!(Solver::for_affinity(&affinity), Solver::Dense);
+        let large = PlantedBlocks::dense(vec![DENSE_MAX_N + 1], vec![0.5], 0.0).sample(0);
+        let affinity = NormalisedAffinity::new(&large).unwrap();
+        assert_eq!(Solver::for_affinity(&affinity), Solver::Sparse);
+        assert_eq!(Solver::Sparse.to_string(), "sparse");
+    }
+
+    #[test]
+    fn orientation_makes_the_largest_entry_positive() {
+        let mut v = [0.1, -0.7, 0.7, 0.2];
+        orient(&mut v);
+        assert_eq!(v, [-0.1, 0.7, -0.7, -0.2]);
+        let mut w = [0.0, 0.3, -0.2];
+        orient(&mut w);
+        assert_eq!(w, [0.0, 0.3, -0.2]);
+    }
+}

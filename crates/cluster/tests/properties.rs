@@ -1,0 +1,135 @@
+//! Properties of the metrics, the reordering and the clustering.
+
+use proptest::prelude::*;
+use sprs::{CsMat, TriMat};
+use umwelt_cluster::{
+    K, Solver, SpectralOptions, adjusted_rand_index, cluster_means, objects_recovered,
+    order_by_cluster, permute, spectral,
+};
+
+/// A labelling of `n` entries into at most `k` clusters.
+fn labelling(n: usize, k: usize) -> impl Strategy<Value = Vec<usize>> {
+    prop::collection::vec(0..k, n)
+}
+
+/// A random symmetric non-negative matrix with a unit diagonal: each pair is
+/// present with probability ~`density` (some values are explicit zeros).
+fn similarity(max_n: usize) -> impl Strategy<Value = CsMat<f64>> {
+    (1..=max_n).prop_flat_map(|n| {
+        prop::collection::vec((0..n, 0..n, prop_oneof![Just(0.0), 0.0..1.0f64]), 0..3 * n).prop_map(
+            move |pairs| {
+                let mut seen = std::collections::HashSet::new();
+                let mut t = TriMat::new((n, n));
+                for i in 0..n {
+                    t.add_triplet(i, i, 1.0);
+                }
+                for (i, j, v) in pairs {
+                    let (a, b) = (i.min(j), i.max(j));
+                    if a != b && seen.insert((a, b)) {
+                        t.add_triplet(a, b, v);
+                        t.add_triplet(b, a, v);
+                    }
+                }
+                t.to_csr()
+            },
+        )
+    })
+}
+
+/// A bijective renaming of labels `0..k` (a permutation shifted by 100).
+fn renaming(k: usize) -> impl Strategy<Value = Vec<usize>> {
+    Just((100..100 + k).collect::<Vec<_>>()).prop_shuffle()
+}
+
+proptest! {
+    #[test]
+    fn ari_is_symmetric_bounded_and_invariant_under_renaming(
+        (a, b, rename) in (1usize..60, 1usize..6).prop_flat_map(|(n, k)| (labelling(n, k), labelling(n, k), renaming(k)))
+    ) {
+        let ari = adjusted_rand_index(&a, &b);
+        prop_assert!(ari.is_finite() && ari <= 1.0 + 1e-12);
+        prop_assert_eq!(ari, adjusted_rand_index(&b, &a));
+        let renamed: Vec<usize> = a.iter().map(|&l| rename[l]).collect();
+        prop_assert!((adjusted_rand_index(&renamed, &b) - ari).abs() < 1e-12);
+        prop_assert_eq!(adjusted_rand_index(&a, &renamed), 1.0);
+    }
+
+    #[test]
+    fn objects_recovered_is_bounded_and_invariant_under_renaming(
+        (truth, labels, rename) in (1usize..60, 1usize..5).prop_flat_map(|(n, k)| (
+            prop::collection::vec(prop::option::of(0usize..4), n),
+            labelling(n, k),
+            renaming(k),
+        ))
+    ) {
+        let objects: std::collections::HashSet<_> = truth.iter().flatten().collect();
+        let recovered = objects_recovered(&truth, &labels);
+        prop_assert!(recovered <= objects.len());
+        let renamed: Vec<usize> = labels.iter().map(|&l| rename[l]).collect();
+        prop_assert_eq!(objects_recovered(&truth, &renamed), recovered);
+        // Labelling by the truth itself recovers every object.
+        let perfect: Vec<usize> = truth.iter().map(|t| t.map_or(4, |o| o)).collect();
+        prop_assert_eq!(objects_recovered(&truth, &perfect), objects.len());
+    }
+
+    #[test]
+    fn order_by_cluster_is_a_grouping_permutation(
+        (s, labels) in similarity(40).prop_flat_map(|s| { let n = s.rows(); (Just(s), labelling(n, 5)) })
+    ) {
+        let n = s.rows();
+        let order = order_by_cluster(&s, &labels);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        prop_assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+        // Clusters are contiguous, with non-increasing means, each in index order.
+        let means = cluster_means(&s, &labels, 5);
+        let mut seen = Vec::new();
+        for w in order.windows(2) {
+            let (a, b) = (labels[w[0]], labels[w[1]]);
+            if a == b {
+                prop_assert!(w[0] < w[1]);
+            } else {
+                prop_assert!(!seen.contains(&b));
+                prop_assert!(means[a] >= means[b]);
+                seen.push(a);
+            }
+        }
+        // Permuting and permuting back gives the matrix again.
+        let mut inverse = vec![0; n];
+        for (new, &old) in order.iter().enumerate() {
+            inverse[old] = new;
+        }
+        let reordered = permute(&s, &order);
+        prop_assert_eq!(permute(&reordered, &inverse), s.clone());
+        let reordered_labels: Vec<usize> = order.iter().map(|&i| labels[i]).collect();
+        for (x, y) in cluster_means(&reordered, &reordered_labels, 5).iter().zip(&means) {
+            prop_assert!((x - y).abs() <= 1e-12);
+        }
+    }
+
+    #[test]
+    fn spectral_never_fails_on_valid_matrices(
+        (s, k, seed) in similarity(30).prop_flat_map(|s| { let n = s.rows(); (Just(s), 0..=n, any::<u64>()) }),
+        solver in prop_oneof![Just(None), Just(Some(Solver::Dense)), Just(Some(Solver::Sparse))],
+    ) {
+        let n = s.rows();
+        let opts = SpectralOptions {
+            k: if k == 0 { K::Auto } else { K::Fixed(k) },
+            seed,
+            restarts: 3,
+            solver,
+            ..SpectralOptions::default()
+        };
+        let c = spectral(&s, &opts).unwrap();
+        prop_assert_eq!(c.labels.len(), n);
+        prop_assert!(c.k >= 1 && c.k <= n);
+        prop_assert!(c.labels.iter().all(|&l| l < c.k));
+        prop_assert_eq!(c.labels[0], 0);
+        prop_assert!(c.inertia.is_finite() && c.inertia >= 0.0);
+        prop_assert!(c.eigenvalues.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-9));
+        if k == 0 {
+            prop_assert!(c.k <= 10);
+        }
+        prop_assert_eq!(&spectral(&s, &opts).unwrap(), &c);
+    }
+}

@@ -1,0 +1,184 @@
+//! The paper's panels for one run, drawn with [`umwelt_figures`]: the first
+//! scene with its objects coloured and salient positions marked, the saliency
+//! map, C after scenes 1, 5, 50 and the last, the motor transitions T, and C
+//! reordered by cluster with the cluster boundaries.
+//!
+//! Scenes and saliency maps are drawn for 1D and 2D worlds; a 3D world gets the
+//! matrix panels only.
+//! `umwelt run` calls [`draw`] after clustering; the files are `scene.png`,
+//! `saliency.png`, `C_history.png`, `T.png` and `C_reordered.png`.
+
+use std::path::Path;
+
+use anyhow::Result;
+use ndarray::{Array2, ArrayView2};
+use umwelt_explore::{Agent, Counts};
+use umwelt_figures::{
+    BinaryMap, Colormap, Heatmap, HeatmapPanel, PanelGrid, Scene, binary_map, heatmap, panel_grid,
+    scene,
+};
+use umwelt_world::Scale;
+
+/// A D-dimensional array of extent `shape` as a 2D view for drawing: 1D as one
+/// row, 2D as is; `None` beyond.
+fn as_image<T: Clone>(shape: &[usize], values: Vec<T>) -> Option<Array2<T>> {
+    match *shape {
+        [w] => Array2::from_shape_vec((1, w), values).ok(),
+        [h, w] => Array2::from_shape_vec((h, w), values).ok(),
+        _ => None,
+    }
+}
+
+/// What the figures show beyond the agent itself.
+pub struct Panels<'a> {
+    /// Cumulative counts after each snapshot end.
+    pub history: &'a [(usize, Counts)],
+    /// The permutation grouping clusters.
+    pub order: &'a [usize],
+    /// Where each new cluster starts in `order`.
+    pub boundaries: &'a [usize],
+    /// Number of clusters.
+    pub k: usize,
+    /// How element values are seen as intensities.
+    pub scale: Scale,
+}
+
+/// Writes every panel into `dir` (which must exist).
+pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Result<()> {
+    let world = &agent.world;
+    let spec = world.spec();
+    let sensor = world.sensor();
+    let first = agent.first_scene();
+    let shape = first.shape();
+    let intensities: Vec<f64> = first
+        .values()
+        .iter()
+        .map(|&x| panels.scale.intensity(x, spec.values))
+        .collect();
+    let owners: Vec<i32> = world
+        .owners(&agent.plan[0])
+        .values()
+        .iter()
+        .map(|&o| i32::from(o) - 1)
+        .collect();
+    if let (Some(values), Some(labels)) = (as_image(&shape, intensities), as_image(&shape, owners))
+    {
+        let centre: [f64; D] = std::array::from_fn(|k| (sensor.shape()[k] / 2) as f64);
+        let points: Vec<(f64, f64)> = agent
+            .memory
+            .entries()
+            .iter()
+            .map(|e| {
+                let at = |k: usize| f64::from(e.motor[k]) + centre[k];
+                if D == 1 { (0.0, at(0)) } else { (at(0), at(1)) }
+            })
+            .collect();
+        scene(
+            &dir.join("scene.png"),
+            &Scene {
+                title: "First scene: environment and objects",
+                x_label: "element",
+                y_label: if D == 1 { "intensity" } else { "element" },
+                points: &points,
+                points_label: "salient sensor positions (centre)",
+                ..Scene::new(values.view(), labels.view())
+            },
+        )?;
+        let motor = sensor.motor_shape();
+        if let Some(map) = as_image(&motor, sensor.salient_map(&first, world.saliency())) {
+            binary_map(
+                &dir.join("saliency.png"),
+                &BinaryMap {
+                    data: map.view(),
+                    title: "Salient sensor positions in the first scene",
+                    x_label: if D == 1 {
+                        "motor position m"
+                    } else {
+                        "motor m₂"
+                    },
+                    y_label: if D == 1 { "" } else { "motor m₁" },
+                    true_label: "salient",
+                    false_label: "not salient",
+                },
+            )?;
+        }
+    }
+
+    let c: Vec<(String, Array2<f64>)> = panels
+        .history
+        .iter()
+        .map(|(end, counts)| (format!("after scene {end}"), counts.probability()))
+        .collect();
+    let c_panels: Vec<HeatmapPanel> = c
+        .iter()
+        .map(|(subtitle, c)| HeatmapPanel {
+            data: c.view(),
+            subtitle,
+            boundaries: &[],
+        })
+        .collect();
+    panel_grid(
+        &dir.join("C_history.png"),
+        &PanelGrid {
+            panels: &c_panels,
+            columns: 0,
+            title: "Transition probabilities C during exploration",
+            x_label: "memory entry j",
+            y_label: "memory entry i",
+            value_label: "C[i][j]: share of scenes where the transition held",
+            range: Some((0.0, 1.0)),
+            colormap: Colormap::Jet,
+        },
+    )?;
+
+    let memory = &agent.memory;
+    let n = memory.len();
+    let t: Vec<Array2<f64>> = (0..D)
+        .map(|k| Array2::from_shape_fn((n, n), |(i, j)| f64::from(memory.transition(i, j)[k])))
+        .collect();
+    let reach = t
+        .iter()
+        .flat_map(|a| a.iter())
+        .fold(1.0f64, |m, &x| m.max(x.abs()));
+    let names: Vec<String> = (0..D).map(|k| format!("Δm along axis {}", k + 1)).collect();
+    let t_panels: Vec<HeatmapPanel> = t
+        .iter()
+        .zip(&names)
+        .map(|(a, subtitle)| HeatmapPanel {
+            data: a.view(),
+            subtitle: if D == 1 { "" } else { subtitle },
+            boundaries: &[],
+        })
+        .collect();
+    panel_grid(
+        &dir.join("T.png"),
+        &PanelGrid {
+            panels: &t_panels,
+            columns: 0,
+            title: "Motor transitions T[i][j] = m_j − m_i",
+            x_label: "memory entry j",
+            y_label: "memory entry i",
+            value_label: "Δm (elements)",
+            range: Some((-reach, reach)),
+            colormap: Colormap::BlueWhiteRed,
+        },
+    )?;
+
+    let last = &c.last().expect("at least one snapshot").1;
+    let order = panels.order;
+    let reordered = Array2::from_shape_fn((n, n), |(i, j)| last[[order[i], order[j]]]);
+    heatmap(
+        &dir.join("C_reordered.png"),
+        &Heatmap {
+            title: &format!("C reordered by spectral clustering (k = {})", panels.k),
+            x_label: "memory entry j (by cluster)",
+            y_label: "memory entry i (by cluster)",
+            value_label: "C[i][j]",
+            range: Some((0.0, 1.0)),
+            colormap: Colormap::Jet,
+            boundaries: panels.boundaries,
+            ..Heatmap::new(ArrayView2::from(&reordered))
+        },
+    )?;
+    Ok(())
+}
