@@ -11,7 +11,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use rayon::prelude::*;
 use umwelt::config::{Config, Source};
 use umwelt_explore::{Agent, Algorithm};
-use umwelt_world::{SceneBuffer, WorldSpec};
+use umwelt_world::{ScanBuffer, SceneBuffer, WorldSpec};
 
 fn sim2() -> WorldSpec<2> {
     let table = Source::Preset("sim2".into()).load().unwrap();
@@ -32,7 +32,7 @@ fn single_agent(c: &mut Criterion) {
         let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
         b.iter(|| {
             let mut buffer = SceneBuffer::new(&agent.world);
-            let mut scratch = Vec::new();
+            let mut scratch = ScanBuffer::default();
             let mut acc = 0u128;
             for layout in &agent.plan {
                 sensor.scan(buffer.render(layout), saliency, &mut scratch, |_, s| {

@@ -5,7 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use umwelt::config::{Config, Source};
-use umwelt_world::{SceneBuffer, World, WorldSpec};
+use umwelt_world::{ScanBuffer, SceneBuffer, World, WorldSpec};
 
 fn spec<const D: usize>(preset: &str) -> WorldSpec<D> {
     let table = Source::Preset(preset.into()).load().unwrap();
@@ -32,7 +32,7 @@ fn scenes<const D: usize>(c: &mut Criterion, preset: &str) {
     group.bench_function("render+scan", |b| {
         b.iter(|| {
             let mut buffer = SceneBuffer::new(&world);
-            let (mut salient, mut scratch) = (0usize, Vec::new());
+            let (mut salient, mut scratch) = (0usize, ScanBuffer::default());
             for layout in &plan {
                 let scene = buffer.render(layout);
                 world

@@ -48,6 +48,11 @@ impl SymmetricCsr {
         self.indptr.len() - 1
     }
 
+    /// Number of stored values.
+    pub(crate) fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
     /// `M X` for a block of column vectors `X`. The block is processed row by
     /// row (row-major copies of `X` and of the result), so the matrix is read
     /// once per block rather than once per vector.

@@ -65,11 +65,20 @@ use std::fmt;
 /// | 2000  | 4.0 M (every pair)   | 3.52 s            | 512 ms                     | 247 ms                       |
 /// | 20000 | 2.2 M (sparse blocks)| — (≈ 1 h, 6.4 GB) | ≈ 5 s (not benched)        | 624 ms                       |
 ///
-/// With every pair stored (the paper's C) the default `Auto` request breaks
-/// even near n = 350 and the sparse solver wins clearly from 500 on; the
-/// switch sits at 400, so a simulation-2-sized C (≈ 350 entries) stays on
-/// the exact dense path, which needs no iteration and no tolerance.
-pub const DENSE_MAX_N: usize = 400;
+/// (The table predates the dense operator below; with CSR products the
+/// default `Auto` request broke even near n = 350.)
+///
+/// Since the sparse solver applies a matrix that stores most of its pairs as
+/// one dense GEMM per block, it wins well below that: on a simulation-2 C
+/// (n = 327, every pair stored) a whole `spectral` call costs 115 M
+/// instructions on the dense path against 45 M (`Fixed(4)`) and 72 M (`Auto`)
+/// on the sparse one (callgrind). The dense path's cost falls as n³, so the
+/// switch sits at 160, where both are a few million instructions.
+pub const DENSE_MAX_N: usize = 160;
+
+/// The sparse solver applies a component as a dense matrix when at least one
+/// pair in this many is stored.
+const DENSE_OPERATOR_SHARE: usize = 4;
 
 /// Largest residual `‖L y − θ y‖` the sparse solver accepts for an eigenpair
 /// whose eigenvector is wanted (`‖L‖ ≤ 1`). The eigenvalue is then within
@@ -316,6 +325,17 @@ fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectr
     let mut d = 0;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
     let mut next = Mat::from_fn(n, block, |_, _| rng.random_range(-1.0..1.0));
+    // A matrix that stores most of its pairs (C is dense by construction) is
+    // applied as a dense product: one cache-friendly GEMM per block.
+    let dense = (op.nnz() * DENSE_OPERATOR_SHARE >= n * n).then(|| op.to_dense());
+    let apply = |x: MatRef<'_, f64>| match &dense {
+        Some(a) => {
+            let mut out = Mat::<f64>::zeros(n, x.ncols());
+            matmul(out.as_mut(), Accum::Replace, a.as_ref(), x, 1.0, Par::Seq);
+            out
+        }
+        None => op.apply_block(x),
+    };
     for _ in 0..MAX_RESTARTS {
         // Grow the basis from `next`.
         let mut invariant = false;
@@ -331,7 +351,7 @@ fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectr
                 break;
             }
             let new = new.as_ref().subcols(0, take);
-            let images = op.apply_block(new);
+            let images = apply(new);
             q.as_mut().subcols_mut(d, take).copy_from(new);
             aq.as_mut().subcols_mut(d, take).copy_from(&images);
             next = images;

@@ -68,7 +68,7 @@ fn sim2_like_auto_picks_four_and_recovers_everything() {
         let c = spectral(&blocks.sample(seed), &SpectralOptions::default()).unwrap();
         sane(&c, blocks.n());
         assert_eq!(c.k, 4, "seed {seed}: eigenvalues {:?}", c.eigenvalues);
-        assert_eq!(c.solver, Solver::Dense);
+        assert_eq!(c.solver, Solver::Sparse); // n = 360 > DENSE_MAX_N
         assert_eq!(c.eigenvalues.len(), 11);
         assert_eq!(c.eigenvalues[0], 1.0);
         assert_eq!(adjusted_rand_index(&c.labels, &blocks.labels()), 1.0);

@@ -20,7 +20,7 @@
 //! ```
 
 use rustc_hash::FxHashMap;
-use umwelt_world::{Grid, Motor, Saliency, Sensor, State};
+use umwelt_world::{Grid, Motor, Saliency, ScanBuffer, Sensor, State};
 
 use crate::ExploreError;
 
@@ -51,13 +51,18 @@ impl<const D: usize> Memory<D> {
         scene: &Grid<D>,
     ) -> Result<Self, ExploreError> {
         let mut entries = Vec::new();
-        sensor.scan(scene, saliency, &mut Vec::new(), |position, state| {
-            entries.push(Entry {
-                motor: sensor.motor(position),
-                position,
-                state,
-            });
-        });
+        sensor.scan(
+            scene,
+            saliency,
+            &mut ScanBuffer::default(),
+            |position, state| {
+                entries.push(Entry {
+                    motor: sensor.motor(position),
+                    position,
+                    state,
+                });
+            },
+        );
         if entries.is_empty() {
             return Err(ExploreError::EmptyMemory);
         }

@@ -29,7 +29,7 @@
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
 //! ```
 
-use umwelt_world::{Grid, Saliency, Sensor, strides, volume};
+use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, strides, volume};
 
 use crate::Memory;
 
@@ -147,7 +147,7 @@ pub struct Matcher {
     cliques: Vec<Vec<u32>>,
     used: usize,
     members: Vec<u64>,
-    responses: Vec<i32>,
+    scan: ScanBuffer,
 }
 
 impl Matcher {
@@ -166,7 +166,7 @@ impl Matcher {
             cliques: Vec::new(),
             used: 0,
             members: vec![0; memory.len().div_ceil(64)],
-            responses: Vec::new(),
+            scan: ScanBuffer::default(),
         }
     }
 
@@ -193,10 +193,10 @@ impl Matcher {
             stamp,
             cliques,
             used,
-            responses,
+            scan,
             ..
         } = self;
-        sensor.scan(scene, saliency, responses, |p, state| {
+        sensor.scan(scene, saliency, scan, |p, state| {
             let Some(members) = memory.members(state) else {
                 return;
             };

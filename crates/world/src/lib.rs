@@ -41,5 +41,5 @@ pub use error::WorldError;
 pub use grid::{Grid, boxes_overlap, strides, unravel, volume};
 pub use saliency::{Filter, Rational, Saliency, Scale};
 pub use scene::{BACKGROUND, Layout, MIXED, SceneBuffer, World, WorldSpec};
-pub use sensor::{Motor, Sensor, State};
+pub use sensor::{Motor, ScanBuffer, Sensor, State};
 pub use stream::{Purpose, mix, stream};

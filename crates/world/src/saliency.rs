@@ -214,11 +214,15 @@ impl Filter {
 
 /// The exact saliency test, compiled to integers: `Σ_k w_k x_k > bound`.
 ///
-/// Construction guarantees that every response `Σ_k |w_k| · V` fits an `i32`,
-/// so scans may accumulate responses in 32-bit lanes.
+/// The weights are divided by their greatest common divisor. Construction
+/// guarantees that every response (at most `Σ_k |w_k| · V`) fits an `i32`, so
+/// scans may accumulate responses in 32-bit lanes, and in 16-bit lanes when
+/// [`Saliency::narrow_weights`] is given.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Saliency {
     weights: Vec<i32>,
+    /// The weights as `i16` when every response fits 16 bits.
+    narrow: Option<Vec<i16>>,
     bound: i64,
 }
 
@@ -254,6 +258,10 @@ impl Saliency {
             .and_then(|v| v.checked_mul(b))
             .and_then(|v| v.checked_add(td.checked_mul(a)?.checked_mul(sum)?))
             .ok_or(overflow.clone())?;
+        // Σ w x > B ⇔ Σ (w/g) x > ⌊B/g⌋ for the weights' gcd g: smaller integers.
+        let g = weights.iter().fold(0, |g, &w| gcd(g, w));
+        let weights: Vec<i64> = weights.iter().map(|&w| w / g).collect();
+        let bound = bound.div_euclid(g);
         // Every response must fit 32 bits.
         let largest = weights
             .iter()
@@ -264,8 +272,14 @@ impl Saliency {
         if largest > i64::from(i32::MAX) {
             return Err(overflow);
         }
+        let narrow =
+            (largest <= i64::from(i16::MAX)).then(|| weights.iter().map(|&w| w as i16).collect());
         let weights = weights.into_iter().map(|w| w as i32).collect();
-        let saliency = Self { weights, bound };
+        let saliency = Self {
+            weights,
+            narrow,
+            bound,
+        };
         if saliency.max_response(values) <= saliency.bound {
             let max = filter
                 .iter()
@@ -290,6 +304,11 @@ impl Saliency {
     /// The integer weights `w_k`.
     pub fn weights(&self) -> &[i32] {
         &self.weights
+    }
+
+    /// The weights as `i16`, when every response fits 16 bits (the paper's filters).
+    pub fn narrow_weights(&self) -> Option<&[i16]> {
+        self.narrow.as_deref()
     }
 
     /// The integer bound: a state is salient iff its response exceeds it.
@@ -415,6 +434,31 @@ mod tests {
             Saliency::new(&filter, Rational::new(1, 1), Scale::MinMax, 10),
             Err(WorldError::NoSalientState { max, .. }) if max == 1.0
         ));
+    }
+
+    #[test]
+    fn weights_are_reduced_and_narrow_for_the_paper_filters() {
+        // paper2d: 16·centre − 3·edges − corners > 57.6, i.e. > 57.
+        let s = paper2d();
+        assert_eq!(s.weights(), &[-1, -3, -1, -3, 16, -3, -1, -3, -1]);
+        assert_eq!(s.bound(), 57);
+        assert_eq!(
+            s.narrow_weights(),
+            Some(&[-1i16, -3, -1, -3, 16, -3, -1, -3, -1][..])
+        );
+        // paper1d minmax: 2b − a − c > 7.2, i.e. > 7.
+        let s = paper1d(Scale::MinMax);
+        assert_eq!((s.weights(), s.bound()), (&[-1, 2, -1][..], 7));
+        // A negative bound is floored: −0.5 x > −1.25 ⇔ x < 2.5 ⇔ −x > −3.
+        let s = Saliency::new(
+            &[Rational::new(-1, 2)],
+            Rational::new(-5, 4),
+            Scale::Raw,
+            10,
+        )
+        .unwrap();
+        assert_eq!((s.weights(), s.bound()), (&[-1][..], -3));
+        assert!(s.is_salient(&[2]) && !s.is_salient(&[3]));
     }
 
     #[test]

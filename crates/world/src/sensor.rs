@@ -26,6 +26,34 @@ pub type Motor<const D: usize> = [i32; D];
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct State(pub u128);
 
+/// Scratch space of [`Sensor::scan`]: filter responses and salient positions.
+#[derive(Clone, Debug, Default)]
+pub struct ScanBuffer {
+    narrow: Vec<i16>,
+    wide: Vec<i32>,
+    salient: Vec<u32>,
+}
+
+/// An integer lane for filter responses.
+trait Lane:
+    Copy + Default + PartialOrd + std::ops::AddAssign + std::ops::Mul<Output = Self> + From<u8>
+{
+    /// `bound` clamped into the lane's range.
+    fn clamp(bound: i64) -> Self;
+}
+
+impl Lane for i16 {
+    fn clamp(bound: i64) -> Self {
+        bound.clamp(i64::from(i16::MIN), i64::from(i16::MAX)) as i16
+    }
+}
+
+impl Lane for i32 {
+    fn clamp(bound: i64) -> Self {
+        bound.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+    }
+}
+
 /// A box-shaped sensor in a world of a given shape.
 #[derive(Clone, Debug)]
 pub struct Sensor<const D: usize> {
@@ -162,46 +190,70 @@ impl<const D: usize> Sensor<D> {
     /// Positions along the last axis are contiguous in the world, so each row of
     /// positions is a sum of shifted, weighted slices of the world: one
     /// vectorisable pass per sensor cell.
-    pub fn responses(&self, grid: &Grid<D>, saliency: &Saliency, out: &mut Vec<i32>) {
-        let values = grid.values();
+    fn responses<L: Lane>(&self, values: &[u8], weights: &[L], out: &mut Vec<L>) {
         let row = self.motor_shape[D - 1];
-        out.resize(self.len(), 0);
+        out.resize(self.len(), L::default());
         for (r, acc) in out.chunks_exact_mut(row).enumerate() {
             let base = self.bases[r * row];
-            acc.fill(0);
-            for (&w, &o) in saliency.weights().iter().zip(&self.offsets) {
+            acc.fill(L::default());
+            for (&w, &o) in weights.iter().zip(&self.offsets) {
                 for (a, &x) in acc.iter_mut().zip(&values[base + o..base + o + row]) {
-                    *a += w * i32::from(x);
+                    *a += w * L::from(x);
                 }
             }
         }
     }
 
+    /// The indices of the positions whose response exceeds `bound`, compacted
+    /// without a branch per position.
+    fn salient<L: Lane>(
+        &self,
+        values: &[u8],
+        weights: &[L],
+        bound: i64,
+        buffer: &mut ScanBuffer,
+        responses: impl Fn(&mut ScanBuffer) -> &mut Vec<L>,
+    ) {
+        self.responses(values, weights, responses(buffer));
+        // Responses fit L (see `Saliency`), so clamping keeps `r > bound` exact.
+        let bound = L::clamp(bound);
+        let mut salient = std::mem::take(&mut buffer.salient);
+        salient.resize(self.len(), 0);
+        let mut count = 0;
+        for (index, &response) in responses(buffer).iter().enumerate() {
+            salient[count] = index as u32;
+            count += usize::from(response > bound);
+        }
+        salient.truncate(count);
+        buffer.salient = salient;
+    }
+
     /// Calls `visit(index, state)` for every salient position, in index order;
-    /// `scratch` holds the responses (see [`Sensor::responses`]).
+    /// `buffer` is scratch space reused across calls.
     pub fn scan(
         &self,
         grid: &Grid<D>,
         saliency: &Saliency,
-        scratch: &mut Vec<i32>,
+        buffer: &mut ScanBuffer,
         mut visit: impl FnMut(usize, State),
     ) {
-        self.responses(grid, saliency, scratch);
-        // Responses fit i32 (see `Saliency`), so clamping keeps `r > bound` exact.
-        let bound = saliency
-            .bound()
-            .clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
-        for (index, &response) in scratch.iter().enumerate() {
-            if response > bound {
-                visit(index, self.pack(grid.values(), self.bases[index]));
-            }
+        let values = grid.values();
+        match saliency.narrow_weights() {
+            Some(w) => self.salient(values, w, saliency.bound(), buffer, |b| &mut b.narrow),
+            None => self.salient(values, saliency.weights(), saliency.bound(), buffer, |b| {
+                &mut b.wide
+            }),
+        }
+        for &index in &buffer.salient {
+            let index = index as usize;
+            visit(index, self.pack(values, self.bases[index]));
         }
     }
 
     /// The saliency map of a scene: one flag per position.
     pub fn salient_map(&self, grid: &Grid<D>, saliency: &Saliency) -> Vec<bool> {
         let mut map = vec![false; self.len()];
-        self.scan(grid, saliency, &mut Vec::new(), |index, _| {
+        self.scan(grid, saliency, &mut ScanBuffer::default(), |index, _| {
             map[index] = true
         });
         map
