@@ -46,6 +46,20 @@ enum Command {
         /// Validity implementation: the fast offset cliques or the paper's literal checking.
         #[arg(long, value_enum, default_value_t = AlgorithmArg::Fast)]
         algorithm: AlgorithmArg,
+        /// Records every scene and every triplet's outcome to an MCAP log (one config only).
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
+    },
+    /// Replays an MCAP log: rebuilds the counts and C from the logged outcomes, re-derives
+    /// them by re-running the explorer on the logged scenes and memory, and checks both
+    /// against the logged counts; writes counts.npy and C.npy. Exit 0 when all three agree.
+    Replay {
+        /// The log, from `umwelt run --record FILE.mcap`.
+        #[arg(value_name = "FILE.mcap")]
+        log: PathBuf,
+        /// Output directory (default: out/replay-<file stem>).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
     /// Runs a Monte Carlo study: N agents per sweep point (the Cartesian product of the
     /// sweeps), writing runs.csv (a row per agent), summary.csv (mean, std, 95 % interval per
@@ -140,6 +154,52 @@ fn report(summary: &Summary) {
         fmt(m.blocks.background_block),
         summary.out.display()
     );
+    if let Some(log) = &summary.record {
+        println!(
+            "  log: {} ({} bytes, {:.0} bytes per scene)",
+            log.path.display(),
+            log.bytes,
+            log.bytes_per_scene()
+        );
+    }
+}
+
+/// `umwelt replay`: checks a log and writes the counts it rebuilt.
+fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let replayed =
+        umwelt_record::replay(log).map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
+    let stem = log
+        .file_stem()
+        .map_or("log".into(), |s| s.to_string_lossy().into_owned());
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("replay-{stem}")));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
+    umwelt::output::write_npy(&out.join("counts.npy"), replayed.from_outcomes.valid())?;
+    umwelt::output::write_npy(&out.join("C.npy"), &replayed.from_outcomes.probability())?;
+    let same = |a: &umwelt::explore::Counts| {
+        if a == &replayed.logged {
+            "equal"
+        } else {
+            "DIFFERENT"
+        }
+    };
+    println!(
+        "{}: {}D world, {} entries, {} scenes; counts from outcomes {}, re-derived {} (to the logged counts); counts.npy and C.npy in {}",
+        log.display(),
+        replayed.dimension,
+        replayed.memory_size,
+        replayed.scenes,
+        same(&replayed.from_outcomes),
+        same(&replayed.rederived),
+        out.display()
+    );
+    if !replayed.agrees() {
+        anyhow::bail!(
+            "{}: the logged counts disagree with the logged outcomes or scenes",
+            log.display()
+        );
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -153,9 +213,13 @@ fn main() -> ExitCode {
             mut sets,
             k,
             algorithm,
+            record,
         } => threads(n).and_then(|()| {
             sets.extend(k.map(|k| format!("cluster.k={k}")));
             let several = configs.len() > 1;
+            if several && record.is_some() {
+                anyhow::bail!("--record takes one config: a log records one run");
+            }
             for source in configs {
                 let out = match (&out, several) {
                     (Some(dir), true) => {
@@ -173,10 +237,12 @@ fn main() -> ExitCode {
                         AlgorithmArg::Literal => Algorithm::Literal,
                     },
                     progress: true,
+                    record: record.clone(),
                 })?);
             }
             Ok(())
         }),
+        Command::Replay { log, out } => replay_log(&log, out),
         Command::Study {
             config,
             agents,

@@ -30,6 +30,7 @@ use umwelt_cluster::{
     order_by_cluster, spectral,
 };
 use umwelt_explore::{Agent, Algorithm, snapshots, split};
+use umwelt_record::{RecordStats, Recorder};
 use umwelt_world::MIXED;
 
 use crate::config::{ClusterCount, Config, Source, set};
@@ -52,6 +53,8 @@ pub struct RunOptions {
     pub algorithm: Algorithm,
     /// Show a progress bar (only ever drawn on a terminal).
     pub progress: bool,
+    /// Record every scene and triplet outcome to this MCAP log.
+    pub record: Option<PathBuf>,
 }
 
 /// Seconds spent per stage.
@@ -65,6 +68,8 @@ pub struct Timing {
     pub merge: f64,
     /// Spectral clustering of C, its reordering and the metrics.
     pub cluster: f64,
+    /// Closing the MCAP log (its encoding runs during `explore`), when recording.
+    pub record: f64,
     /// Writing the arrays, the figures and the summary.
     pub output: f64,
 }
@@ -116,6 +121,9 @@ pub struct Summary {
     /// Where the outputs are.
     #[serde(skip)]
     pub out: PathBuf,
+    /// The MCAP log written, if any.
+    #[serde(skip)]
+    pub record: Option<RecordStats>,
 }
 
 /// Loads the source, applies the overrides and the seed, and validates.
@@ -187,9 +195,23 @@ fn run_in<const D: usize>(
     let threads = rayon::current_num_threads();
     let batches = split(scenes, &ends, scenes.div_ceil(4 * threads).max(8));
     let bar = progress_bar(scenes, options.progress);
-    let counts = agent
-        .explorer(options.algorithm)
-        .explore(&batches, &|done| bar.inc(done as u64));
+    let progress = |done: usize| bar.inc(done as u64);
+    let explorer = agent.explorer(options.algorithm);
+    let recorder = match &options.record {
+        Some(path) => Some(Recorder::create(
+            path,
+            &serde_json::to_string(&config)?,
+            config.seed,
+            &agent,
+        )?),
+        None => None,
+    };
+    let counts = match &recorder {
+        Some(recorder) => {
+            explorer.explore_with(&batches, &progress, |range| recorder.observer(range))
+        }
+        None => explorer.explore(&batches, &progress),
+    };
     bar.finish_and_clear();
     timing.explore = clock.elapsed().as_secs_f64();
 
@@ -270,7 +292,7 @@ fn run_in<const D: usize>(
         },
     )?;
     timing.output = clock.elapsed().as_secs_f64();
-    let summary = Summary {
+    let mut summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
         source: source.name(),
         seed: config.seed,
@@ -288,7 +310,13 @@ fn run_in<const D: usize>(
         metrics,
         timing,
         out,
+        record: None,
     };
+    if let Some(recorder) = recorder {
+        let clock = Instant::now();
+        summary.record = Some(recorder.finish(counts, &serde_json::to_string(&summary)?)?);
+        summary.timing.record = clock.elapsed().as_secs_f64();
+    }
     // The summary is written last: its presence marks a complete output.
     write_json(&summary.out.join("summary.json"), &summary)?;
     Ok(summary)

@@ -184,3 +184,56 @@ fn bad_input_is_one_line_and_exit_code_2() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("line 1"), "{stderr}");
 }
+
+#[test]
+fn a_recorded_run_replays_to_the_same_counts() {
+    let (plain, recorded, replayed) = (tmp("plain"), tmp("recorded"), tmp("replayed"));
+    let log = std::env::temp_dir().join(format!("umwelt-cli-{}.mcap", std::process::id()));
+    let set = ["--set", "scenes.changes=25"];
+    assert!(run("sim2", &plain, &set).status.success());
+    let out = run(
+        "sim2",
+        &recorded,
+        &[&set[..], &["--record", log.to_str().unwrap()]].concat(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    for file in ["counts.npy", "C.npy", "labels.npy"] {
+        assert_eq!(
+            read(&plain, file),
+            read(&recorded, file),
+            "recording changed {file}"
+        );
+    }
+    let out = umwelt(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        replayed.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(read(&plain, "counts.npy"), read(&replayed, "counts.npy"));
+    assert_eq!(read(&plain, "C.npy"), read(&replayed, "C.npy"));
+
+    let bytes = std::fs::read(&log).unwrap();
+    let cut = log.with_extension("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let out = umwelt(&[
+        "replay",
+        cut.to_str().unwrap(),
+        "--out",
+        replayed.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("recoverable"), "{stderr}");
+}

@@ -1,0 +1,157 @@
+//! The cost of recording: a full simulation-2 run (50×50 world, three 20×20
+//! objects, 3×3 sensor with the paper's filter, threshold 0.4 minmax, V = 10,
+//! 350 changes, p_env 0.05) explored in the batches `umwelt run` uses, without
+//! and with an MCAP recorder; and the log's size per scene and per triplet.
+//!
+//! Before criterion's measurements it prints the ratio with/without of the
+//! median wall time and of the process's CPU time (all threads, from
+//! `/proc/self/stat`; the wall ratio depends on what else the machine runs).
+//!
+//! `cargo bench --bench record`
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use criterion::{BatchSize, Criterion, Throughput};
+use umwelt_explore::{Agent, Algorithm, Counts, split};
+use umwelt_record::{RecordStats, Recorder};
+use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+
+fn sim2() -> WorldSpec<2> {
+    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+    WorldSpec {
+        shape: [50, 50],
+        values: 10,
+        objects: vec![[20, 20]; 3],
+        sensor: [3, 3],
+        saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+        changes: 350,
+        p_env: 0.05,
+        placement_tries: 10_000,
+    }
+}
+
+/// The batches `umwelt run` explores: split at the snapshot ends, about four per thread.
+fn batches(scenes: usize) -> Vec<std::ops::Range<usize>> {
+    let threads = rayon::current_num_threads();
+    split(
+        scenes,
+        &[1, 5, 50, scenes],
+        scenes.div_ceil(4 * threads).max(8),
+    )
+}
+
+fn explore(agent: &Agent<2>) -> Counts {
+    let explorer = agent.explorer(Algorithm::Fast);
+    let mut counts = Counts::zeros(agent.memory.len());
+    for c in explorer.explore(&batches(agent.plan.len()), &|_| {}) {
+        counts.merge(&c);
+    }
+    counts
+}
+
+fn explore_and_record(agent: &Agent<2>, path: &Path) -> RecordStats {
+    let recorder = Recorder::create(path, r#"{"preset": "sim2"}"#, 1, agent).unwrap();
+    let explorer = agent.explorer(Algorithm::Fast);
+    let mut counts = Counts::zeros(agent.memory.len());
+    let per_batch = explorer.explore_with(&batches(agent.plan.len()), &|_| {}, |r| {
+        recorder.observer(r)
+    });
+    for c in &per_batch {
+        counts.merge(c);
+    }
+    recorder.finish(&counts, "{}").unwrap()
+}
+
+/// Removes the previous log: overwriting a file just written makes ext4 flush
+/// it on close, milliseconds that belong to the file system, not the recorder.
+fn fresh(path: &Path) {
+    let _ = std::fs::remove_file(path);
+}
+
+/// CPU time of the whole process (every thread), if `/proc` tells it.
+fn cpu_time() -> Option<Duration> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(Duration::from_millis(ticks * 10))
+}
+
+fn median(mut times: Vec<Duration>) -> Duration {
+    times.sort_unstable();
+    times[times.len() / 2]
+}
+
+/// Interleaved runs without and with recording: ratios of wall and CPU time,
+/// and the log's size.
+fn report(agent: &Agent<2>, path: &Path) {
+    const RUNS: usize = 40;
+    let (mut plain, mut recorded) = (Vec::new(), Vec::new());
+    let (mut plain_cpu, mut recorded_cpu) = (Duration::ZERO, Duration::ZERO);
+    let mut stats = None;
+    for _ in 0..RUNS {
+        let (cpu, start) = (cpu_time(), Instant::now());
+        black_box(explore(agent));
+        plain.push(start.elapsed());
+        plain_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
+        fresh(path);
+        let (cpu, start) = (cpu_time(), Instant::now());
+        stats = Some(explore_and_record(agent, path));
+        recorded.push(start.elapsed());
+        recorded_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
+    }
+    let (plain, recorded) = (median(plain), median(recorded));
+    let stats = stats.unwrap();
+    println!(
+        "record/sim2: {} scenes, {} entries, {} threads: explore {plain:.2?}, explore+record \
+         {recorded:.2?} (medians of {RUNS}): wall ratio {:.2}×",
+        stats.scenes,
+        stats.entries,
+        rayon::current_num_threads(),
+        recorded.as_secs_f64() / plain.as_secs_f64()
+    );
+    if !plain_cpu.is_zero() {
+        println!(
+            "record/sim2: CPU time {:.1?} vs {:.1?} per run: CPU ratio {:.2}×",
+            plain_cpu / RUNS as u32,
+            recorded_cpu / RUNS as u32,
+            recorded_cpu.as_secs_f64() / plain_cpu.as_secs_f64()
+        );
+    }
+    println!(
+        "record/sim2: log {} bytes in {} chunks (zstd): {:.0} bytes per scene, {:.4} bytes per \
+         triplet",
+        stats.bytes,
+        stats.chunks,
+        stats.bytes_per_scene(),
+        stats.bytes_per_triplet()
+    );
+}
+
+fn main() {
+    let agent = Agent::new(sim2(), 1, 0).unwrap();
+    let path: PathBuf =
+        std::env::temp_dir().join(format!("umwelt-bench-record-{}.mcap", std::process::id()));
+    report(&agent, &path);
+
+    let mut c = Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4))
+        .configure_from_args();
+    let mut group = c.benchmark_group("record/sim2");
+    group.throughput(Throughput::Elements(agent.plan.len() as u64));
+    group.bench_function("explore", |b| b.iter(|| black_box(explore(&agent))));
+    group.bench_function("explore+record", |b| {
+        b.iter_batched(
+            || fresh(&path),
+            |()| black_box(explore_and_record(&agent, &path)),
+            BatchSize::PerIteration,
+        )
+    });
+    group.finish();
+    c.final_summary();
+    fresh(&path);
+}

@@ -1,0 +1,63 @@
+//! # umwelt-record
+//!
+//! MCAP logs of every sensorimotor triplet `(s_i, Δm_ij, s_j)` an umwelt agent
+//! checks, and their replay. A log holds the run's configuration and seed, the
+//! world (geometry, values, the exact saliency test, the objects), the memory
+//! of the first scene, every scene (element values, object placements, paste
+//! order, environment id) with every triplet's outcome in it, and the final
+//! counts: enough to rebuild `C` without the configuration or the code that
+//! drew the scenes.
+//!
+//! - [`Recorder`] writes a log while the explorer runs: each batch's observer
+//!   encodes its scenes on the batch's thread, one writer thread compresses
+//!   (zstd) and writes. Recording changes no result.
+//! - [`replay`] reads a log and rebuilds the counts three ways (from the logged
+//!   outcomes, by re-checking the logged scenes, and as logged); a cut or
+//!   corrupt log is an error naming the damage and the scenes recoverable.
+//! - [`schema`] declares the messages: protobuf, each MCAP schema carrying its
+//!   `FileDescriptorSet`, so standard MCAP readers (Foxglove, the `mcap` Python
+//!   package) decode every message. The workspace README ("Replayable MCAP logs") describes the layout.
+//!
+//! ```
+//! use umwelt_explore::{Agent, Algorithm, Counts, split};
+//! use umwelt_record::{Recorder, replay};
+//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! let filter = Filter::Paper1d.coefficients([3]).unwrap();
+//! let spec = WorldSpec {
+//!     shape: [60],
+//!     values: 10,
+//!     objects: vec![[15]],
+//!     sensor: [3],
+//!     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+//!     changes: 30,
+//!     p_env: 0.0,
+//!     placement_tries: 100,
+//! };
+//! let agent = Agent::new(spec, 1, 0).unwrap();
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("run.mcap");
+//!
+//! let recorder = Recorder::create(&path, r#"{"world": "tiny"}"#, 1, &agent).unwrap();
+//! let batches = split(agent.plan.len(), &[], 8);
+//! let explorer = agent.explorer(Algorithm::Fast);
+//! let mut counts = Counts::zeros(agent.memory.len());
+//! for batch in explorer.explore_with(&batches, &|_| {}, |range| recorder.observer(range)) {
+//!     counts.merge(&batch);
+//! }
+//! let stats = recorder.finish(&counts, r#"{"note": "done"}"#).unwrap();
+//! assert_eq!(stats.scenes, 31);
+//!
+//! let replayed = replay(&path).unwrap();
+//! assert!(replayed.agrees());
+//! assert_eq!(replayed.logged, counts);
+//! assert_eq!((replayed.dimension, replayed.scenes), (1, 31));
+//! ```
+
+mod read;
+mod recorder;
+mod replay;
+pub mod schema;
+
+pub use read::Damage;
+pub use recorder::{RecordError, RecordOptions, RecordStats, Recorder};
+pub use replay::{Replay, ReplayError, replay};

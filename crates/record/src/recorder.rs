@@ -1,0 +1,769 @@
+//! The recorder: an MCAP log of one agent's run, written while it explores.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, Write};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Mutex, PoisonError};
+use std::thread::JoinHandle;
+
+use mcap::records::MessageHeader;
+use prost::Message as _;
+use prost::encoding::{WireType, encode_key, encode_varint};
+use thiserror::Error;
+use umwelt_explore::{Agent, Counts, Validity};
+use umwelt_world::{Grid, Layout};
+
+use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
+
+/// The zstd level of the log's chunks: level 1 compresses the outcome bit
+/// matrices as well as the default level 3 (within 2 %), about 1.7× faster, and
+/// the single writer thread's compression is what recording costs.
+const ZSTD_LEVEL: u32 = 1;
+
+/// Field numbers written by hand (see [`encode_with_bytes`]); tests check them
+/// against the schema.
+const SCENE_VALUES: u32 = 5;
+const OUTCOMES_VALID_COUNT: u32 = 3;
+const OUTCOMES_BITS: u32 = 4;
+
+/// Why a log could not be recorded.
+#[derive(Debug, Error)]
+pub enum RecordError {
+    /// The log file could not be created.
+    #[error("cannot create the log {}: {source}", path.display())]
+    Create {
+        /// The log's path.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// Writing the log failed (I/O or MCAP).
+    #[error("cannot write the log {}: {source}", path.display())]
+    Write {
+        /// The log's path.
+        path: PathBuf,
+        /// The MCAP or I/O error.
+        source: mcap::McapError,
+    },
+    /// The writer thread could not be started.
+    #[error("cannot start the log's writer thread: {0}")]
+    Thread(io::Error),
+    /// The writer thread stopped before the recording was finished.
+    #[error("the log's writer thread stopped before the recording was finished")]
+    WriterStopped,
+    /// The writer thread panicked.
+    #[error("the log's writer thread panicked")]
+    WriterPanicked,
+    /// A JSON string given to the recorder is not JSON.
+    #[error("the {what} to record is not valid JSON: {source}")]
+    Json {
+        /// `"config"` or `"summary"`.
+        what: &'static str,
+        /// The parse error.
+        source: serde_json::Error,
+    },
+    /// What the recorder was given does not match the agent it records.
+    #[error("recording does not match the agent: {0}")]
+    Mismatch(String),
+}
+
+/// Tuning of a recording (the defaults suit every run).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RecordOptions {
+    /// Target uncompressed size of an MCAP chunk, in bytes.
+    pub chunk_size: u64,
+    /// Encoded scenes (a `/scene` and an `/outcomes` message each) that may
+    /// wait for the writer thread: the recorder's memory is bounded by this
+    /// times a scene's encoded size, plus one chunk.
+    pub capacity: usize,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        Self {
+            chunk_size: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+            capacity: 32,
+        }
+    }
+}
+
+/// What a finished recording wrote.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RecordStats {
+    /// The log's path.
+    pub path: PathBuf,
+    /// Size of the log, in bytes.
+    pub bytes: u64,
+    /// Messages written.
+    pub messages: u64,
+    /// MCAP chunks written.
+    pub chunks: u32,
+    /// Scenes recorded.
+    pub scenes: usize,
+    /// Memory entries: each scene has `entries²` triplets.
+    pub entries: usize,
+}
+
+impl RecordStats {
+    /// Log bytes per scene.
+    pub fn bytes_per_scene(&self) -> f64 {
+        self.bytes as f64 / self.scenes.max(1) as f64
+    }
+
+    /// Log bytes per triplet outcome (scenes × entries²).
+    pub fn bytes_per_triplet(&self) -> f64 {
+        self.bytes as f64 / (self.scenes * self.entries * self.entries).max(1) as f64
+    }
+}
+
+/// One encoded message on its way to the writer thread.
+#[derive(Debug)]
+struct Encoded {
+    channel: u16,
+    /// Log time, publish time and sequence number.
+    time: u64,
+    data: Vec<u8>,
+}
+
+#[derive(Debug)]
+enum Command {
+    /// Messages to write in order (a scene's two, or the final two).
+    Write(Vec<Encoded>),
+    Finish,
+}
+
+/// What the writer thread wrote when told to finish.
+struct Written {
+    bytes: u64,
+    messages: u64,
+    chunks: u32,
+}
+
+/// Channels written after [`Recorder::create`].
+#[derive(Clone, Copy, Debug)]
+struct Channels {
+    scene: u16,
+    outcomes: u16,
+    counts: u16,
+    summary: u16,
+}
+
+/// An MCAP recorder of one agent's run, written while it explores.
+///
+/// [`Recorder::create`] writes `/config`, `/world` and `/memory` at once; the
+/// per-batch [`Recorder::observer`] encodes each scene's `/scene` and
+/// `/outcomes` messages on the batch's own thread and hands the bytes to a
+/// single writer thread through a bounded channel; [`Recorder::finish`] adds
+/// `/counts` and `/summary`, writes the MCAP summary and footer, and reports
+/// every error met on the way.
+///
+/// Nothing is serialised behind a lock: the batch threads only encode and send
+/// (blocking only when the channel is full), and the writer thread alone
+/// compresses (zstd, no extra compression threads) and writes. Memory stays
+/// bounded by the channel's capacity times a message's size plus one chunk.
+///
+/// Batches run in parallel, so scenes reach the writer out of order. They are
+/// written as they arrive: MCAP allows it, and readers that sort by log time
+/// (the log time of a scene's messages is its index) use the chunk and message
+/// indexes of the summary. Reordering in the recorder would need an unbounded
+/// buffer, or could stall the explorer.
+///
+/// A recorder dropped without [`Recorder::finish`] closes its log without a
+/// summary: replay then reports it as cut, like the log of a killed run.
+///
+/// ```
+/// use umwelt_explore::{Agent, Algorithm, Counts, split};
+/// use umwelt_record::Recorder;
+/// use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+/// let filter = Filter::Paper1d.coefficients([3]).unwrap();
+/// let spec = WorldSpec {
+///     shape: [60], values: 10, objects: vec![[15]], sensor: [3],
+///     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+///     changes: 10, p_env: 0.0, placement_tries: 100,
+/// };
+/// let agent = Agent::new(spec, 3, 0).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("run.mcap");
+/// let recorder = Recorder::create(&path, r#"{"preset": "doc"}"#, 3, &agent).unwrap();
+/// let batches = split(agent.plan.len(), &[], 4);
+/// let explorer = agent.explorer(Algorithm::Fast);
+/// let mut counts = Counts::zeros(agent.memory.len());
+/// for c in explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)) {
+///     counts.merge(&c);
+/// }
+/// let stats = recorder.finish(&counts, "{}").unwrap();
+/// assert_eq!(stats.scenes, 11);
+/// assert_eq!(stats.messages, 3 + 2 * 11 + 2);
+/// ```
+#[derive(Debug)]
+pub struct Recorder<const D: usize> {
+    path: PathBuf,
+    sender: Option<SyncSender<Command>>,
+    writer: Option<JoinHandle<Result<Option<Written>, RecordError>>>,
+    /// The first error met by an observer.
+    failure: Mutex<Option<RecordError>>,
+    failed: AtomicBool,
+    recorded: AtomicUsize,
+    plan: Vec<Layout<D>>,
+    shape: [usize; D],
+    entries: usize,
+    channels: Channels,
+}
+
+fn check_json(what: &'static str, text: &str) -> Result<(), RecordError> {
+    serde_json::from_str::<serde::de::IgnoredAny>(text)
+        .map(drop)
+        .map_err(|source| RecordError::Json { what, source })
+}
+
+fn numbers(values: impl IntoIterator<Item = usize>) -> Vec<u32> {
+    values.into_iter().map(|v| v as u32).collect()
+}
+
+fn add_channel<W: Write + Seek>(
+    writer: &mut mcap::Writer<W>,
+    name: &str,
+    descriptor: &[u8],
+) -> mcap::McapResult<u16> {
+    let message = schema::message(name).expect("every topic has a schema");
+    let schema = writer.add_schema(&message.full_name(), SCHEMA_ENCODING, descriptor)?;
+    writer.add_channel(schema, message.topic, MESSAGE_ENCODING, &BTreeMap::new())
+}
+
+fn write_message<W: Write + Seek>(
+    writer: &mut mcap::Writer<W>,
+    message: &Encoded,
+) -> mcap::McapResult<()> {
+    let header = MessageHeader {
+        channel_id: message.channel,
+        sequence: message.time as u32,
+        log_time: message.time,
+        publish_time: message.time,
+    };
+    writer.write_to_known_channel(&header, &message.data)
+}
+
+/// The encoding of `head` with its bytes field `tag` set to the `len` bytes
+/// that `write` appends: a scene's large field is written in place, copied once.
+fn encode_with_bytes(
+    head: &impl prost::Message,
+    tag: u32,
+    len: usize,
+    write: impl FnOnce(&mut Vec<u8>),
+) -> Vec<u8> {
+    let mut out = Vec::with_capacity(head.encoded_len() + 16 + len);
+    head.encode(&mut out).expect("a Vec grows as needed");
+    encode_key(tag, WireType::LengthDelimited, &mut out);
+    encode_varint(len as u64, &mut out);
+    let start = out.len();
+    write(&mut out);
+    debug_assert_eq!(out.len() - start, len);
+    out
+}
+
+/// The `/world` message of an agent.
+fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
+    let world = &agent.world;
+    let spec = world.spec();
+    schema::World {
+        dimension: D as u32,
+        shape: numbers(spec.shape),
+        sensor: numbers(spec.sensor),
+        motor_shape: numbers(world.sensor().motor_shape()),
+        values: u32::from(spec.values),
+        weights: world.saliency().weights().to_vec(),
+        bound: world.saliency().bound(),
+        object_shapes: numbers(spec.objects.iter().flatten().copied()),
+        object_values: world
+            .objects()
+            .iter()
+            .flat_map(|o| o.values())
+            .copied()
+            .collect(),
+        scenes: agent.plan.len() as u32,
+    }
+}
+
+/// The `/memory` message of an agent.
+fn memory_message<const D: usize>(agent: &Agent<D>) -> schema::Memory {
+    let sensor = agent.world.sensor();
+    let entries = agent.memory.entries();
+    schema::Memory {
+        entries: entries.len() as u32,
+        cells: sensor.cell_count() as u32,
+        motors: entries.iter().flat_map(|e| e.motor).collect(),
+        positions: numbers(entries.iter().map(|e| e.position)),
+        states: entries.iter().flat_map(|e| sensor.cells(e.state)).collect(),
+    }
+}
+
+/// Writes what the writer thread receives until told to finish; returns
+/// `None` if the channel closed first (the recorder was dropped), leaving the
+/// data section without a summary.
+fn write_all<W: Write + Seek>(
+    mut writer: mcap::Writer<W>,
+    commands: Receiver<Command>,
+    path: &Path,
+) -> Result<Option<Written>, RecordError> {
+    let failed = |source| RecordError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    for command in commands {
+        match command {
+            Command::Write(messages) => {
+                for message in &messages {
+                    write_message(&mut writer, message).map_err(failed)?;
+                }
+            }
+            Command::Finish => {
+                let stats = writer.finish().map_err(failed)?.stats.unwrap_or_default();
+                let mut sink = writer.into_inner();
+                sink.flush().map_err(|e| failed(e.into()))?;
+                return Ok(Some(Written {
+                    bytes: sink.stream_position().map_err(|e| failed(e.into()))?,
+                    messages: stats.message_count,
+                    chunks: stats.chunk_count,
+                }));
+            }
+        }
+    }
+    writer.flush().map_err(failed)?;
+    writer.into_inner().flush().map_err(|e| failed(e.into()))?;
+    Ok(None)
+}
+
+impl<const D: usize> Recorder<D> {
+    /// Creates the log at `path` for `agent`, with the run's configuration
+    /// (a JSON document) and seed, and writes `/config`, `/world` and `/memory`.
+    pub fn create(
+        path: &Path,
+        config_json: &str,
+        seed: u64,
+        agent: &Agent<D>,
+    ) -> Result<Self, RecordError> {
+        Self::with_options(path, config_json, seed, agent, RecordOptions::default())
+    }
+
+    /// [`Recorder::create`] with explicit [`RecordOptions`].
+    pub fn with_options(
+        path: &Path,
+        config_json: &str,
+        seed: u64,
+        agent: &Agent<D>,
+        options: RecordOptions,
+    ) -> Result<Self, RecordError> {
+        check_json("config", config_json)?;
+        let file = File::create(path).map_err(|source| RecordError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::start(
+            BufWriter::new(file),
+            path,
+            config_json,
+            seed,
+            agent,
+            options,
+        )
+    }
+
+    /// Starts recording into `sink`, which `path` names in errors.
+    fn start<W: Write + Seek + Send + 'static>(
+        sink: W,
+        path: &Path,
+        config_json: &str,
+        seed: u64,
+        agent: &Agent<D>,
+        options: RecordOptions,
+    ) -> Result<Self, RecordError> {
+        let failed = |source| RecordError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
+            .compression_threads(0)
+            .chunk_size(Some(options.chunk_size))
+            .library(format!(
+                "umwelt-record/{} ({})",
+                env!("CARGO_PKG_VERSION"),
+                mcap::LIBRARY_IDENTIFIER
+            ))
+            .create(sink)
+            .map_err(failed)?;
+        let descriptor = schema::descriptor_set();
+        let mut channel = |name| add_channel(&mut writer, name, &descriptor).map_err(failed);
+        let (config, world, memory) = (channel("Config")?, channel("World")?, channel("Memory")?);
+        let channels = Channels {
+            scene: channel("Scene")?,
+            outcomes: channel("Outcomes")?,
+            counts: channel("Counts")?,
+            summary: channel("Summary")?,
+        };
+        let config_message = schema::Config {
+            config_json: config_json.to_string(),
+            seed,
+            version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        for (channel, data) in [
+            (config, config_message.encode_to_vec()),
+            (world, world_message(agent).encode_to_vec()),
+            (memory, memory_message(agent).encode_to_vec()),
+        ] {
+            let message = Encoded {
+                channel,
+                time: 0,
+                data,
+            };
+            write_message(&mut writer, &message).map_err(failed)?;
+        }
+        let (sender, receiver) = sync_channel(options.capacity.max(1));
+        let thread_path = path.to_path_buf();
+        let writer = std::thread::Builder::new()
+            .name("umwelt-record".into())
+            .spawn(move || write_all(writer, receiver, &thread_path))
+            .map_err(RecordError::Thread)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            sender: Some(sender),
+            writer: Some(writer),
+            failure: Mutex::new(None),
+            failed: AtomicBool::new(false),
+            recorded: AtomicUsize::new(0),
+            plan: agent.plan.clone(),
+            shape: agent.world.spec().shape,
+            entries: agent.memory.len(),
+            channels,
+        })
+    }
+
+    /// The observer of one batch, for [`Explorer::explore_with`](umwelt_explore::Explorer::explore_with):
+    /// it encodes each scene of `range` and its validity on the batch's thread.
+    ///
+    /// It cannot return errors: the first one is kept for [`Recorder::finish`],
+    /// and every observer stops working once one has failed.
+    pub fn observer<'a>(
+        &'a self,
+        range: &Range<usize>,
+    ) -> impl FnMut(usize, &Grid<D>, &Validity) + use<'a, D> {
+        let range = range.clone();
+        move |index, scene, validity| {
+            if self.failed.load(Ordering::Acquire) {
+                return;
+            }
+            if let Err(error) = self.record(&range, index, scene, validity) {
+                self.fail(error);
+            }
+        }
+    }
+
+    fn fail(&self, error: RecordError) {
+        let mut first = self.failure.lock().unwrap_or_else(PoisonError::into_inner);
+        first.get_or_insert(error);
+        self.failed.store(true, Ordering::Release);
+    }
+
+    fn send(&self, command: Command) -> Result<(), RecordError> {
+        self.sender
+            .as_ref()
+            .ok_or(RecordError::WriterStopped)?
+            .send(command)
+            .map_err(|_| RecordError::WriterStopped)
+    }
+
+    /// Both messages of one time, as one command.
+    fn send_pair(
+        &self,
+        time: usize,
+        (first, second): ((u16, Vec<u8>), (u16, Vec<u8>)),
+    ) -> Result<(), RecordError> {
+        let encoded = |(channel, data)| Encoded {
+            channel,
+            time: time as u64,
+            data,
+        };
+        self.send(Command::Write(vec![encoded(first), encoded(second)]))
+    }
+
+    fn record(
+        &self,
+        range: &Range<usize>,
+        index: usize,
+        scene: &Grid<D>,
+        validity: &Validity,
+    ) -> Result<(), RecordError> {
+        let layout = self
+            .plan
+            .get(index)
+            .filter(|_| range.contains(&index))
+            .ok_or_else(|| {
+                RecordError::Mismatch(format!(
+                    "scene {index} lies outside its batch {range:?} or the plan of {} scenes",
+                    self.plan.len()
+                ))
+            })?;
+        if scene.shape() != self.shape || validity.len() != self.entries {
+            return Err(RecordError::Mismatch(format!(
+                "scene {index} has shape {:?} and {} entries, the agent {:?} and {}",
+                scene.shape(),
+                validity.len(),
+                self.shape,
+                self.entries
+            )));
+        }
+        let head = schema::Scene {
+            index: index as u32,
+            environment: layout.environment as u32,
+            placements: numbers(layout.placements.iter().flatten().copied()),
+            paste_order: numbers(layout.paste_order.iter().copied()),
+            values: Vec::new(),
+        };
+        let values = scene.values();
+        let scene = encode_with_bytes(&head, SCENE_VALUES, values.len(), |out| {
+            out.extend_from_slice(values);
+        });
+        let head = schema::Outcomes {
+            index: index as u32,
+            entries: self.entries as u32,
+            valid_count: 0,
+            bits: Vec::new(),
+        };
+        let mut valid = 0;
+        let len = self.entries * self.entries.div_ceil(8);
+        let mut outcomes = encode_with_bytes(&head, OUTCOMES_BITS, len, |out| {
+            valid = schema::pack_outcomes(validity, out);
+        });
+        if valid > 0 {
+            encode_key(OUTCOMES_VALID_COUNT, WireType::Varint, &mut outcomes);
+            encode_varint(valid as u64, &mut outcomes);
+        }
+        let channels = self.channels;
+        self.send_pair(
+            index,
+            ((channels.scene, scene), (channels.outcomes, outcomes)),
+        )?;
+        self.recorded.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Writes the final `/counts` and the caller's `/summary` (a JSON
+    /// document), closes the log and reports what was written, or the first
+    /// error met since [`Recorder::create`].
+    ///
+    /// `/counts` and `/summary` are logged at time `counts.scenes()`, after
+    /// the last scene. `counts` must cover exactly the scenes recorded:
+    /// otherwise the log is left without a summary and an error returned.
+    pub fn finish(
+        mut self,
+        counts: &Counts,
+        summary_json: &str,
+    ) -> Result<RecordStats, RecordError> {
+        let sent = self.send_final(counts, summary_json);
+        self.sender = None;
+        let written = match self.writer.take().map(JoinHandle::join) {
+            Some(Ok(written)) => written,
+            Some(Err(_)) => Err(RecordError::WriterPanicked),
+            None => Err(RecordError::WriterStopped),
+        };
+        // The writer's own error is the cause of any failure to send to it.
+        match (sent, written) {
+            (_, Err(error)) => Err(error),
+            (Err(error), Ok(_)) => Err(error),
+            (Ok(()), Ok(None)) => Err(RecordError::WriterStopped),
+            (Ok(()), Ok(Some(written))) => Ok(RecordStats {
+                path: self.path.clone(),
+                bytes: written.bytes,
+                messages: written.messages,
+                chunks: written.chunks,
+                scenes: counts.scenes() as usize,
+                entries: self.entries,
+            }),
+        }
+    }
+
+    fn send_final(&self, counts: &Counts, summary_json: &str) -> Result<(), RecordError> {
+        if let Some(error) = self
+            .failure
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+        {
+            return Err(error);
+        }
+        check_json("summary", summary_json)?;
+        let recorded = self.recorded.load(Ordering::Acquire);
+        if counts.len() != self.entries || counts.scenes() as usize != recorded {
+            return Err(RecordError::Mismatch(format!(
+                "the final counts cover {} scenes of {} entries, but {recorded} scenes of {} \
+                 entries were recorded",
+                counts.scenes(),
+                counts.len(),
+                self.entries
+            )));
+        }
+        let counts = schema::Counts {
+            scenes: counts.scenes(),
+            entries: self.entries as u32,
+            valid: counts.valid().iter().copied().collect(),
+        };
+        let summary = schema::Summary {
+            summary_json: summary_json.to_string(),
+        };
+        let (channels, time) = (self.channels, recorded);
+        self.send_pair(
+            time,
+            (
+                (channels.counts, counts.encode_to_vec()),
+                (channels.summary, summary.encode_to_vec()),
+            ),
+        )?;
+        self.send(Command::Finish)
+    }
+}
+
+impl<const D: usize> Drop for Recorder<D> {
+    /// Closes the log without a summary if [`Recorder::finish`] was not called.
+    fn drop(&mut self) {
+        self.sender = None;
+        if let Some(writer) = self.writer.take() {
+            // Nobody is left to report an error to.
+            let _ = writer.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Cursor;
+
+    use umwelt_explore::Algorithm;
+    use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+
+    use super::*;
+
+    /// A sink that fails every write past its first `limit` bytes.
+    struct Full {
+        data: Cursor<Vec<u8>>,
+        limit: u64,
+    }
+
+    impl Write for Full {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if self.data.position() + buf.len() as u64 > self.limit {
+                return Err(io::Error::new(io::ErrorKind::StorageFull, "disk full"));
+            }
+            self.data.write(buf)
+        }
+
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for Full {
+        fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
+            self.data.seek(pos)
+        }
+    }
+
+    fn agent() -> Agent<2> {
+        let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+        let spec = WorldSpec {
+            shape: [30, 30],
+            values: 10,
+            objects: vec![[8, 8]; 2],
+            sensor: [3, 3],
+            saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+            changes: 200,
+            p_env: 0.5,
+            placement_tries: 1000,
+        };
+        Agent::new(spec, 1, 0).unwrap()
+    }
+
+    #[test]
+    fn a_write_error_on_the_writer_thread_stops_the_observers_and_surfaces_in_finish() {
+        let agent = agent();
+        let sink = Full {
+            data: Cursor::new(Vec::new()),
+            limit: 4096,
+        };
+        let options = RecordOptions {
+            chunk_size: 1024,
+            capacity: 2,
+        };
+        let path = Path::new("full.mcap");
+        let recorder = Recorder::start(sink, path, "{}", 1, &agent, options).unwrap();
+        let scenes = agent.plan.len();
+        let counts = agent
+            .explorer(Algorithm::Fast)
+            .batch(0..scenes, recorder.observer(&(0..scenes)));
+        assert!(recorder.failed.load(Ordering::Acquire));
+        assert!(recorder.recorded.load(Ordering::Acquire) < scenes);
+        let error = recorder.finish(&counts, "{}").unwrap_err();
+        assert!(
+            matches!(&error, RecordError::Write { source: mcap::McapError::Io(e), .. }
+                if e.kind() == io::ErrorKind::StorageFull),
+            "{error:?}"
+        );
+        assert!(
+            error
+                .to_string()
+                .starts_with("cannot write the log full.mcap")
+        );
+    }
+
+    #[test]
+    fn fields_written_in_place_are_the_schemas_and_decode_as_set() {
+        let number = |message: &str, field: &str| {
+            let fields = schema::message(message).unwrap().fields;
+            fields.iter().find(|f| f.name == field).unwrap().number as u32
+        };
+        assert_eq!(SCENE_VALUES, number("Scene", "values"));
+        assert_eq!(OUTCOMES_VALID_COUNT, number("Outcomes", "valid_count"));
+        assert_eq!(OUTCOMES_BITS, number("Outcomes", "bits"));
+        let head = schema::Scene {
+            index: 4,
+            placements: vec![1, 2],
+            ..schema::Scene::default()
+        };
+        let data = encode_with_bytes(&head, SCENE_VALUES, 3, |out| out.extend([7, 8, 9]));
+        let expected = schema::Scene {
+            values: vec![7, 8, 9],
+            ..head
+        };
+        assert_eq!(schema::Scene::decode(data.as_slice()).unwrap(), expected);
+    }
+
+    #[test]
+    fn an_observer_refuses_scenes_outside_its_batch() {
+        let agent = agent();
+        let sink = Full {
+            data: Cursor::new(Vec::new()),
+            limit: u64::MAX,
+        };
+        let recorder = Recorder::start(
+            sink,
+            Path::new("x"),
+            "{}",
+            1,
+            &agent,
+            RecordOptions::default(),
+        )
+        .unwrap();
+        let counts = agent
+            .explorer(Algorithm::Fast)
+            .batch(0..3, recorder.observer(&(5..8)));
+        let error = recorder.finish(&counts, "{}").unwrap_err();
+        assert!(
+            error.to_string().contains("outside its batch 5..8"),
+            "{error}"
+        );
+    }
+}

@@ -1,0 +1,412 @@
+//! Replay: rebuild a run's counts from its log alone, three ways.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use ndarray::Array2;
+use thiserror::Error;
+use umwelt_explore::{Counts, Entry, Matcher, Memory, Tally, Validity};
+use umwelt_world::{Grid, Rational, Saliency, Scale, Sensor, volume};
+
+use crate::read::{Contents, Damage, walk};
+use crate::schema;
+
+/// Why a log cannot be replayed.
+#[derive(Debug, Error)]
+pub enum ReplayError {
+    /// The file cannot be read.
+    #[error("cannot read the log {}: {source}", path.display())]
+    Read {
+        /// The log's path.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// The log is cut, corrupt or inconsistent.
+    #[error(
+        "{damage}; {recovered} complete scenes recoverable{}",
+        planned.map(|p| format!(" (of {p} planned)")).unwrap_or_default()
+    )]
+    Damaged {
+        /// What is wrong.
+        damage: Damage,
+        /// Scenes whose `/scene` and `/outcomes` were both read intact.
+        recovered: usize,
+        /// Scenes the run planned, if `/world` was read.
+        planned: Option<usize>,
+    },
+}
+
+impl ReplayError {
+    /// How many complete scenes (`/scene` and `/outcomes`) a damaged log still holds.
+    pub fn recovered(&self) -> Option<usize> {
+        match self {
+            ReplayError::Read { .. } => None,
+            ReplayError::Damaged { recovered, .. } => Some(*recovered),
+        }
+    }
+
+    /// What is wrong with a damaged log.
+    pub fn damage(&self) -> Option<&Damage> {
+        match self {
+            ReplayError::Read { .. } => None,
+            ReplayError::Damaged { damage, .. } => Some(damage),
+        }
+    }
+}
+
+/// A run rebuilt from its log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    /// Number of axes of the world.
+    pub dimension: usize,
+    /// Scenes logged.
+    pub scenes: usize,
+    /// Memory entries.
+    pub memory_size: usize,
+    /// Counts rebuilt from the logged outcomes alone.
+    pub from_outcomes: Counts,
+    /// Counts from re-checking every triplet on the logged scenes and memory.
+    pub rederived: Counts,
+    /// The final counts stored in the log.
+    pub logged: Counts,
+    /// The run's configuration as logged.
+    pub config_json: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// The run's summary as logged.
+    pub summary_json: String,
+}
+
+impl Replay {
+    /// Whether the three counts are identical.
+    pub fn agrees(&self) -> bool {
+        self.from_outcomes == self.logged && self.rederived == self.logged
+    }
+}
+
+/// Reads the log at `path` and rebuilds its counts.
+///
+/// It reads the whole log (see [`Damage`] for what it reports when the
+/// log is cut or corrupt), then, in the logged world's dimension:
+///
+/// - adds up the logged `/outcomes` into [`Replay::from_outcomes`];
+/// - re-checks every triplet on the logged `/scene` values against the logged
+///   `/memory` with the explorer's fast checker ([`Matcher`]), under the
+///   saliency test rebuilt from the logged integer weights and bound, into
+///   [`Replay::rederived`];
+/// - reads the logged final `/counts` into [`Replay::logged`].
+///
+/// It also checks that the memory is the set of salient positions of scene 0,
+/// and that each scene shows its objects at their logged placements.
+///
+/// ```
+/// use umwelt_explore::{Agent, Algorithm};
+/// use umwelt_record::{Recorder, replay};
+/// use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+/// let filter = Filter::Paper1d.coefficients([3]).unwrap();
+/// let spec = WorldSpec {
+///     shape: [40], values: 10, objects: vec![[10]], sensor: [3],
+///     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+///     changes: 5, p_env: 0.5, placement_tries: 100,
+/// };
+/// let agent = Agent::new(spec, 9, 0).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("run.mcap");
+/// let recorder = Recorder::create(&path, "{}", 9, &agent).unwrap();
+/// let counts = agent.explorer(Algorithm::Fast).batch(0..6, recorder.observer(&(0..6)));
+/// recorder.finish(&counts, "{}").unwrap();
+/// let replayed = replay(&path).unwrap();
+/// assert!(replayed.agrees());
+/// assert_eq!(replayed.logged, counts);
+/// // A log cut short is an error that says what can still be recovered.
+/// let bytes = std::fs::read(&path).unwrap();
+/// std::fs::write(&path, &bytes[..bytes.len() - 10]).unwrap();
+/// let error = replay(&path).unwrap_err();
+/// assert!(error.to_string().starts_with("log cut at byte"));
+/// assert_eq!(error.recovered(), Some(6));
+/// ```
+pub fn replay(path: &Path) -> Result<Replay, ReplayError> {
+    let bytes = std::fs::read(path).map_err(|source| ReplayError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (contents, damage) = walk(&bytes);
+    let rebuilt = match damage {
+        Some(damage) => Err(damage),
+        None => rebuild(&contents),
+    };
+    rebuilt.map_err(|damage| ReplayError::Damaged {
+        damage,
+        recovered: contents.complete_scenes(),
+        planned: contents.world.as_ref().map(|w| w.scenes as usize),
+    })
+}
+
+/// Rebuilds the counts in the logged world's dimension.
+fn rebuild(contents: &Contents) -> Result<Replay, Damage> {
+    let world = contents.world.as_ref().ok_or(Damage::Missing("/world"))?;
+    match world.dimension {
+        1 => rebuild_in::<1>(contents),
+        2 => rebuild_in::<2>(contents),
+        3 => rebuild_in::<3>(contents),
+        d => Err(invalid(format!(
+            "the world has {d} axes; replay handles 1, 2 or 3"
+        ))),
+    }
+}
+
+fn invalid(what: impl Into<String>) -> Damage {
+    Damage::Invalid(what.into())
+}
+
+/// `D` numbers of `what` as an extent or point.
+fn axes<const D: usize>(what: &str, values: &[u32]) -> Result<[usize; D], Damage> {
+    <[u32; D]>::try_from(values)
+        .map(|a| a.map(|v| v as usize))
+        .map_err(|_| invalid(format!("{what} has {} numbers, not {D}", values.len())))
+}
+
+/// The integer saliency test `Σ w_k x_k > bound`, rebuilt as the filter `w`
+/// with threshold `bound` on raw values: the same test, exactly.
+fn saliency(weights: &[i32], bound: i64, values: u8) -> Result<Saliency, Damage> {
+    let filter: Vec<Rational> = weights
+        .iter()
+        .map(|&w| Rational::new(i64::from(w), 1))
+        .collect();
+    Saliency::new(&filter, Rational::new(bound, 1), Scale::Raw, values)
+        .map_err(|e| invalid(format!("/world saliency: {e}")))
+}
+
+/// The objects of `/world`, checked against the world's shape.
+fn objects<const D: usize>(
+    world: &schema::World,
+    shape: [usize; D],
+) -> Result<Vec<Grid<D>>, Damage> {
+    let shapes = world.object_shapes.chunks(D.max(1));
+    let mut values = world.object_values.as_slice();
+    let mut objects = Vec::new();
+    for object in shapes {
+        let extent = axes::<D>("an object shape", object)?;
+        if (0..D).any(|k| extent[k] == 0 || extent[k] > shape[k]) {
+            return Err(invalid(format!(
+                "object shape {extent:?} does not fit the world {shape:?}"
+            )));
+        }
+        let size = volume(extent);
+        if values.len() < size {
+            return Err(invalid(
+                "/world has fewer object values than its objects' shapes need",
+            ));
+        }
+        let (own, rest) = values.split_at(size);
+        objects.push(Grid::from_values(extent, own.to_vec()));
+        values = rest;
+    }
+    if !values.is_empty() {
+        return Err(invalid(
+            "/world has more object values than its objects' shapes need",
+        ));
+    }
+    Ok(objects)
+}
+
+/// The logged memory, its states packed as the sensor packs them where they
+/// lie in scene 0, and checked against the cells logged.
+fn memory<const D: usize>(
+    memory: &schema::Memory,
+    sensor: &Sensor<D>,
+    first: &Grid<D>,
+) -> Result<Memory<D>, Damage> {
+    let n = memory.entries as usize;
+    let cells = sensor.cell_count();
+    if memory.cells as usize != cells
+        || memory.motors.len() != n.saturating_mul(D)
+        || memory.positions.len() != n
+        || memory.states.len() != n.saturating_mul(cells)
+    {
+        return Err(invalid(format!(
+            "/memory of {n} entries has {} motor numbers, {} positions and {} state values for \
+             {D} axes and {cells} cells",
+            memory.motors.len(),
+            memory.positions.len(),
+            memory.states.len()
+        )));
+    }
+    let entries = (0..n)
+        .map(|i| {
+            let motor: [i32; D] = memory.motors[i * D..(i + 1) * D]
+                .try_into()
+                .expect("D numbers");
+            let position = memory.positions[i] as usize;
+            if sensor.index(motor) != Some(position) {
+                return Err(invalid(format!(
+                    "/memory entry {i} has motor {motor:?} but position {position}"
+                )));
+            }
+            let state = sensor.state(first, position);
+            if sensor.cells(state) != memory.states[i * cells..(i + 1) * cells] {
+                return Err(invalid(format!(
+                    "/memory entry {i} is not the state scene 0 shows at its position"
+                )));
+            }
+            Ok(Entry {
+                motor,
+                position,
+                state,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Memory::from_entries(entries))
+}
+
+/// Checks that `scene` shows `objects` at its logged placements, in its logged paste order.
+fn check_layout<const D: usize>(
+    index: u32,
+    scene: &schema::Scene,
+    grid: &Grid<D>,
+    objects: &[Grid<D>],
+) -> Result<(), Damage> {
+    let bad = |what: &str| invalid(format!("scene {index}: {what}"));
+    if scene.placements.len() != objects.len() * D {
+        return Err(bad("its placements do not match the objects"));
+    }
+    let mut order = scene.paste_order.clone();
+    order.sort_unstable();
+    if !order.iter().copied().eq(0..objects.len() as u32) {
+        return Err(bad("its paste order is not a permutation of the objects"));
+    }
+    let mut pasted = grid.clone();
+    for &k in &scene.paste_order {
+        let object = &objects[k as usize];
+        let origin = axes::<D>("a placement", &scene.placements[k as usize * D..][..D])?;
+        if (0..D).any(|a| origin[a] + object.shape()[a] > grid.shape()[a]) {
+            return Err(bad("an object lies outside the world"));
+        }
+        pasted.paste(object, origin);
+    }
+    if &pasted != grid {
+        return Err(bad(
+            "its values do not show the objects at their placements",
+        ));
+    }
+    Ok(())
+}
+
+fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
+    let config = contents.config.as_ref().ok_or(Damage::Missing("/config"))?;
+    let world = contents.world.as_ref().ok_or(Damage::Missing("/world"))?;
+    let logged_memory = contents.memory.as_ref().ok_or(Damage::Missing("/memory"))?;
+    let counts = contents.counts.as_ref().ok_or(Damage::Missing("/counts"))?;
+    let summary = contents
+        .summary
+        .as_ref()
+        .ok_or(Damage::Missing("/summary"))?;
+
+    let scenes = counts.scenes as usize;
+    let logged = contents.scenes.len().max(contents.outcomes.len());
+    if let Some(k) = (0..scenes as u32)
+        .find(|k| !contents.scenes.contains_key(k) || !contents.outcomes.contains_key(k))
+    {
+        return Err(invalid(format!(
+            "scene {k} of the {scenes} counted lacks its /scene or /outcomes"
+        )));
+    }
+    if logged != scenes {
+        return Err(invalid(format!("{logged} scenes logged, {scenes} counted")));
+    }
+    let first = contents
+        .scenes
+        .get(&0)
+        .ok_or_else(|| invalid("scene 0, whose salient positions are the memory, is missing"))?;
+
+    let shape = axes::<D>("/world shape", &world.shape)?;
+    if shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s)) != Some(first.values.len()) {
+        return Err(invalid(format!(
+            "scene 0 has {} values for the world shape {shape:?}",
+            first.values.len()
+        )));
+    }
+    let sensor_shape = axes::<D>("/world sensor", &world.sensor)?;
+    let values = u8::try_from(world.values)
+        .map_err(|_| invalid(format!("/world values = {} exceeds 255", world.values)))?;
+    let sensor =
+        Sensor::new(shape, sensor_shape, values).map_err(|e| invalid(format!("/world: {e}")))?;
+    if axes::<D>("/world motor shape", &world.motor_shape)? != sensor.motor_shape() {
+        return Err(invalid(
+            "/world motor shape does not match its world and sensor",
+        ));
+    }
+    if world.weights.len() != sensor.cell_count() {
+        return Err(invalid(
+            "/world saliency weights do not match the sensor's cells",
+        ));
+    }
+    let saliency = saliency(&world.weights, world.bound, values)?;
+    let objects = objects(world, shape)?;
+    let grids = contents
+        .scenes
+        .iter()
+        .map(|(&index, scene)| {
+            if scene.values.len() != first.values.len()
+                || scene.values.iter().any(|&v| v == 0 || v > values)
+            {
+                return Err(invalid(format!(
+                    "scene {index} does not have {} values in 1..={values}",
+                    first.values.len()
+                )));
+            }
+            let grid = Grid::from_values(shape, scene.values.clone());
+            check_layout(index, scene, &grid, &objects)?;
+            Ok(grid)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let memory = memory(logged_memory, &sensor, &grids[0])?;
+    let salient = Memory::from_scene(&sensor, &saliency, &grids[0])
+        .map_err(|e| invalid(format!("scene 0: {e}")))?;
+    if salient.entries() != memory.entries() {
+        return Err(invalid("/memory is not the salient positions of scene 0"));
+    }
+    let n = memory.len();
+
+    let mut from_outcomes = Tally::new(n, scenes as u32);
+    let mut rederived = Tally::new(n, scenes as u32);
+    let mut matcher = Matcher::new(&memory, &sensor);
+    let mut validity = Validity::new(n);
+    for ((&index, outcomes), grid) in contents.outcomes.iter().zip(&grids) {
+        let logged = (outcomes.entries as usize == n)
+            .then(|| schema::unpack_outcomes(n, &outcomes.bits))
+            .flatten()
+            .filter(|v| v.count() == outcomes.valid_count as usize)
+            .ok_or_else(|| {
+                invalid(format!(
+                    "/outcomes of scene {index} is not a {n} × {n} bit matrix"
+                ))
+            })?;
+        from_outcomes.add(&logged);
+        matcher.validity(&memory, &sensor, &saliency, grid, &mut validity);
+        rederived.add(&validity);
+    }
+
+    if counts.entries as usize != n
+        || counts.valid.len() != n * n
+        || counts.valid.iter().any(|&c| c > counts.scenes)
+    {
+        return Err(invalid(format!(
+            "/counts is not a {n} × {n} matrix of counts up to {}",
+            counts.scenes
+        )));
+    }
+    let valid = Array2::from_shape_vec((n, n), counts.valid.clone()).expect("n × n values");
+    Ok(Replay {
+        dimension: D,
+        scenes,
+        memory_size: n,
+        from_outcomes: from_outcomes.counts(),
+        rederived: rederived.counts(),
+        logged: Counts::from_parts(counts.scenes, valid),
+        config_json: config.config_json.clone(),
+        seed: config.seed,
+        summary_json: summary.summary_json.clone(),
+    })
+}

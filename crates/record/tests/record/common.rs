@@ -1,0 +1,76 @@
+//! Small worlds and a helper that records one run.
+
+use std::path::Path;
+
+use umwelt_explore::{Agent, Algorithm, Counts, split};
+use umwelt_record::{RecordOptions, RecordStats, Recorder};
+use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+
+/// A 1D world of 60 with one object of 15, a 3-cell sensor, the paper's filter.
+pub fn world_1d() -> WorldSpec<1> {
+    let filter = Filter::Paper1d.coefficients([3]).unwrap();
+    WorldSpec {
+        shape: [60],
+        values: 10,
+        objects: vec![[15]],
+        sensor: [3],
+        saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+        changes: 30,
+        p_env: 0.05,
+        placement_tries: 100,
+    }
+}
+
+/// A 20×20 world with two 6×6 objects and the paper's 3×3 filter.
+pub fn world_2d() -> WorldSpec<2> {
+    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
+    WorldSpec {
+        shape: [20, 20],
+        values: 10,
+        objects: vec![[6, 6]; 2],
+        sensor: [3, 3],
+        saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
+        changes: 40,
+        p_env: 0.05,
+        placement_tries: 1000,
+    }
+}
+
+/// An 8×8×6 world with one 4×4×3 object and a 3×3×3 centre–surround sensor.
+pub fn world_3d() -> WorldSpec<3> {
+    let filter = Filter::CenterSurround.coefficients([3, 3, 3]).unwrap();
+    WorldSpec {
+        shape: [8, 8, 6],
+        values: 10,
+        objects: vec![[4, 4, 3]],
+        sensor: [3, 3, 3],
+        saliency: Saliency::new(&filter, Rational::new(1, 5), Scale::MinMax, 10).unwrap(),
+        changes: 20,
+        p_env: 0.1,
+        placement_tries: 100,
+    }
+}
+
+/// Records `agent`'s whole run to `path` in batches of `batch` scenes on a pool
+/// of `threads`; returns the merged counts and what was written.
+pub fn record<const D: usize>(
+    agent: &Agent<D>,
+    path: &Path,
+    batch: usize,
+    threads: usize,
+    options: RecordOptions,
+) -> (Counts, RecordStats) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let recorder = Recorder::with_options(path, r#"{"test": true}"#, 7, agent, options).unwrap();
+    let batches = split(agent.plan.len(), &[], batch);
+    let explorer = agent.explorer(Algorithm::Fast);
+    let per_batch =
+        pool.install(|| explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)));
+    let mut counts = Counts::zeros(agent.memory.len());
+    per_batch.iter().for_each(|c| counts.merge(c));
+    let stats = recorder.finish(&counts, r#"{"done": 1}"#).unwrap();
+    (counts, stats)
+}

@@ -1,0 +1,7 @@
+//! End-to-end tests of umwelt-record: round trips in 1, 2 and 3 dimensions,
+//! damaged logs, and reading logs with generic MCAP and protobuf readers.
+
+mod common;
+mod damage;
+mod readers;
+mod round_trip;
