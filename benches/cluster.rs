@@ -10,6 +10,8 @@
 //! * `eigen/sparse_auto/n`: 11 leading eigenvalues, what `spectral` asks for
 //!   first with `K::Auto` (`max_k = 10`).
 //! * `spectral/auto/350`: the whole default call on a simulation-2-sized C.
+//! * `run/sim2`: `umwelt run sim2` end to end (world, exploration on all
+//!   threads, clustering, `.npy` outputs, figures and summary).
 //!
 //! Up to n = 2000 every pair is stored, as in the paper's C. At n = 20000 the
 //! blocks are sparse (about 110 stored values per row): storing every pair
@@ -87,5 +89,24 @@ fn whole_call(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, eigensolvers, whole_call);
+fn end_to_end(c: &mut Criterion) {
+    let mut group = c.benchmark_group("run");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(100))
+        .measurement_time(Duration::from_secs(3));
+    let out = std::env::temp_dir().join(format!("umwelt-bench-run-{}", std::process::id()));
+    let options = umwelt::run::RunOptions {
+        source: "sim2".into(),
+        out: Some(out.clone()),
+        ..umwelt::run::RunOptions::default()
+    };
+    group.bench_function("sim2", |b| {
+        b.iter(|| umwelt::run::run(&options).expect("sim2 runs").memory_size)
+    });
+    group.finish();
+    let _ = std::fs::remove_dir_all(out);
+}
+
+criterion_group!(benches, eigensolvers, whole_call, end_to_end);
 criterion_main!(benches);

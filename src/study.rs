@@ -41,7 +41,6 @@ use umwelt_explore::{Agent, Algorithm};
 use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
 use crate::config::{Config, Source, set};
-use crate::metrics::blocks;
 use crate::output::{write_json, write_text};
 use crate::run::cluster;
 
@@ -239,7 +238,7 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
     let truth = explorer.truth();
     let (clustering, metrics) = cluster(config, &c, &truth, objects)?;
     let cluster_seconds = clock.elapsed().as_secs_f64();
-    let b = blocks(&c, &truth, objects);
+    let b = &metrics.blocks;
     let present: Vec<f64> = b.object_blocks.iter().flatten().copied().collect();
     Ok(Row {
         point,
