@@ -40,9 +40,9 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 use umwelt_explore::{Agent, Algorithm};
 use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
-use crate::config::{Config, Source, set};
+use crate::config::{Config, set};
 use crate::output::{write_json, write_text};
-use crate::run::cluster;
+use crate::run::{RunOptions, cluster, resolve};
 
 /// Agents per block: the unit of work, of resumption and of sharding.
 pub const BLOCK: usize = 16;
@@ -418,16 +418,12 @@ fn manifest_of(options: &StudyOptions) -> Result<Manifest> {
     if options.agents == 0 {
         bail!("--agents must be at least 1");
     }
-    let source = Source::parse(&options.source);
-    let mut table = source.load()?;
-    for assignment in &options.sets {
-        set(&mut table, assignment)?;
-    }
-    let mut config = Config::from_table(table)?;
-    if let Some(seed) = options.seed {
-        config.seed = seed;
-    }
-    config.dimension()?;
+    let (source, config) = resolve(&RunOptions {
+        source: options.source.clone(),
+        seed: options.seed,
+        sets: options.sets.clone(),
+        ..RunOptions::default()
+    })?;
     let sweeps = options
         .sweeps
         .iter()
