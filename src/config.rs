@@ -168,32 +168,53 @@ fn default_max_k() -> usize {
     10
 }
 
-/// A number of clusters, or automatic.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(untagged)]
+/// A number of clusters, or automatic: `4` or `"auto"` in TOML.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ClusterCount {
     /// Exactly this many clusters.
     Fixed(usize),
     /// The largest eigengap (`"auto"`).
     #[default]
-    #[serde(with = "auto")]
     Auto,
 }
 
-mod auto {
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
-
-    pub fn serialize<S: Serializer>(s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str("auto")
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<(), D::Error> {
-        match String::deserialize(d)?.as_str() {
-            "auto" => Ok(()),
-            other => Err(D::Error::custom(format!(
-                "expected a number or \"auto\", got \"{other}\""
-            ))),
+impl Serialize for ClusterCount {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ClusterCount::Fixed(k) => s.serialize_u64(*k as u64),
+            ClusterCount::Auto => s.serialize_str("auto"),
         }
+    }
+}
+
+impl<'de> Deserialize<'de> for ClusterCount {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = ClusterCount;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number of clusters or \"auto\"")
+            }
+            fn visit_i64<E: serde::de::Error>(self, k: i64) -> Result<ClusterCount, E> {
+                usize::try_from(k).map(ClusterCount::Fixed).map_err(|_| {
+                    E::custom(format!(
+                        "expected a number of clusters or \"auto\", got {k}"
+                    ))
+                })
+            }
+            fn visit_u64<E: serde::de::Error>(self, k: u64) -> Result<ClusterCount, E> {
+                self.visit_i64(i64::try_from(k).unwrap_or(-1))
+            }
+            fn visit_str<E: serde::de::Error>(self, text: &str) -> Result<ClusterCount, E> {
+                match text {
+                    "auto" => Ok(ClusterCount::Auto),
+                    other => Err(E::custom(format!(
+                        "expected a number of clusters or \"auto\", got \"{other}\""
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(Visitor)
     }
 }
 

@@ -161,6 +161,9 @@ fn bad_input_is_one_line_and_exit_code_2() {
         (&["--set", "saliency.filter=nofilter"], "saliency.filter"),
         (&["--set", "saliency.filter=[1, 2]"], "saliency.filter"),
         (&["--threads", "0"], "--threads"),
+        (&["--k", "0"], "cluster.k"),
+        (&["--k", "500"], "larger than the number of entries"),
+        (&["--k", "many"], "cluster.k"),
     ];
     for (args, needle) in cases {
         let out = run("sim1", &dir, args);
