@@ -14,6 +14,9 @@ fn encode(canvas: &Canvas, path: &Path) -> Result<Vec<u8>, FigureError> {
     let mut encoder = png::Encoder::new(&mut bytes, canvas.width(), canvas.height());
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
+    // fdeflate's PNG-tuned encoder: figures are flat colours, which it packs
+    // nearly as well as the default in a fraction of the time.
+    encoder.set_compression(png::Compression::Fast);
     let encode_error = |source| FigureError::Encode {
         path: path.to_owned(),
         source,
