@@ -125,7 +125,7 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
             title: "Transition probabilities C during exploration",
             x_label: "memory entry j",
             y_label: "memory entry i",
-            value_label: "C[i][j]: share of scenes where the transition held",
+            value_label: "C[i][j] (share of scenes)",
             range: Some((0.0, 1.0)),
             colormap: Colormap::Jet,
         },
