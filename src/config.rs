@@ -332,11 +332,11 @@ impl Config {
         })
     }
 
-    /// The world's dimension, checked to agree across world, objects and sensor.
+    /// The world's dimension (1, 2 or 3), checked to agree across world, objects and sensor.
     pub fn dimension(&self) -> Result<usize> {
         let d = self.world.shape.len();
-        if d == 0 {
-            bail!("world.shape: a world needs at least one axis");
+        if !(1..=3).contains(&d) {
+            bail!("world.shape: a world has 1, 2 or 3 axes, not {d}");
         }
         for (key, shape) in [
             ("objects.shape", &self.objects.shape),

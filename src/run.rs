@@ -21,7 +21,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
@@ -152,7 +152,7 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
         1 => run_in::<1>(options, source, config, out),
         2 => run_in::<2>(options, source, config, out),
         3 => run_in::<3>(options, source, config, out),
-        d => bail!("world.shape: {d}-dimensional worlds are not supported (1, 2 or 3 axes)"),
+        _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
     }
 }
 
@@ -227,8 +227,11 @@ fn run_in<const D: usize>(
 
     let clock = Instant::now();
     let objects = agent.world.objects().len();
-    let (clustering, metrics) = cluster(&config, &c, &truth, objects)?;
-    let order = order_by_cluster(&similarity(&c), &clustering.labels);
+    let Clustered {
+        clustering,
+        metrics,
+        order,
+    } = cluster(&config, &c, &truth, objects)?;
     let boundaries: Vec<usize> = (1..order.len())
         .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
         .collect();
@@ -328,6 +331,17 @@ fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
     sprs::CsMat::csr_from_dense(c.view(), 0.0)
 }
 
+/// C clustered, measured against the truth, and the order that groups its clusters.
+#[derive(Clone, Debug)]
+pub struct Clustered {
+    /// The spectral clustering.
+    pub clustering: Clustering,
+    /// Its metrics against the truth.
+    pub metrics: Metrics,
+    /// The permutation grouping clusters, highest mean C first.
+    pub order: Vec<usize>,
+}
+
 /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
 /// clustering against the truth (object index, −1 background, −2 mixed).
 pub fn cluster(
@@ -335,7 +349,7 @@ pub fn cluster(
     c: &Array2<f64>,
     truth: &[i16],
     objects: usize,
-) -> Result<(Clustering, Metrics)> {
+) -> Result<Clustered> {
     let options = SpectralOptions {
         k: match config.cluster.k {
             ClusterCount::Fixed(k) => K::Fixed(k),
@@ -349,26 +363,25 @@ pub fn cluster(
     let similarity = similarity(c);
     let clustering =
         spectral(&similarity, &options).map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+    // The ARI and recovery are judged over non-mixed entries.
     let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
+    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
     let class = |t: i16| if t < 0 { objects } else { t as usize };
-    let ari = adjusted_rand_index(
-        &scored.iter().map(|&i| class(truth[i])).collect::<Vec<_>>(),
-        &scored
-            .iter()
-            .map(|&i| clustering.labels[i])
-            .collect::<Vec<_>>(),
-    );
-    // Recovery is judged like the ARI, over non-mixed entries.
+    let scored_truth: Vec<usize> = scored.iter().map(|&i| class(truth[i])).collect();
     let object_truth: Vec<Option<usize>> = scored
         .iter()
         .map(|&i| usize::try_from(truth[i]).ok())
         .collect();
-    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
     let metrics = Metrics {
         blocks: blocks(c, truth, objects),
-        ari,
+        ari: adjusted_rand_index(&scored_truth, &scored_labels),
         objects_recovered: objects_recovered(&object_truth, &scored_labels),
         cluster_means: cluster_means(&similarity, &clustering.labels, clustering.k),
     };
-    Ok((clustering, metrics))
+    let order = order_by_cluster(&similarity, &clustering.labels);
+    Ok(Clustered {
+        clustering,
+        metrics,
+        order,
+    })
 }

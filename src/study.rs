@@ -42,7 +42,7 @@ use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
 use crate::config::{Config, set};
 use crate::output::{write_json, write_text};
-use crate::run::{RunOptions, cluster, resolve};
+use crate::run::{Clustered, RunOptions, cluster, resolve};
 
 /// Agents per block: the unit of work, of resumption and of sharding.
 pub const BLOCK: usize = 16;
@@ -236,7 +236,11 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
     let explore_seconds = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
     let truth = explorer.truth();
-    let (clustering, metrics) = cluster(config, &c, &truth, objects)?;
+    let Clustered {
+        clustering,
+        metrics,
+        ..
+    } = cluster(config, &c, &truth, objects)?;
     let cluster_seconds = clock.elapsed().as_secs_f64();
     let b = &metrics.blocks;
     let present: Vec<f64> = b.object_blocks.iter().flatten().copied().collect();
@@ -263,7 +267,7 @@ fn analyse_in(config: &Config, point: usize, agent: usize) -> Result<Row> {
         1 => analyse::<1>(config, point, agent),
         2 => analyse::<2>(config, point, agent),
         3 => analyse::<3>(config, point, agent),
-        d => bail!("world.shape: {d}-dimensional worlds are not supported (1, 2 or 3 axes)"),
+        _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
     }
 }
 
@@ -273,24 +277,9 @@ fn cell(v: Option<f64>) -> String {
 
 fn header(manifest: &Manifest) -> String {
     let mut h: Vec<String> = manifest.sweeps.iter().map(|s| s.key.clone()).collect();
-    h.extend(
-        [
-            "point",
-            "agent",
-            "seed",
-            "memory_size",
-            "k",
-            "ari",
-            "objects_recovered",
-            "object_block_mean",
-            "object_block_min",
-            "background_block",
-            "world_seconds",
-            "explore_seconds",
-            "cluster_seconds",
-        ]
-        .map(String::from),
-    );
+    h.extend(["point", "agent", "seed"].map(String::from));
+    h.extend(METRICS.map(String::from));
+    h.extend(["world_seconds", "explore_seconds", "cluster_seconds"].map(String::from));
     h.join(",")
 }
 
@@ -313,13 +302,9 @@ fn line(manifest: &Manifest, points: &[Vec<usize>], row: &Row) -> String {
         row.point.to_string(),
         row.agent.to_string(),
         row.seed.to_string(),
-        row.memory_size.to_string(),
-        row.k.to_string(),
-        row.ari.to_string(),
-        row.objects_recovered.to_string(),
-        cell(row.object_block_mean),
-        cell(row.object_block_min),
-        cell(row.background_block),
+    ]);
+    fields.extend(METRICS.iter().map(|m| cell(row.metric(m))));
+    fields.extend([
         row.world_seconds.to_string(),
         row.explore_seconds.to_string(),
         row.cluster_seconds.to_string(),
@@ -444,7 +429,7 @@ fn manifest_of(options: &StudyOptions) -> Result<Manifest> {
             1 => drop(config.world_spec::<1>()?),
             2 => drop(config.world_spec::<2>()?),
             3 => drop(config.world_spec::<3>()?),
-            d => bail!("world.shape: {d}-dimensional worlds are not supported (1, 2 or 3 axes)"),
+            _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
         }
     }
     Ok(manifest)

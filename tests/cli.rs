@@ -1,20 +1,10 @@
 //! The command line as a user meets it: outputs, determinism and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{tmp, umwelt};
 
-fn umwelt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_umwelt"))
-        .args(args)
-        .output()
-        .expect("umwelt runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("umwelt-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use std::path::Path;
+use std::process::Output;
 
 fn run(preset: &str, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["run", preset, "--out", out.to_str().unwrap()];

@@ -29,8 +29,13 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     assert_eq!(c, c.t(), "C is symmetric by construction");
     let mut config = config.clone();
     config.seed = seed;
-    let (clustering, metrics) = umwelt::run::cluster(&config, &c, &agent.truth(), objects).unwrap();
-    (clustering.k, metrics.ari, metrics.objects_recovered)
+    let clustered = umwelt::run::cluster(&config, &c, &agent.truth(), objects).unwrap();
+    let metrics = clustered.metrics;
+    (
+        clustered.clustering.k,
+        metrics.ari,
+        metrics.objects_recovered,
+    )
 }
 
 fn config(preset: &str, sets: &[&str]) -> Config {
@@ -111,34 +116,31 @@ fn mean_salient_positions_of_the_first_sim1_scene_is_148_times_0_159() {
     );
 }
 
-#[test]
-fn sim1_object_block_is_exactly_one_and_background_about_0_55() {
-    let spec = spec::<1>("sim1", &[]);
+/// The mean background block of 40 agents of `preset`, checking on the way that
+/// every object block is exactly 1.
+fn sim1_background(preset: &str) -> f64 {
+    let spec = spec::<1>(preset, &[]);
     let mut backgrounds = Vec::new();
     for seed in 0..40 {
         let b = agent_blocks(&spec, seed);
         if let Some(object) = b.object_blocks[0] {
-            assert_eq!(object, 1.0, "seed {seed}");
+            assert_eq!(object, 1.0, "{preset} seed {seed}");
         }
         backgrounds.extend(b.background_block);
     }
-    let m = mean(&backgrounds);
+    mean(&backgrounds)
+}
+
+#[test]
+fn sim1_object_block_is_exactly_one_and_background_about_0_55() {
+    let m = sim1_background("sim1");
     assert!((0.45..0.65).contains(&m), "background {m}");
 }
 
 #[test]
 fn sim1_changing_background_falls_well_under_0_1() {
-    let spec = spec::<1>("sim1-changing", &[]);
-    let mut backgrounds = Vec::new();
-    for seed in 0..40 {
-        let b = agent_blocks(&spec, seed);
-        if let Some(object) = b.object_blocks[0] {
-            assert_eq!(object, 1.0, "seed {seed}");
-        }
-        backgrounds.extend(b.background_block);
-    }
     // The first environment lasts Geometric(0.05) scenes: mean 20 of 351.
-    let m = mean(&backgrounds);
+    let m = sim1_background("sim1-changing");
     assert!(m < 0.1, "background {m}");
 }
 

@@ -1,21 +1,11 @@
 //! Monte Carlo studies: identical outputs across threads, shards and interruptions.
 
+mod common;
+use common::{tmp, umwelt};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn umwelt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_umwelt"))
-        .args(args)
-        .output()
-        .expect("umwelt runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("umwelt-study-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 fn ok(out: Output) {
     assert!(
