@@ -45,8 +45,8 @@ fn batches(scenes: usize) -> Vec<std::ops::Range<usize>> {
 fn explore(agent: &Agent<2>) -> Counts {
     let explorer = agent.explorer(Algorithm::Fast);
     let mut counts = Counts::zeros(agent.memory.len());
-    for c in explorer.explore(&batches(agent.plan.len()), &|_| {}) {
-        counts.merge(&c);
+    for c in &explorer.explore(&batches(agent.plan.len()), &|_| {}).counts {
+        counts.merge(c);
     }
     counts
 }
@@ -55,10 +55,10 @@ fn explore_and_record(agent: &Agent<2>, path: &Path) -> RecordStats {
     let recorder = Recorder::create(path, r#"{"preset": "sim2"}"#, 1, agent).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let mut counts = Counts::zeros(agent.memory.len());
-    let per_batch = explorer.explore_with(&batches(agent.plan.len()), &|_| {}, |r| {
+    let explored = explorer.explore_with(&batches(agent.plan.len()), &|_| {}, |r| {
         recorder.observer(r)
     });
-    for c in &per_batch {
+    for c in &explored.counts {
         counts.merge(c);
     }
     recorder.finish(&counts, "{}").unwrap()

@@ -7,7 +7,7 @@
 //!
 //! This crate is the command line and its facade: configuration and presets
 //! ([`config`]), the `run` pipeline ([`run`]), block metrics ([`metrics`]) and
-//! the output writers ([`output`]). The worlds live in [`umwelt_world`], the
+//! the output writers ([`output`]), and where the time goes ([`profile`]). The worlds live in [`umwelt_world`], the
 //! agent's exploration in [`umwelt_explore`].
 //!
 //! ```
@@ -28,6 +28,7 @@ pub mod config;
 pub mod figures;
 pub mod metrics;
 pub mod output;
+pub mod profile;
 pub mod run;
 pub mod study;
 

@@ -49,6 +49,14 @@ enum Command {
         /// Records every scene and every triplet's outcome to an MCAP log (one config only).
         #[arg(long, value_name = "FILE.mcap")]
         record: Option<PathBuf>,
+        /// Prints a table of seconds, share and throughput per stage (world, scan, match,
+        /// count, merge, cluster, record, output) after each run.
+        #[arg(long)]
+        profile: bool,
+        /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per stage and per
+        /// parallel batch, one track per thread.
+        #[arg(long, value_name = "FILE.json")]
+        trace: Option<PathBuf>,
     },
     /// Replays an MCAP log: rebuilds the counts and C from the logged outcomes, re-derives
     /// them by re-running the explorer on the logged scenes and memory, and checks both
@@ -92,6 +100,10 @@ enum Command {
         /// Continues the study in DIR from the blocks already on disk.
         #[arg(long)]
         resume: bool,
+        /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per agent and per
+        /// stage, one track per thread, showing how the agents spread over the cores.
+        #[arg(long, value_name = "FILE.json")]
+        trace: Option<PathBuf>,
     },
     /// Combines the shards of a study (their output directories) into the files one run writes.
     Merge {
@@ -214,7 +226,10 @@ fn main() -> ExitCode {
             k,
             algorithm,
             record,
+            profile,
+            trace,
         } => threads(n).and_then(|()| {
+            let _trace = trace.as_deref().map(umwelt::profile::trace).transpose()?;
             sets.extend(k.map(|k| format!("cluster.k={k}")));
             let several = configs.len() > 1;
             if several && record.is_some() {
@@ -227,7 +242,7 @@ fn main() -> ExitCode {
                     }
                     (dir, _) => dir.clone(),
                 };
-                report(&run(&RunOptions {
+                let summary = run(&RunOptions {
                     source,
                     seed,
                     out,
@@ -238,7 +253,12 @@ fn main() -> ExitCode {
                     },
                     progress: true,
                     record: record.clone(),
-                })?);
+                })?;
+                report(&summary);
+                if profile {
+                    let transitions = summary.memory_size * summary.memory_size;
+                    println!("{}", summary.timing.table(summary.scenes, transitions));
+                }
             }
             Ok(())
         }),
@@ -253,7 +273,9 @@ fn main() -> ExitCode {
             threads: n,
             shard,
             resume,
+            trace,
         } => threads(n).and_then(|()| {
+            let _trace = trace.as_deref().map(umwelt::profile::trace).transpose()?;
             let done = study(&StudyOptions {
                 source: config,
                 agents,

@@ -37,6 +37,7 @@ use crate::config::{ClusterCount, Config, Source, set};
 use crate::figures::{Panels, draw};
 use crate::metrics::{Blocks, blocks};
 use crate::output::{write_json, write_npy};
+use crate::profile::{Stage, Timing, peak_rss_bytes};
 
 /// What `umwelt run` was asked to do.
 #[derive(Clone, Debug, Default)]
@@ -55,23 +56,6 @@ pub struct RunOptions {
     pub progress: bool,
     /// Record every scene and triplet outcome to this MCAP log.
     pub record: Option<PathBuf>,
-}
-
-/// Seconds spent per stage.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Timing {
-    /// Building the world, its scene plan and the memory of the first scene.
-    pub world: f64,
-    /// Exploring every scene (rendering, scanning, checking, counting), in parallel batches.
-    pub explore: f64,
-    /// Adding the batches' counts into C and its snapshots.
-    pub merge: f64,
-    /// Spectral clustering of C, its reordering and the metrics.
-    pub cluster: f64,
-    /// Closing the MCAP log (its encoding runs during `explore`), when recording.
-    pub record: f64,
-    /// Writing the arrays, the figures and the summary.
-    pub output: f64,
 }
 
 /// Metrics of C and of its clustering against the ground truth.
@@ -116,8 +100,12 @@ pub struct Summary {
     pub truth: Vec<i16>,
     /// Metrics against the ground truth.
     pub metrics: Metrics,
-    /// Seconds per stage.
+    /// Wall seconds per stage (see [`crate::profile`]).
     pub timing: Timing,
+    /// Worker threads.
+    pub threads: usize,
+    /// The process's peak resident memory in bytes, when the system reports it.
+    pub peak_rss_bytes: Option<u64>,
     /// Where the outputs are.
     #[serde(skip)]
     pub out: PathBuf,
@@ -180,15 +168,29 @@ fn run_in<const D: usize>(
     config: Config,
     out: PathBuf,
 ) -> Result<Summary> {
+    let start = Instant::now();
+    let mut timing = Timing::default();
+    let span = tracing::info_span!("world").entered();
     let clock = Instant::now();
     let agent = Agent::new(config.world_spec::<D>()?, config.seed, 0)?;
     let first = agent.first_scene();
     let truth = agent.truth();
-    let mut timing = Timing {
-        world: clock.elapsed().as_secs_f64(),
-        ..Timing::default()
+    timing[Stage::World] = clock.elapsed().as_secs_f64();
+    drop(span);
+
+    let recorder = match &options.record {
+        Some(path) => {
+            let _span = tracing::info_span!("record").entered();
+            let clock = Instant::now();
+            let recorder =
+                Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)?;
+            timing[Stage::Record] = clock.elapsed().as_secs_f64();
+            Some(recorder)
+        }
+        None => None,
     };
 
+    let span = tracing::info_span!("explore").entered();
     let clock = Instant::now();
     let scenes = agent.plan.len();
     let ends = snapshot_ends(scenes);
@@ -197,34 +199,34 @@ fn run_in<const D: usize>(
     let bar = progress_bar(scenes, options.progress);
     let progress = |done: usize| bar.inc(done as u64);
     let explorer = agent.explorer(options.algorithm);
-    let recorder = match &options.record {
-        Some(path) => Some(Recorder::create(
-            path,
-            &serde_json::to_string(&config)?,
-            config.seed,
-            &agent,
-        )?),
-        None => None,
-    };
-    let counts = match &recorder {
+    let explored = match &recorder {
         Some(recorder) => {
             explorer.explore_with(&batches, &progress, |range| recorder.observer(range))
         }
         None => explorer.explore(&batches, &progress),
     };
     bar.finish_and_clear();
-    timing.explore = clock.elapsed().as_secs_f64();
+    let stages = if recorder.is_some() {
+        explored.stages
+    } else {
+        explored.stages.without_observer()
+    };
+    timing.add_exploration(clock.elapsed().as_secs_f64(), &stages, threads);
+    drop(span);
 
+    let span = tracing::info_span!("merge").entered();
     let clock = Instant::now();
     let history: Vec<_> = ends
         .iter()
         .copied()
-        .zip(snapshots(&batches, &counts, &ends))
+        .zip(snapshots(&batches, &explored.counts, &ends))
         .collect();
     let counts = &history.last().expect("at least one scene").1;
     let c = counts.probability();
-    timing.merge = clock.elapsed().as_secs_f64();
+    timing[Stage::Merge] = clock.elapsed().as_secs_f64();
+    drop(span);
 
+    let span = tracing::info_span!("cluster").entered();
     let clock = Instant::now();
     let objects = agent.world.objects().len();
     let Clustered {
@@ -235,8 +237,10 @@ fn run_in<const D: usize>(
     let boundaries: Vec<usize> = (1..order.len())
         .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
         .collect();
-    timing.cluster = clock.elapsed().as_secs_f64();
+    timing[Stage::Cluster] = clock.elapsed().as_secs_f64();
+    drop(span);
 
+    let span = tracing::info_span!("output").entered();
     let clock = Instant::now();
     std::fs::create_dir_all(out.join("figures"))
         .with_context(|| format!("cannot create {}", out.join("figures").display()))?;
@@ -294,7 +298,8 @@ fn run_in<const D: usize>(
             scale: config.world.scale,
         },
     )?;
-    timing.output = clock.elapsed().as_secs_f64();
+    timing[Stage::Output] = clock.elapsed().as_secs_f64();
+    drop(span);
     let mut summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
         source: source.name(),
@@ -312,15 +317,22 @@ fn run_in<const D: usize>(
         truth,
         metrics,
         timing,
+        threads,
+        peak_rss_bytes: None,
         out,
         record: None,
     };
     if let Some(recorder) = recorder {
+        let _span = tracing::info_span!("record").entered();
         let clock = Instant::now();
         summary.record = Some(recorder.finish(counts, &serde_json::to_string(&summary)?)?);
-        summary.timing.record = clock.elapsed().as_secs_f64();
+        summary.timing[Stage::Record] += clock.elapsed().as_secs_f64();
     }
-    // The summary is written last: its presence marks a complete output.
+    summary.peak_rss_bytes = peak_rss_bytes();
+    summary.timing.total = start.elapsed().as_secs_f64();
+    // The summary is written last: its presence marks a complete output. Its
+    // own writing is the one step its timing leaves out.
+    let _span = tracing::info_span!("output").entered();
     write_json(&summary.out.join("summary.json"), &summary)?;
     Ok(summary)
 }

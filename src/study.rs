@@ -42,6 +42,7 @@ use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
 use crate::config::{Config, set};
 use crate::output::{write_json, write_text};
+use crate::profile::{Stage, Timing, peak_rss_bytes};
 use crate::run::{Clustered, RunOptions, cluster, resolve};
 
 /// Agents per block: the unit of work, of resumption and of sharding.
@@ -163,7 +164,7 @@ impl Manifest {
 }
 
 /// One agent's results: a row of `runs.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     /// Index of the sweep point.
     pub point: usize,
@@ -185,12 +186,25 @@ pub struct Row {
     pub object_block_min: Option<f64>,
     /// Background block mean.
     pub background_block: Option<f64>,
-    /// Seconds building the world, plan and memory.
-    pub world_seconds: f64,
-    /// Seconds exploring.
-    pub explore_seconds: f64,
-    /// Seconds clustering.
-    pub cluster_seconds: f64,
+    /// Seconds per stage, columns `<stage>_seconds`, and the agent's whole
+    /// time, `total_seconds`. A study records nothing and writes whole blocks,
+    /// so its `record` and `output` are 0 (the trace's `block` spans show the
+    /// writing).
+    pub timing: Timing,
+    /// The process's peak resident memory when the agent finished, in bytes.
+    pub peak_rss_bytes: Option<u64>,
+}
+
+/// The columns after the metrics that measure the run rather than its
+/// results: they differ from run to run, and identity is judged without them.
+pub fn measured_columns() -> Vec<String> {
+    Stage::ALL
+        .iter()
+        .map(|s| s.name())
+        .chain(["total"])
+        .map(|name| format!("{name}_seconds"))
+        .chain(["peak_rss_bytes".to_string()])
+        .collect()
 }
 
 /// The metrics summarised per sweep point, in column order.
@@ -221,29 +235,42 @@ impl Row {
 
 /// Runs agent `agent` of sweep point `point`.
 fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Result<Row> {
+    let start = Instant::now();
+    let mut timing = Timing::default();
+    let span = tracing::info_span!("world").entered();
     let clock = Instant::now();
     let id = ((point as u64) << 32) | agent as u64;
     let spec = config.world_spec::<D>()?;
     let objects = spec.objects.len();
     let explorer = Agent::new(spec, config.seed, id)?;
-    let world_seconds = clock.elapsed().as_secs_f64();
+    let truth = explorer.truth();
+    timing[Stage::World] = clock.elapsed().as_secs_f64();
+    drop(span);
+    let span = tracing::info_span!("explore").entered();
     let clock = Instant::now();
     let scenes = explorer.plan.len();
-    let c = explorer
+    let (counts, stages) = explorer
         .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {})
-        .probability();
-    let explore_seconds = clock.elapsed().as_secs_f64();
+        .batch_timed(0..scenes, |_, _, _| {});
+    timing.add_exploration(clock.elapsed().as_secs_f64(), &stages.without_observer(), 1);
+    drop(span);
+    let span = tracing::info_span!("merge").entered();
     let clock = Instant::now();
-    let truth = explorer.truth();
+    let c = counts.probability();
+    timing[Stage::Merge] = clock.elapsed().as_secs_f64();
+    drop(span);
+    let span = tracing::info_span!("cluster").entered();
+    let clock = Instant::now();
     let Clustered {
         clustering,
         metrics,
         ..
     } = cluster(config, &c, &truth, objects)?;
-    let cluster_seconds = clock.elapsed().as_secs_f64();
+    timing[Stage::Cluster] = clock.elapsed().as_secs_f64();
+    drop(span);
     let b = &metrics.blocks;
     let present: Vec<f64> = b.object_blocks.iter().flatten().copied().collect();
+    timing.total = start.elapsed().as_secs_f64();
     Ok(Row {
         point,
         agent,
@@ -256,9 +283,8 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
             .then(|| present.iter().sum::<f64>() / present.len() as f64),
         object_block_min: present.iter().copied().reduce(f64::min),
         background_block: b.background_block,
-        world_seconds,
-        explore_seconds,
-        cluster_seconds,
+        timing,
+        peak_rss_bytes: peak_rss_bytes(),
     })
 }
 
@@ -279,7 +305,7 @@ fn header(manifest: &Manifest) -> String {
     let mut h: Vec<String> = manifest.sweeps.iter().map(|s| s.key.clone()).collect();
     h.extend(["point", "agent", "seed"].map(String::from));
     h.extend(METRICS.map(String::from));
-    h.extend(["world_seconds", "explore_seconds", "cluster_seconds"].map(String::from));
+    h.extend(measured_columns());
     h.join(",")
 }
 
@@ -304,11 +330,12 @@ fn line(manifest: &Manifest, points: &[Vec<usize>], row: &Row) -> String {
         row.seed.to_string(),
     ]);
     fields.extend(METRICS.iter().map(|m| cell(row.metric(m))));
-    fields.extend([
-        row.world_seconds.to_string(),
-        row.explore_seconds.to_string(),
-        row.cluster_seconds.to_string(),
-    ]);
+    fields.extend(Stage::ALL.iter().map(|&s| row.timing[s].to_string()));
+    fields.push(row.timing.total.to_string());
+    fields.push(
+        row.peak_rss_bytes
+            .map_or_else(String::new, |b| b.to_string()),
+    );
     fields.join(",")
 }
 
@@ -321,15 +348,23 @@ fn parse_line(manifest: &Manifest, text: &str) -> Result<Row> {
         .next()
         .ok_or_else(|| anyhow!("empty row"))??;
     let f: Vec<&str> = record.iter().skip(manifest.sweeps.len()).collect();
-    if f.len() != 13 {
+    let fields = 3 + METRICS.len() + measured_columns().len();
+    if f.len() != fields {
         bail!(
             "expected {} fields, found {}",
-            13 + manifest.sweeps.len(),
+            fields + manifest.sweeps.len(),
             record.len()
         );
     }
     let opt =
         |s: &str| -> Result<Option<f64>> { Ok(if s.is_empty() { None } else { Some(s.parse()?) }) };
+    let mut timing = Timing::default();
+    let times = &f[3 + METRICS.len()..];
+    for (&stage, text) in Stage::ALL.iter().zip(times) {
+        timing[stage] = text.parse()?;
+    }
+    timing.total = times[Stage::ALL.len()].parse()?;
+    let rss = times[Stage::ALL.len() + 1];
     Ok(Row {
         point: f[0].parse()?,
         agent: f[1].parse()?,
@@ -341,9 +376,12 @@ fn parse_line(manifest: &Manifest, text: &str) -> Result<Row> {
         object_block_mean: opt(f[7])?,
         object_block_min: opt(f[8])?,
         background_block: opt(f[9])?,
-        world_seconds: f[10].parse()?,
-        explore_seconds: f[11].parse()?,
-        cluster_seconds: f[12].parse()?,
+        timing,
+        peak_rss_bytes: if rss.is_empty() {
+            None
+        } else {
+            Some(rss.parse()?)
+        },
     })
 }
 
@@ -491,14 +529,23 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
     } else {
         ProgressBar::hidden()
     };
+    // Blocks are the unit of writing; agents, the unit of parallel work (so the
+    // last blocks do not leave a core idle).
     todo.par_iter().try_for_each(|&block| -> Result<()> {
+        let rows = block_items(&manifest, block)
+            .into_par_iter()
+            .map(|item| {
+                let (point, agent) = (item / manifest.agents, item % manifest.agents);
+                let _span = tracing::info_span!("agent", point, agent).entered();
+                analyse_in(&configs[point], point, agent)
+            })
+            .collect::<Result<Vec<Row>>>()?;
         let mut text = header(&manifest);
-        for item in block_items(&manifest, block) {
-            let (point, agent) = (item / manifest.agents, item % manifest.agents);
-            let row = analyse_in(&configs[point], point, agent)?;
-            write!(text, "\n{}", line(&manifest, &points, &row))?;
+        for row in &rows {
+            write!(text, "\n{}", line(&manifest, &points, row))?;
         }
         text.push('\n');
+        let _span = tracing::info_span!("block", block).entered();
         write_text(&block_path(&out, block), &text)?;
         bar.inc(block_items(&manifest, block).len() as u64);
         Ok(())

@@ -68,9 +68,10 @@ fn run_writes_every_output() {
     // T[i][j] = m_j − m_i, read against memory's positions.
     assert_eq!(t[[3, 7, 0]], memory[[7, 0]] - memory[[3, 0]]);
     assert_eq!(t[[3, 7, 1]], memory[[7, 1]] - memory[[3, 1]]);
-    for stage in ["world", "explore", "merge", "output"] {
-        assert!(summary["timing"][stage].as_f64().unwrap() >= 0.0);
+    for stage in umwelt::profile::Stage::ALL {
+        assert!(summary["timing"][stage.name()].as_f64().unwrap() >= 0.0);
     }
+    assert!(summary["peak_rss_bytes"].as_u64().unwrap() > 1 << 20);
 }
 
 #[test]

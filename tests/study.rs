@@ -15,17 +15,19 @@ fn ok(out: Output) {
     );
 }
 
-/// `runs.csv` without its `*_seconds` columns, which measure time.
+/// `runs.csv` without its measured columns (times and memory).
 fn deterministic_runs(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let measured = umwelt::study::measured_columns();
     let keep: Vec<usize> = (0..header.len())
-        .filter(|&i| !header[i].ends_with("_seconds"))
+        .filter(|&i| !measured.iter().any(|m| m == header[i]))
         .collect();
-    assert!(
-        keep.len() < header.len(),
-        "timing columns are named *_seconds"
+    assert_eq!(
+        keep.len() + measured.len(),
+        header.len(),
+        "every measured column is in runs.csv"
     );
     std::iter::once(text.lines().next().unwrap().to_string())
         .chain(lines.map(|l| {

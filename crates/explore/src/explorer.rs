@@ -25,19 +25,20 @@
 //! let explorer = agent.explorer(Algorithm::Fast);
 //! let ends = [5, 51];
 //! let batches = split(51, &ends, 8);
-//! let counts = snapshots(&batches, &explorer.explore(&batches, &|_| {}), &ends);
+//! let counts = snapshots(&batches, &explorer.explore(&batches, &|_| {}).counts, &ends);
 //! assert_eq!(counts[0].scenes(), 5);
 //! assert_eq!(counts[1].scenes(), 51);
 //! // Sequential and parallel exploration agree exactly.
 //! assert_eq!(counts[1], explorer.batch(0..51, |_, _, _| {}));
 //! ```
 
-use std::ops::Range;
+use std::ops::{Add, Range};
 
 use rayon::prelude::*;
 use umwelt_world::{Grid, Layout, SceneBuffer, World, WorldSpec};
 
-use crate::{Counts, ExploreError, Matcher, Memory, Tally, Validity, literal};
+use crate::stages::Lap;
+use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Validity, literal};
 
 /// Which implementation decides validity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -132,8 +133,19 @@ impl<'a, const D: usize> Explorer<'a, D> {
     pub fn batch(
         &self,
         scenes: Range<usize>,
-        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+        observe: impl FnMut(usize, &Grid<D>, &Validity),
     ) -> Counts {
+        self.batch_timed(scenes, observe).0
+    }
+
+    /// [`Explorer::batch`] with the thread time spent in each stage.
+    pub fn batch_timed(
+        &self,
+        scenes: Range<usize>,
+        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+    ) -> (Counts, Stages) {
+        let mut lap = Lap::start();
+        let mut stages = Stages::default();
         let n = self.memory.len();
         let (sensor, saliency) = (self.world.sensor(), self.world.saliency());
         let mut buffer = SceneBuffer::new(self.world);
@@ -143,25 +155,33 @@ impl<'a, const D: usize> Explorer<'a, D> {
             Algorithm::Fast => Some(Matcher::new(self.memory, sensor)),
             Algorithm::Literal => None,
         };
+        stages.matching += lap.next();
         for index in scenes {
             let scene = buffer.render(&self.plan[index]);
+            stages.render += lap.next();
             match &mut matcher {
-                Some(m) => m.validity(self.memory, sensor, saliency, scene, &mut validity),
+                Some(m) => {
+                    m.sense(sensor, saliency, scene);
+                    stages.scan += lap.next();
+                    m.check(self.memory, &mut validity);
+                }
                 None => validity = literal(self.memory, sensor, scene),
             }
+            stages.matching += lap.next();
             tally.add(&validity);
+            stages.count += lap.next();
             observe(index, scene, &validity);
+            stages.observe += lap.next();
         }
-        tally.counts()
+        let counts = tally.counts();
+        stages.count += lap.next();
+        (counts, stages)
     }
 
     /// Explores `batches` (ranges of scene indices) in parallel, one [`Counts`]
-    /// per batch, in order; `progress(scenes)` is called as each batch ends.
-    pub fn explore(
-        &self,
-        batches: &[Range<usize>],
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Vec<Counts> {
+    /// per batch, in order, with the stages' thread time summed over batches;
+    /// `progress(scenes)` is called as each batch ends.
+    pub fn explore(&self, batches: &[Range<usize>], progress: &(dyn Fn(usize) + Sync)) -> Explored {
         self.explore_with(batches, progress, |_| {
             |_: usize, _: &Grid<D>, _: &Validity| {}
         })
@@ -170,25 +190,44 @@ impl<'a, const D: usize> Explorer<'a, D> {
     /// [`Explorer::explore`] with an observer per batch: `observer(range)` makes
     /// the function that sees each of the batch's scenes and its validity, on the
     /// batch's thread (e.g. a recorder encoding the scene's messages).
+    ///
+    /// Each batch runs inside a `tracing` span `batch` (fields `first`,
+    /// `scenes`), so a trace shows how the batches spread over the threads.
     pub fn explore_with<O, F>(
         &self,
         batches: &[Range<usize>],
         progress: &(dyn Fn(usize) + Sync),
         observer: F,
-    ) -> Vec<Counts>
+    ) -> Explored
     where
         F: Fn(&Range<usize>) -> O + Sync,
         O: FnMut(usize, &Grid<D>, &Validity),
     {
-        batches
+        let timed: Vec<(Counts, Stages)> = batches
             .par_iter()
             .map(|range| {
-                let counts = self.batch(range.clone(), observer(range));
+                let _span = tracing::info_span!("batch", first = range.start, scenes = range.len())
+                    .entered();
+                let timed = self.batch_timed(range.clone(), observer(range));
                 progress(range.len());
-                counts
+                timed
             })
-            .collect()
+            .collect();
+        let stages = timed.iter().map(|t| t.1).fold(Stages::default(), Add::add);
+        Explored {
+            counts: timed.into_iter().map(|t| t.0).collect(),
+            stages,
+        }
     }
+}
+
+/// What [`Explorer::explore`] returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Explored {
+    /// The counts of each batch, in batch order.
+    pub counts: Vec<Counts>,
+    /// Thread time per stage, summed over batches (hence over threads).
+    pub stages: Stages,
 }
 
 /// Splits scenes `0..scenes` into consecutive batches of at most `batch` scenes,

@@ -32,11 +32,13 @@
 mod counts;
 mod explorer;
 mod memory;
+mod stages;
 mod validity;
 
 pub use counts::{Counts, Tally};
-pub use explorer::{Agent, Algorithm, Explorer, snapshots, split};
+pub use explorer::{Agent, Algorithm, Explored, Explorer, snapshots, split};
 pub use memory::{Entry, Memory};
+pub use stages::Stages;
 pub use validity::{Matcher, Validity, literal};
 
 use thiserror::Error;

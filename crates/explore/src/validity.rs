@@ -29,7 +29,7 @@
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
 //! ```
 
-use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, strides, volume};
+use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, State, strides, volume};
 
 use crate::Memory;
 
@@ -148,6 +148,8 @@ pub struct Matcher {
     used: usize,
     members: Vec<u64>,
     scan: ScanBuffer,
+    /// The salient positions of the scene last sensed, with their states.
+    sensed: Vec<(u32, State)>,
 }
 
 impl Matcher {
@@ -167,10 +169,12 @@ impl Matcher {
             used: 0,
             members: vec![0; memory.len().div_ceil(64)],
             scan: ScanBuffer::default(),
+            sensed: Vec::new(),
         }
     }
 
-    /// Writes the validity of every transition in `scene` into `out`.
+    /// Writes the validity of every transition in `scene` into `out`:
+    /// [`Matcher::sense`] then [`Matcher::check`].
     pub fn validity<const D: usize>(
         &mut self,
         memory: &Memory<D>,
@@ -179,6 +183,28 @@ impl Matcher {
         scene: &Grid<D>,
         out: &mut Validity,
     ) {
+        self.sense(sensor, saliency, scene);
+        self.check(memory, out);
+    }
+
+    /// Reads `scene` with the sensor: the position and state of every salient
+    /// position, kept for [`Matcher::check`].
+    pub fn sense<const D: usize>(
+        &mut self,
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        scene: &Grid<D>,
+    ) {
+        let sensed = &mut self.sensed;
+        sensed.clear();
+        sensor.scan(scene, saliency, &mut self.scan, |p, state| {
+            sensed.push((p as u32, state))
+        });
+    }
+
+    /// Writes into `out` the validity of every transition in the scene last
+    /// read by [`Matcher::sense`].
+    pub fn check<const D: usize>(&mut self, memory: &Memory<D>, out: &mut Validity) {
         if self.stamp == u64::from(u32::MAX) {
             self.slots.fill(0);
             self.stamp = 0;
@@ -193,15 +219,15 @@ impl Matcher {
             stamp,
             cliques,
             used,
-            scan,
+            sensed,
             ..
         } = self;
-        sensor.scan(scene, saliency, scan, |p, state| {
+        for &(p, state) in sensed.iter() {
             let Some(members) = memory.members(state) else {
-                return;
+                continue;
             };
             for &i in members {
-                let slot = &mut slots[position_keys[p] + *shift - entry_keys[i as usize]];
+                let slot = &mut slots[position_keys[p as usize] + *shift - entry_keys[i as usize]];
                 let clique = if *slot >> 32 == *stamp {
                     *slot as u32 as usize
                 } else {
@@ -215,7 +241,7 @@ impl Matcher {
                 };
                 cliques[clique].push(i);
             }
-        });
+        }
         out.clear();
         for clique in &self.cliques[..self.used] {
             self.members.fill(0);

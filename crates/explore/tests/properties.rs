@@ -175,7 +175,7 @@ fn one_and_two_threads_count_the_same() {
             .install(|| {
                 let ends = [1, 5, 50, 101];
                 let batches = split(101, &ends, batch);
-                snapshots(&batches, &explorer.explore(&batches, &|_| {}), &ends)
+                snapshots(&batches, &explorer.explore(&batches, &|_| {}).counts, &ends)
             })
     };
     let one = run(1, 101);

@@ -41,8 +41,9 @@
 //! let batches = split(agent.plan.len(), &[], 8);
 //! let explorer = agent.explorer(Algorithm::Fast);
 //! let mut counts = Counts::zeros(agent.memory.len());
-//! for batch in explorer.explore_with(&batches, &|_| {}, |range| recorder.observer(range)) {
-//!     counts.merge(&batch);
+//! let explored = explorer.explore_with(&batches, &|_| {}, |range| recorder.observer(range));
+//! for batch in &explored.counts {
+//!     counts.merge(batch);
 //! }
 //! let stats = recorder.finish(&counts, r#"{"note": "done"}"#).unwrap();
 //! assert_eq!(stats.scenes, 31);

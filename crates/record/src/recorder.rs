@@ -192,8 +192,8 @@ struct Channels {
 /// let batches = split(agent.plan.len(), &[], 4);
 /// let explorer = agent.explorer(Algorithm::Fast);
 /// let mut counts = Counts::zeros(agent.memory.len());
-/// for c in explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)) {
-///     counts.merge(&c);
+/// for c in &explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)).counts {
+///     counts.merge(c);
 /// }
 /// let stats = recorder.finish(&counts, "{}").unwrap();
 /// assert_eq!(stats.scenes, 11);

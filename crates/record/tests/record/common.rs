@@ -70,7 +70,7 @@ pub fn record<const D: usize>(
     let per_batch =
         pool.install(|| explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)));
     let mut counts = Counts::zeros(agent.memory.len());
-    per_batch.iter().for_each(|c| counts.merge(c));
+    per_batch.counts.iter().for_each(|c| counts.merge(c));
     let stats = recorder.finish(&counts, r#"{"done": 1}"#).unwrap();
     (counts, stats)
 }

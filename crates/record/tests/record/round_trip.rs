@@ -101,9 +101,9 @@ fn recording_does_not_change_the_counts() {
     let recorder = Recorder::create(&dir.path().join("c.mcap"), "{}", 3, &agent).unwrap();
     let recorded =
         pool.install(|| explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)));
-    assert_eq!(plain, recorded);
+    assert_eq!(plain.counts, recorded.counts);
     let mut total = Counts::zeros(agent.memory.len());
-    recorded.iter().for_each(|c| total.merge(c));
+    recorded.counts.iter().for_each(|c| total.merge(c));
     recorder.finish(&total, "{}").unwrap();
 }
 
