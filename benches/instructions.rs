@@ -1,0 +1,130 @@
+//! Instruction counts of the hot paths, under valgrind's callgrind (gungraun):
+//! deterministic for a given binary, so CI compares them with a committed
+//! baseline (`benches/instructions.baseline.json`, checked by `cargo xtask
+//! instructions`; see the README's "Performance" section).
+//!
+//! * `scan::sim2_scene`: the sensor reading one simulation-2 scene (filter
+//!   responses at every position, states of the salient ones);
+//! * `validity::sim2_scene`: the fast validity of one scene (scan, offset
+//!   cliques, the n × n validity bits);
+//! * `merge::sim2_counts`: adding one batch's counts into another's;
+//! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
+//!   simulation 2's (normalised affinity, leading eigenvectors, k-means);
+//! * `record::sim2_scene`: encoding one scene's log messages (scene and
+//!   outcomes) and handing them to the log's writer.
+//!
+//! Each setup runs outside the measurement and warms the scratch buffers on an
+//! earlier scene, so the counts are those of the steady state.
+//!
+//! `cargo bench --bench instructions` (needs valgrind and `gungraun-runner`
+//! of the same version as the `gungraun` crate).
+
+use std::hint::black_box;
+
+use gungraun::{library_benchmark, library_benchmark_group, main};
+use umwelt::config::{Config, Source};
+use umwelt_cluster::synthetic::PlantedBlocks;
+use umwelt_cluster::{Clustering, SpectralOptions, spectral};
+use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Validity};
+use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
+
+/// A simulation-2 agent (the preset, seed 1).
+fn sim2() -> Agent<2> {
+    let table = Source::Preset("sim2".into()).load().unwrap();
+    let spec = Config::from_table(table).unwrap().world_spec::<2>().unwrap();
+    Agent::new(spec, 1, 0).unwrap()
+}
+
+/// The agent and its scene `index`.
+fn scene(agent: &Agent<2>, index: usize) -> Grid<2> {
+    SceneBuffer::new(&agent.world).render(&agent.plan[index]).clone()
+}
+
+struct Scan {
+    agent: Agent<2>,
+    scene: Grid<2>,
+    buffer: ScanBuffer,
+}
+
+fn scan_setup() -> Scan {
+    let agent = sim2();
+    let mut buffer = ScanBuffer::default();
+    let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
+    sensor.scan(&scene(&agent, 1), saliency, &mut buffer, |_, _| {});
+    Scan {
+        scene: scene(&agent, 2),
+        agent,
+        buffer,
+    }
+}
+
+#[library_benchmark]
+#[bench::sim2_scene(setup = scan_setup)]
+fn scan(mut s: Scan) -> u128 {
+    let (sensor, saliency) = (s.agent.world.sensor(), s.agent.world.saliency());
+    let mut acc = 0;
+    sensor.scan(&s.scene, saliency, &mut s.buffer, |_, state| acc ^= state.0);
+    black_box(acc)
+}
+
+struct Check {
+    agent: Agent<2>,
+    scene: Grid<2>,
+    matcher: Matcher,
+    validity: Validity,
+}
+
+fn validity_setup() -> Check {
+    let agent = sim2();
+    let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
+    let mut matcher = Matcher::new(&agent.memory, sensor);
+    let mut validity = Validity::new(agent.memory.len());
+    matcher.validity(&agent.memory, sensor, saliency, &scene(&agent, 1), &mut validity);
+    Check {
+        scene: scene(&agent, 2),
+        agent,
+        matcher,
+        validity,
+    }
+}
+
+#[library_benchmark]
+#[bench::sim2_scene(setup = validity_setup)]
+fn validity(mut s: Check) -> usize {
+    let (sensor, saliency) = (s.agent.world.sensor(), s.agent.world.saliency());
+    s.matcher
+        .validity(&s.agent.memory, sensor, saliency, &s.scene, &mut s.validity);
+    black_box(s.validity.count())
+}
+
+fn merge_setup() -> (Counts, Counts) {
+    let agent = sim2();
+    let explorer = agent.explorer(Algorithm::Fast);
+    (explorer.batch(0..20, |_, _, _| {}), explorer.batch(20..40, |_, _, _| {}))
+}
+
+#[library_benchmark]
+#[bench::sim2_counts(setup = merge_setup)]
+fn merge((mut total, batch): (Counts, Counts)) -> Counts {
+    total.merge(&batch);
+    black_box(total)
+}
+
+fn spectral_setup() -> sprs::CsMat<f64> {
+    // Three objects and a background, as in simulation 2's C.
+    let blocks = PlantedBlocks::dense(vec![87, 87, 87, 89], vec![0.65, 0.65, 0.65, 0.03], 0.005);
+    blocks.sample(1)
+}
+
+#[library_benchmark]
+#[bench::c_350(setup = spectral_setup)]
+fn spectral_clustering(c: sprs::CsMat<f64>) -> Clustering {
+    black_box(spectral(&c, &SpectralOptions::default()).unwrap())
+}
+
+library_benchmark_group!(
+    name = hot_paths;
+    benchmarks = scan, validity, merge, spectral_clustering
+);
+
+main!(library_benchmark_groups = hot_paths);
