@@ -26,18 +26,24 @@ use umwelt::config::{Config, Source};
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, SpectralOptions, spectral};
 use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Validity};
+use umwelt_record::Recorder;
 use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
 
 /// A simulation-2 agent (the preset, seed 1).
 fn sim2() -> Agent<2> {
     let table = Source::Preset("sim2".into()).load().unwrap();
-    let spec = Config::from_table(table).unwrap().world_spec::<2>().unwrap();
+    let spec = Config::from_table(table)
+        .unwrap()
+        .world_spec::<2>()
+        .unwrap();
     Agent::new(spec, 1, 0).unwrap()
 }
 
 /// The agent and its scene `index`.
 fn scene(agent: &Agent<2>, index: usize) -> Grid<2> {
-    SceneBuffer::new(&agent.world).render(&agent.plan[index]).clone()
+    SceneBuffer::new(&agent.world)
+        .render(&agent.plan[index])
+        .clone()
 }
 
 struct Scan {
@@ -79,7 +85,13 @@ fn validity_setup() -> Check {
     let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
     let mut matcher = Matcher::new(&agent.memory, sensor);
     let mut validity = Validity::new(agent.memory.len());
-    matcher.validity(&agent.memory, sensor, saliency, &scene(&agent, 1), &mut validity);
+    matcher.validity(
+        &agent.memory,
+        sensor,
+        saliency,
+        &scene(&agent, 1),
+        &mut validity,
+    );
     Check {
         scene: scene(&agent, 2),
         agent,
@@ -100,7 +112,10 @@ fn validity(mut s: Check) -> usize {
 fn merge_setup() -> (Counts, Counts) {
     let agent = sim2();
     let explorer = agent.explorer(Algorithm::Fast);
-    (explorer.batch(0..20, |_, _, _| {}), explorer.batch(20..40, |_, _, _| {}))
+    (
+        explorer.batch(0..20, |_, _, _| {}),
+        explorer.batch(20..40, |_, _, _| {}),
+    )
 }
 
 #[library_benchmark]
@@ -122,9 +137,53 @@ fn spectral_clustering(c: sprs::CsMat<f64>) -> Clustering {
     black_box(spectral(&c, &SpectralOptions::default()).unwrap())
 }
 
+struct Log {
+    agent: Agent<2>,
+    recorder: Recorder<2>,
+    scene: Grid<2>,
+    validity: Validity,
+}
+
+fn record_setup() -> Log {
+    let agent = sim2();
+    let path =
+        std::env::temp_dir().join(format!("umwelt-instructions-{}.mcap", std::process::id()));
+    let recorder = Recorder::create(&path, "{}", 1, &agent).unwrap();
+    let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
+    let mut validity = Validity::new(agent.memory.len());
+    let mut matcher = Matcher::new(&agent.memory, sensor);
+    let first = scene(&agent, 0);
+    matcher.validity(&agent.memory, sensor, saliency, &first, &mut validity);
+    recorder.observer(&(0..1))(0, &first, &validity);
+    let scene = scene(&agent, 1);
+    matcher.validity(&agent.memory, sensor, saliency, &scene, &mut validity);
+    Log {
+        agent,
+        recorder,
+        scene,
+        validity,
+    }
+}
+
+fn record_teardown(log: Log) {
+    let counts = log
+        .agent
+        .explorer(Algorithm::Fast)
+        .batch(0..2, |_, _, _| {});
+    let path = log.recorder.finish(&counts, "{}").unwrap().path;
+    std::fs::remove_file(path).unwrap();
+}
+
+#[library_benchmark]
+#[bench::sim2_scene(setup = record_setup, teardown = record_teardown)]
+fn record(log: Log) -> Log {
+    log.recorder.observer(&(1..2))(1, &log.scene, &log.validity);
+    log
+}
+
 library_benchmark_group!(
     name = hot_paths;
-    benchmarks = scan, validity, merge, spectral_clustering
+    benchmarks = scan, validity, merge, spectral_clustering, record
 );
 
 main!(library_benchmark_groups = hot_paths);
