@@ -6,6 +6,11 @@
 //! row and column in `L` (the convention `0^-1/2 = 0`), so it is a connected
 //! component of its own whose only eigenvalue is 0.
 //!
+//! When the stored pattern is symmetric (as for a dense C, which stores every
+//! pair), validation and symmetrisation are one pass over the CSR arrays, with
+//! no transpose; otherwise the transpose is built and merged row by row. Both
+//! give the same affinity, bit for bit, and the same errors.
+//!
 //! ```
 //! use sprs::TriMat;
 //! use umwelt_cluster::affinity::NormalisedAffinity;
@@ -32,7 +37,7 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 
 /// A symmetric matrix with an empty diagonal in compressed sparse row form,
 /// the operator the eigensolvers work on.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct SymmetricCsr {
     /// Row start offsets into `indices` and `values` (`n + 1` of them).
     indptr: Vec<usize>,
@@ -79,15 +84,28 @@ impl SymmetricCsr {
         Mat::from_fn(n, b, |i, j| out[i * b + j])
     }
 
-    /// The matrix as a dense `n × n` matrix.
-    pub(crate) fn to_dense(&self) -> Mat<f64> {
-        let mut dense = Mat::zeros(self.n(), self.n());
-        for i in 0..self.n() {
-            for p in self.indptr[i]..self.indptr[i + 1] {
-                dense[(i, self.indices[p])] = self.values[p];
+    /// The matrix as a dense `n × n` matrix, column-major (see
+    /// [`SymmetricCsr::dense_ref`]).
+    pub(crate) fn to_dense(&self) -> Vec<f64> {
+        let n = self.n();
+        let mut dense = vec![0.0; n * n];
+        // The matrix is exactly symmetric: row `i` is column `i`, written
+        // contiguously.
+        for (column, w) in dense.chunks_exact_mut(n.max(1)).zip(self.indptr.windows(2)) {
+            for (&j, &v) in self.indices[w[0]..w[1]]
+                .iter()
+                .zip(&self.values[w[0]..w[1]])
+            {
+                column[j] = v;
             }
         }
         dense
+    }
+
+    /// A column-major dense matrix made by [`SymmetricCsr::to_dense`], as a
+    /// faer matrix.
+    pub(crate) fn dense_ref<'a>(&self, dense: &'a [f64]) -> MatRef<'a, f64> {
+        MatRef::from_column_major_slice(dense, self.n(), self.n())
     }
 }
 
@@ -122,29 +140,36 @@ impl NormalisedAffinity {
         } else {
             Cow::Owned(similarity.to_csr())
         };
-        check_entries(csr.view())?;
-        let symmetric = symmetrised(csr.view())?;
+        let symmetric = match symmetrised_fast(csr.view()) {
+            Some(symmetric) => symmetric,
+            None => {
+                check_entries(csr.view())?;
+                symmetrised(csr.view())?
+            }
+        };
         Ok(Self::from_symmetric(symmetric))
     }
 
     /// Builds `L` from the symmetrised affinity (diagonal already removed).
     fn from_symmetric(affinity: SymmetricCsr) -> Self {
-        let degrees: Vec<f64> = (0..affinity.n())
-            .map(|i| {
-                affinity.values[affinity.indptr[i]..affinity.indptr[i + 1]]
-                    .iter()
-                    .sum()
-            })
+        let rows = || affinity.indptr.windows(2).map(|w| w[0]..w[1]);
+        let degrees: Vec<f64> = rows()
+            .map(|row| affinity.values[row].iter().sum())
             .collect();
         let scale: Vec<f64> = degrees
             .iter()
             .map(|&d| if d > 0.0 { d.sqrt().recip() } else { 0.0 })
             .collect();
         let mut operator = affinity;
-        for i in 0..operator.n() {
-            for p in operator.indptr[i]..operator.indptr[i + 1] {
+        for (i, w) in operator.indptr.windows(2).enumerate() {
+            let row = w[0]..w[1];
+            let si = scale[i];
+            for (v, &j) in operator.values[row.clone()]
+                .iter_mut()
+                .zip(&operator.indices[row])
+            {
                 // `scale[i] * scale[j]` is commutative, so L stays exactly symmetric.
-                operator.values[p] *= scale[i] * scale[operator.indices[p]];
+                *v *= si * scale[j];
             }
         }
         let components = connected_components(&operator);
@@ -227,6 +252,73 @@ fn check_entries(csr: CsMatView<'_, f64>) -> Result<(), ClusterError> {
         }
     }
     Ok(())
+}
+
+/// [`symmetrised`] in one pass over the CSR arrays, for a valid matrix whose
+/// stored pattern is symmetric (a dense C stores every pair). Rows are scanned
+/// in order and columns are sorted, so the transpose of an entry `(i, j)`
+/// with `j > i` is the first not yet matched entry of row `j`: a cursor per
+/// row finds it, and every entry below the diagonal must have been matched
+/// by the time its row is reached. `None` when anything is amiss (an invalid
+/// entry, a pair out of tolerance, an unmatched entry): the general path then
+/// finds and reports the first offending entry.
+fn symmetrised_fast(csr: CsMatView<'_, f64>) -> Option<SymmetricCsr> {
+    let n = csr.rows();
+    let indptr = csr.indptr();
+    let indptr = indptr.to_proper();
+    let (indices, data) = (csr.indices(), csr.data());
+    // Finite and non-negative (NaN fails both comparisons); no early exit,
+    // so that the loop vectorises.
+    let valid = data
+        .iter()
+        .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v));
+    if !valid {
+        return None;
+    }
+    // The mean of every stored pair, aligned with `data`.
+    let mut mean = vec![0.0; data.len()];
+    let mut cursor = indptr[..n].to_vec();
+    let mut out_indptr = Vec::with_capacity(n + 1);
+    let mut out_indices = Vec::with_capacity(data.len());
+    let mut out_values = Vec::with_capacity(data.len());
+    out_indptr.push(0);
+    for i in 0..n {
+        let row = indptr[i]..indptr[i + 1];
+        let cols = &indices[row.clone()];
+        let below = cols.partition_point(|&j| j < i);
+        if cursor[i] != row.start + below {
+            return None;
+        }
+        let above = below + usize::from(cols.get(below) == Some(&i));
+        for (p, &j) in (row.start + above..row.end).zip(&cols[above..]) {
+            let q = cursor[j];
+            if q >= indptr[j + 1] || indices[q] != i {
+                return None;
+            }
+            cursor[j] = q + 1;
+            let (v, w) = (data[p], data[q]);
+            // The value `symmetrised` computes for either entry; a zero pair
+            // (not kept) is left to it too.
+            let m = (v + w) / 2.0;
+            if (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w } || m <= 0.0 {
+                return None;
+            }
+            mean[p] = m;
+            mean[q] = m;
+        }
+        // Row `i` of the result: the row without its diagonal.
+        let means = &mean[row];
+        out_indices.extend_from_slice(&cols[..below]);
+        out_indices.extend_from_slice(&cols[above..]);
+        out_values.extend_from_slice(&means[..below]);
+        out_values.extend_from_slice(&means[above..]);
+        out_indptr.push(out_indices.len());
+    }
+    Some(SymmetricCsr {
+        indptr: out_indptr,
+        indices: out_indices,
+        values: out_values,
+    })
 }
 
 /// Checks symmetry and returns `(S + Sᵀ)/2` without its diagonal, keeping
@@ -400,9 +492,77 @@ mod tests {
         // The explicit zeros and the diagonal are not stored.
         assert_eq!(a.nnz(), 4);
         let dense = a.operator.to_dense();
+        let dense = a.operator.dense_ref(&dense);
         assert_eq!(dense[(0, 1)], dense[(1, 0)]);
         assert!((dense[(1, 2)] - 0.25 / (0.75f64 * 0.25).sqrt()).abs() < 1e-12);
         assert_eq!(dense[(0, 0)], 0.0);
+    }
+
+    proptest::proptest! {
+        /// The one-pass path agrees with the transpose merge, bit for bit,
+        /// whenever it applies, and applies to every valid matrix with a
+        /// symmetric pattern of positive pairs.
+        #[test]
+        fn fast_path_agrees_with_the_merge(
+            n in 1usize..12,
+            cells in proptest::collection::vec((0u8..8, 0.0f64..1.0, -2i8..=2), 144),
+            defects: bool,
+        ) {
+            let mut entries = Vec::new();
+            let mut positive = true;
+            let mut symmetric = true;
+            for i in 0..n {
+                for j in i..n {
+                    let (kind, v, skew) = cells[i * 12 + j];
+                    // Without defects: no one-sided, zero, negative or skewed pair.
+                    let kind = if defects || !matches!(kind, 2 | 3 | 6) { kind } else { 4 };
+                    // A relative skew within (±1e-13) or beyond (±1e-9) the tolerance.
+                    let w = v * (1.0 + f64::from(skew) * if kind == 6 { 1e-9 } else { 1e-13 });
+                    match kind {
+                        0 | 1 => {}
+                        2 if i != j => {
+                            entries.push((i, j, v));
+                            symmetric = false;
+                        }
+                        3 => {
+                            // Stored zeros, or a negative entry.
+                            let x = if v < 0.1 { -v } else { 0.0 };
+                            entries.push((i, j, x));
+                            if i != j {
+                                entries.push((j, i, x));
+                                positive = false;
+                            } else if x < 0.0 {
+                                positive = false;
+                            }
+                        }
+                        _ => {
+                            entries.push((i, j, v));
+                            if i != j {
+                                entries.push((j, i, w));
+                                positive &= v > 0.0;
+                                symmetric &= kind != 6 || skew == 0 || v == 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+            let s = matrix(n, &entries);
+            let fast = symmetrised_fast(s.view());
+            let merged = symmetrised(s.view());
+            if let Some(fast) = &fast {
+                proptest::prop_assert_eq!(fast, merged.as_ref().unwrap());
+            }
+            if positive && symmetric {
+                proptest::prop_assert!(fast.is_some(), "{:?}", entries);
+            }
+            proptest::prop_assert!(defects || fast.is_some() || entries.iter().any(|e| e.2 == 0.0));
+            // Whichever path runs, `new` reports what the merge reports.
+            let checked = check_entries(s.view()).and(merged);
+            proptest::prop_assert_eq!(
+                NormalisedAffinity::new(&s).map(|a| a.degrees().to_vec()),
+                checked.map(|m| NormalisedAffinity::from_symmetric(m).degrees().to_vec())
+            );
+        }
     }
 
     #[test]
@@ -433,11 +593,12 @@ mod tests {
         let op = a.component_operator(1);
         assert_eq!(op.n(), 3);
         let dense = op.to_dense();
+        let dense = op.dense_ref(&dense);
         assert!((dense[(0, 1)] - 2.0 / (2.0f64 * 3.0).sqrt()).abs() < 1e-15);
         assert_eq!(dense[(0, 2)], 0.0);
         let x = Mat::from_fn(3, 2, |i, j| (i + 2 * j) as f64);
         let y = op.apply_block(x.as_ref());
-        let expected = &dense * &x;
+        let expected = dense * &x;
         assert!((&y - &expected).norm_max() < 1e-15);
         assert_eq!(op.apply_block(x.as_ref().subcols(0, 0)).ncols(), 0);
         assert_eq!(a.component_operator(2).n(), 1);

@@ -12,7 +12,10 @@
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
 //!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
-//!   eigenvalues; the random starting block has a fixed seed.
+//!   eigenvalues; the random starting block has a fixed seed. A component
+//!   that stores at least a quarter of its pairs (a dense C) is applied as a
+//!   dense matrix, one GEMM per block, and restarts after three blocks rather
+//!   than five: its products are cheap next to Rayleigh–Ritz on a long basis.
 //!
 //! Both solve each connected component separately and merge the spectra, so
 //! a disconnected graph is handled exactly: every component of two or more
@@ -70,10 +73,11 @@ use std::fmt;
 ///
 /// Since the sparse solver applies a matrix that stores most of its pairs as
 /// one dense GEMM per block, it wins well below that: on a simulation-2 C
-/// (n = 327, every pair stored) a whole `spectral` call costs 115 M
-/// instructions on the dense path against 45 M (`Fixed(4)`) and 72 M (`Auto`)
-/// on the sparse one (callgrind). The dense path's cost falls as n³, so the
-/// switch sits at 160, where both are a few million instructions.
+/// (n = 327, every pair stored) a whole `spectral` call costs 104 M
+/// instructions on the dense path against 23 M (`Fixed(4)`) and 45 M (`Auto`)
+/// on the sparse one (callgrind, with the short basis of
+/// `DENSE_KRYLOV_BLOCKS`). The dense path's cost falls as n³, so the switch
+/// sits at 160, where both are a few million instructions.
 pub const DENSE_MAX_N: usize = 160;
 
 /// The sparse solver applies a component as a dense matrix when at least one
@@ -97,11 +101,21 @@ pub const VALUE_TOLERANCE: f64 = 1e-3;
 pub const OVERSAMPLING: usize = 8;
 
 /// The sparse solver's Krylov basis holds this many blocks before a restart
-/// (and at least [`MIN_BASIS`] vectors).
+/// (and at least [`MIN_BASIS`] vectors), with a sparse operator.
 const KRYLOV_BLOCKS: usize = 4;
 
 /// Smallest Krylov basis of the sparse solver before a restart.
 const MIN_BASIS: usize = 64;
+
+/// With a dense operator the basis holds this many blocks before a restart,
+/// with no [`MIN_BASIS`]: on a simulation-2 C the spectrum beyond the objects
+/// is small, a block gains about 50× in residual per product, and short
+/// cycles spend less on Rayleigh–Ritz (its `d × d` eigendecomposition and
+/// `d² n` projection) than a long basis saves in restarts. `spectral` with
+/// `K::Fixed(4)` on such a C (n = 327) costs 15 M instructions in the solver
+/// instead of 26 M with the sparse basis; a 2000-entry dense C costs 10 %
+/// less for 4 pairs and 5 % more for 11 values (callgrind).
+const DENSE_KRYLOV_BLOCKS: usize = 2;
 
 /// Restarts after which the sparse solver gives up.
 const MAX_RESTARTS: usize = 500;
@@ -223,12 +237,11 @@ pub fn leading_eigenpairs(
             let op = affinity.component_operator(c);
             let solved = match solver {
                 Solver::Dense => {
-                    dense_leading(op.to_dense().as_ref(), wanted).map(|(values, vectors)| {
-                        Spectrum {
-                            values,
-                            vectors,
-                            accurate: wanted,
-                        }
+                    let dense = op.to_dense();
+                    dense_leading(op.dense_ref(&dense), wanted).map(|(values, vectors)| Spectrum {
+                        values,
+                        vectors,
+                        accurate: wanted,
                     })
                 }
                 Solver::Sparse => block_lanczos(&op, wanted, vectors.min(wanted)),
@@ -319,19 +332,29 @@ fn dense_leading(a: MatRef<'_, f64>, count: usize) -> Option<(Vec<f64>, Mat<f64>
 fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectrum> {
     let n = op.n();
     let block = n.min(count + OVERSAMPLING);
-    let max_dim = n.min((block + KRYLOV_BLOCKS * block).max(MIN_BASIS));
+    // A matrix that stores most of its pairs (C is dense by construction) is
+    // applied as a dense product: one cache-friendly GEMM per block.
+    let dense = (op.nnz() * DENSE_OPERATOR_SHARE >= n * n).then(|| op.to_dense());
+    let max_dim = n.min(match dense {
+        Some(_) => block + DENSE_KRYLOV_BLOCKS * block,
+        None => (block + KRYLOV_BLOCKS * block).max(MIN_BASIS),
+    });
     let mut q = Mat::<f64>::zeros(n, max_dim);
     let mut aq = Mat::<f64>::zeros(n, max_dim);
     let mut d = 0;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
     let mut next = Mat::from_fn(n, block, |_, _| rng.random_range(-1.0..1.0));
-    // A matrix that stores most of its pairs (C is dense by construction) is
-    // applied as a dense product: one cache-friendly GEMM per block.
-    let dense = (op.nnz() * DENSE_OPERATOR_SHARE >= n * n).then(|| op.to_dense());
     let apply = |x: MatRef<'_, f64>| match &dense {
         Some(a) => {
             let mut out = Mat::<f64>::zeros(n, x.ncols());
-            matmul(out.as_mut(), Accum::Replace, a.as_ref(), x, 1.0, Par::Seq);
+            matmul(
+                out.as_mut(),
+                Accum::Replace,
+                op.dense_ref(a),
+                x,
+                1.0,
+                Par::Seq,
+            );
             out
         }
         None => op.apply_block(x),
@@ -385,7 +408,13 @@ fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectr
             1.0,
             Par::Seq,
         );
-        let residuals = Mat::from_fn(n, ritz, |i, j| ay[(i, j)] - theta[j] * y[(i, j)]);
+        let mut residuals = ay.clone();
+        for (j, &t) in theta.iter().enumerate().take(ritz) {
+            let yj = y.col_as_slice(j);
+            for (r, &yi) in residuals.col_as_slice_mut(j).iter_mut().zip(yj) {
+                *r -= t * yi;
+            }
+        }
         let norms: Vec<f64> = (0..count).map(|j| residuals.col(j).norm_l2()).collect();
         let converged = norms.iter().enumerate().all(|(j, &r)| {
             r <= if j < tight {
@@ -458,6 +487,9 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
             }
             kept.push(j);
         }
+    }
+    if kept.len() == block.ncols() {
+        return block;
     }
     Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
 }

@@ -62,25 +62,24 @@ pub fn kmeans<R: Rng>(
         "kmeans: {} coordinates are not a whole number of {dim}-D points",
         points.len()
     );
-    let mut best: Option<KMeans> = None;
+    let mut best: Option<(Vec<usize>, f64)> = None;
     for _ in 0..restarts {
         let run = lloyd(points, dim, k, rng);
-        if best.as_ref().is_none_or(|b| run.inertia < b.inertia) {
+        if best.as_ref().is_none_or(|b| run.1 < b.1) {
             best = Some(run);
         }
     }
-    best.expect("restarts >= 1")
+    let (labels, inertia) = best.expect("restarts >= 1");
+    let (labels, k) = canonical(&labels);
+    KMeans { labels, k, inertia }
 }
 
-/// One seeded run of Lloyd's algorithm.
-fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> KMeans {
+/// One seeded run of Lloyd's algorithm: its labels (not yet canonical) and
+/// inertia.
+fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> (Vec<usize>, f64) {
     let n = points.len() / dim;
     if n == 0 {
-        return KMeans {
-            labels: Vec::new(),
-            k: 0,
-            inertia: 0.0,
-        };
+        return (Vec::new(), 0.0);
     }
     let mut centres = seed(points, dim, k, rng);
     let c = centres.len() / dim;
@@ -104,8 +103,7 @@ fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> KMeans {
     let inertia = (0..n)
         .map(|i| squared_distance(point(points, dim, i), point(&centres, dim, labels[i])))
         .sum();
-    let (labels, k) = canonical(&labels);
-    KMeans { labels, k, inertia }
+    (labels, inertia)
 }
 
 /// k-means++ seeding: the first centre uniformly, each next one with
@@ -208,15 +206,19 @@ fn means(points: &[f64], dim: usize, c: usize, labels: &[usize]) -> Vec<f64> {
 
 /// Renumbers labels by first appearance; returns them and how many there are.
 pub(crate) fn canonical(labels: &[usize]) -> (Vec<usize>, usize) {
-    let mut map = std::collections::HashMap::new();
+    let mut map = vec![usize::MAX; labels.iter().max().map_or(0, |&m| m + 1)];
+    let mut count = 0;
     let relabelled = labels
         .iter()
         .map(|&l| {
-            let next = map.len();
-            *map.entry(l).or_insert(next)
+            if map[l] == usize::MAX {
+                map[l] = count;
+                count += 1;
+            }
+            map[l]
         })
         .collect();
-    (relabelled, map.len())
+    (relabelled, count)
 }
 
 /// Point `i` of a row-major array of `dim`-D points.

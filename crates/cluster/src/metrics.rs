@@ -119,9 +119,17 @@ pub fn cluster_means(similarity: &CsMat<f64>, labels: &[usize], k: usize) -> Vec
         sizes[l] += 1;
     }
     let mut sums = vec![0.0; k];
-    for (&value, (i, j)) in similarity.iter() {
-        if i != j && labels[i] == labels[j] {
-            sums[labels[i]] += value;
+    // Storage order (as `similarity.iter()`), over the raw arrays; the
+    // condition is symmetric in `(i, j)`, so CSR and CSC read alike.
+    let indptr = similarity.indptr();
+    let indptr = indptr.to_proper();
+    let (indices, data) = (similarity.indices(), similarity.data());
+    for (outer, w) in indptr.windows(2).enumerate() {
+        let label = labels[outer];
+        for (&inner, &value) in indices[w[0]..w[1]].iter().zip(&data[w[0]..w[1]]) {
+            if inner != outer && labels[inner] == label {
+                sums[label] += value;
+            }
         }
     }
     sums.iter()
