@@ -10,7 +10,9 @@
 //!
 //! - [`Recorder`] writes a log while the explorer runs: each batch's observer
 //!   encodes its scenes on the batch's thread, one writer thread compresses
-//!   (zstd) and writes. Recording changes no result.
+//!   (zstd) and writes. Recording changes no result. Since validity is
+//!   symmetric, a scene's outcomes are stored as the upper triangle of its bit
+//!   matrix, diagonal included.
 //! - [`replay`] reads a log and rebuilds the counts three ways (from the logged
 //!   outcomes, by re-checking the logged scenes, and as logged); a cut or
 //!   corrupt log is an error naming the damage and the scenes recoverable.

@@ -22,13 +22,20 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 /// The zstd level of the log's chunks: level 1 compresses the outcome bit
 /// matrices as well as the default level 3 (within 2 %), about 1.7× faster, and
 /// the single writer thread's compression is what recording costs.
+///
+/// Measured alternatives on a sim2 run (instructions per scene on the writer
+/// thread, callgrind): LZ4 costs about 10 % less than zstd level 1 but writes
+/// twice the bytes (1 065 against 532 bytes per scene); zstd's negative levels
+/// (which `mcap` cannot express) save 3–8 % for 20–35 % more bytes; chunks of
+/// 256 KiB, 1 MiB or 4 MiB cost the same (594, 532, 507 bytes per scene), so
+/// the default 1 MiB stays, bounding what a killed run loses.
 const ZSTD_LEVEL: u32 = 1;
 
 /// Field numbers written by hand (see [`encode_with_bytes`]); tests check them
 /// against the schema.
 const SCENE_VALUES: u32 = 5;
 const OUTCOMES_VALID_COUNT: u32 = 3;
-const OUTCOMES_BITS: u32 = 4;
+const OUTCOMES_UPPER: u32 = 4;
 
 /// Why a log could not be recorded.
 #[derive(Debug, Error)]
@@ -165,6 +172,17 @@ struct Channels {
 /// (blocking only when the channel is full), and the writer thread alone
 /// compresses (zstd, no extra compression threads) and writes. Memory stays
 /// bounded by the channel's capacity times a message's size plus one chunk.
+///
+/// The writer thread's compression is what bounds a recorded run: with the
+/// explorer on every core, scenes cannot be compressed faster than that one
+/// thread gets through them. So the batch threads hand it as few bytes as the
+/// log's layout allows: each scene's outcomes are the upper triangle of its
+/// symmetric validity matrix ([`schema::pack_outcomes`]), half the bits, packed
+/// from the non-empty rows alone. Of what is left, the scene's element values
+/// (2 500 bytes in sim2, compressing to about 360) cost zstd about twice what
+/// the 6 700 bytes of mostly-zero outcome bits do; packing two values per byte
+/// halves their bytes but not zstd's work (the same matches and literals), so
+/// they stay one byte per element.
 ///
 /// Batches run in parallel, so scenes reach the writer out of order. They are
 /// written as they arrive: MCAP allows it, and readers that sort by log time
@@ -532,11 +550,11 @@ impl<const D: usize> Recorder<D> {
             index: index as u32,
             entries: self.entries as u32,
             valid_count: 0,
-            bits: Vec::new(),
+            upper: Vec::new(),
         };
         let mut valid = 0;
-        let len = self.entries * self.entries.div_ceil(8);
-        let mut outcomes = encode_with_bytes(&head, OUTCOMES_BITS, len, |out| {
+        let len = schema::upper_len(self.entries);
+        let mut outcomes = encode_with_bytes(&head, OUTCOMES_UPPER, len, |out| {
             valid = schema::pack_outcomes(validity, out);
         });
         if valid > 0 {
@@ -727,7 +745,7 @@ mod tests {
         };
         assert_eq!(SCENE_VALUES, number("Scene", "values"));
         assert_eq!(OUTCOMES_VALID_COUNT, number("Outcomes", "valid_count"));
-        assert_eq!(OUTCOMES_BITS, number("Outcomes", "bits"));
+        assert_eq!(OUTCOMES_UPPER, number("Outcomes", "upper"));
         let head = schema::Scene {
             index: 4,
             placements: vec![1, 2],

@@ -275,16 +275,17 @@ messages! {
         values: single bytes = 5,
     }
 
-    /// Every triplet's outcome in one scene: the validity bit matrix.
+    /// Every triplet's outcome in one scene: the validity bit matrix, which is symmetric.
     Outcomes on "/outcomes" {
         /// Scene index (also the log time).
         index: single uint32 = 1,
         /// Number of memory entries n.
         entries: single uint32 = 2,
-        /// Number of valid triplets (set bits).
+        /// Number of valid triplets (i, j) of the whole n x n matrix.
         valid_count: single uint32 = 3,
-        /// n rows of ceil(n/8) bytes; (i, j) is valid iff bit j%8 (LSB first) of byte j/8 of row i is set.
-        bits: single bytes = 4,
+        /// The upper triangle, row by row: (i, j) for j >= i is bit t = i*n - i*(i-1)/2 + (j - i),
+        /// bit t%8 (LSB first) of byte t/8, ceil(n*(n+1)/16) bytes; (j, i) is (i, j).
+        upper: single bytes = 4,
     }
 
     /// The run's final counts: in how many scenes each triplet was valid.
@@ -374,53 +375,98 @@ pub fn proto_source() -> String {
     out
 }
 
-/// Appends a validity bit matrix to `out` as [`Outcomes::bits`] are packed:
-/// row `i` of `n` entries takes `ceil(n/8)` bytes, entry `j` at bit `j % 8` of
-/// byte `j / 8`. Returns the number of valid transitions.
+/// Bytes of [`Outcomes::upper`] for `n` entries: `n(n+1)/2` bits.
+pub fn upper_len(n: usize) -> usize {
+    (n * (n + 1) / 2).div_ceil(8)
+}
+
+/// Appends the upper triangle of a validity matrix to `out` as
+/// [`Outcomes::upper`] packs it, and returns the number of valid transitions
+/// of the whole matrix.
+///
+/// Validity is symmetric: `(i, j)` holds iff some position shows `s_i` and the
+/// position `Δm_ij` away shows `s_j`, and then the move `Δm_ji = −Δm_ij` from
+/// there leads back to `s_i`. So the entries `j ≥ i` of row `i`, row after row,
+/// hold the whole matrix in half the bits; the diagonal `(i, i)` is kept (it
+/// holds iff `s_i` is seen anywhere in the scene). Bit `t` of the stream is bit
+/// `t % 8` (least significant first) of byte `t / 8`; row `i` starts at bit
+/// `i·n − i(i−1)/2`. Each non-empty row (a sim2 scene has about 90 of 327) is
+/// copied a word at a time, shifted into place.
+///
+/// ```
+/// use umwelt_explore::Validity;
+/// use umwelt_record::schema::{pack_outcomes, unpack_outcomes, upper_len};
+/// let mut v = Validity::new(3);
+/// for (i, j) in [(0, 0), (0, 2), (2, 0)] {
+///     v.set(i, j);
+/// }
+/// let mut upper = Vec::new();
+/// assert_eq!(pack_outcomes(&v, &mut upper), 3);
+/// // (0,0) (0,1) (0,2) (1,1) (1,2) (2,2): bits 0 and 2.
+/// assert_eq!(upper, [0b101]);
+/// assert_eq!(upper.len(), upper_len(3));
+/// assert_eq!(unpack_outcomes(3, &upper), Some(v));
+/// ```
 pub fn pack_outcomes(validity: &umwelt_explore::Validity, out: &mut Vec<u8>) -> usize {
     let n = validity.len();
-    let row_bytes = n.div_ceil(8);
-    let start = out.len();
-    out.resize(start + n * row_bytes, 0);
-    let mut count = 0;
-    for (i, bytes) in out[start..].chunks_exact_mut(row_bytes.max(1)).enumerate() {
-        // Little-endian words are LSB-first bytes: whole words, then the part
-        // of the last one that lies in the row.
-        let row = validity.row(i);
-        let (whole, part) = bytes.split_at_mut(row_bytes / 8 * 8);
-        for (bytes, word) in whole.chunks_exact_mut(8).zip(row) {
-            bytes.copy_from_slice(&word.to_le_bytes());
+    let len = upper_len(n);
+    // The stream as words, one spare for the high half of a shifted last word.
+    let mut stream = vec![0u64; len.div_ceil(8) + 1];
+    let (mut upper, mut diagonal) = (0, 0);
+    for &i in validity.nonempty_rows() {
+        let i = i as usize;
+        let first = i / 64;
+        // Column j of row i is stream bit `i·n − i(i−1)/2 + (j − i)`: the row's
+        // words from `first` on all move by one shift.
+        let to = i * n - i * i.saturating_sub(1) / 2 - i + first * 64;
+        let (word_at, shift) = (to / 64, to % 64);
+        let row = &validity.row(i)[first..];
+        for (k, &word) in row.iter().enumerate() {
+            // Columns below i belong to the lower triangle, bits from n on to no column.
+            let mut word = if k == 0 { word & !0 << (i % 64) } else { word };
+            if k + 1 == row.len() && !n.is_multiple_of(64) {
+                word &= (1 << (n % 64)) - 1;
+            }
+            upper += word.count_ones() as usize;
+            let wide = u128::from(word) << shift;
+            stream[word_at + k] |= wide as u64;
+            stream[word_at + k + 1] |= (wide >> 64) as u64;
         }
-        if let Some(last) = row.get(row_bytes / 8) {
-            part.copy_from_slice(&last.to_le_bytes()[..part.len()]);
-        }
-        count += row.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+        diagonal += (row[0] >> (i % 64) & 1) as usize;
     }
-    count
+    let start = out.len();
+    out.resize(start + len, 0);
+    let (whole, part) = out[start..].split_at_mut(len / 8 * 8);
+    for (bytes, word) in whole.chunks_exact_mut(8).zip(&stream) {
+        bytes.copy_from_slice(&word.to_le_bytes());
+    }
+    part.copy_from_slice(&stream[len / 8].to_le_bytes()[..part.len()]);
+    2 * upper - diagonal
 }
 
 /// The validity matrix of `n` entries packed by [`pack_outcomes`], or `None`
-/// if `bits` has the wrong length or sets a padding bit.
-pub fn unpack_outcomes(n: usize, bits: &[u8]) -> Option<umwelt_explore::Validity> {
-    let row_bytes = n.div_ceil(8);
-    if bits.len() != n * row_bytes {
+/// if `upper` has the wrong length or sets a padding bit.
+pub fn unpack_outcomes(n: usize, upper: &[u8]) -> Option<umwelt_explore::Validity> {
+    let total = n * (n + 1) / 2;
+    if upper.len() != upper_len(n) || (total..upper.len() * 8).any(|t| bit(upper, t)) {
         return None;
     }
     let mut validity = umwelt_explore::Validity::new(n);
-    for (i, row) in bits.chunks_exact(row_bytes.max(1)).take(n).enumerate() {
-        for (b, &byte) in row.iter().enumerate() {
-            let mut byte = byte;
-            while byte != 0 {
-                let j = b * 8 + byte.trailing_zeros() as usize;
-                if j >= n {
-                    return None;
-                }
+    let mut t = 0;
+    for i in 0..n {
+        for j in i..n {
+            if bit(upper, t) {
                 validity.set(i, j);
-                byte &= byte - 1;
+                validity.set(j, i);
             }
+            t += 1;
         }
     }
     Some(validity)
+}
+
+fn bit(bytes: &[u8], t: usize) -> bool {
+    bytes[t / 8] >> (t % 8) & 1 == 1
 }
 
 #[cfg(test)]
@@ -444,29 +490,33 @@ mod tests {
     }
 
     #[test]
-    fn outcomes_pack_row_by_row_and_unpack_exactly() {
-        for n in [1, 7, 8, 9, 64, 65, 130] {
+    fn outcomes_pack_the_upper_triangle_and_unpack_exactly() {
+        for n in [1, 7, 8, 9, 63, 64, 65, 130, 200] {
             let mut v = Validity::new(n);
             for i in 0..n {
                 for j in 0..n {
-                    if (i * 31 + j * 17) % 5 == 0 {
+                    if ((i + j) * 7 + i * j) % 5 == 0 {
                         v.set(i, j);
                     }
                 }
             }
-            let mut bits = vec![7];
-            assert_eq!(pack_outcomes(&v, &mut bits), v.count());
-            let bits = bits.split_off(1);
-            assert_eq!(bits.len(), n * n.div_ceil(8));
-            let (i, j) = (n - 1, n / 2);
-            assert_eq!(
-                bits[i * n.div_ceil(8) + j / 8] >> (j % 8) & 1 == 1,
-                v.get(i, j)
-            );
-            assert_eq!(unpack_outcomes(n, &bits), Some(v));
+            let mut upper = vec![7];
+            assert_eq!(pack_outcomes(&v, &mut upper), v.count());
+            let upper = upper.split_off(1);
+            assert_eq!(upper.len(), (n * (n + 1) / 2).div_ceil(8));
+            for (i, j) in [(0, 0), (0, n - 1), (n / 2, n - 1), (n - 1, n - 1)] {
+                let t = i * n - i * i.saturating_sub(1) / 2 + (j - i);
+                assert_eq!(bit(&upper, t), v.get(i, j), "n {n}, ({i}, {j})");
+            }
+            assert_eq!(unpack_outcomes(n, &upper), Some(v));
         }
+        // Three entries: six bits in one byte, the top two are padding.
         assert_eq!(unpack_outcomes(3, &[0, 0]), None);
-        assert_eq!(unpack_outcomes(3, &[0b1000, 0, 0]), None);
+        assert_eq!(unpack_outcomes(3, &[0b0100_0000]), None);
+        assert_eq!(
+            unpack_outcomes(3, &[0b0010_0000]).map(|v| v.get(2, 2)),
+            Some(true)
+        );
     }
 
     #[test]
@@ -474,6 +524,6 @@ mod tests {
         let text = proto_source();
         assert!(text.contains("message Outcomes {\n"));
         assert!(text.contains("  repeated sint32 weights = 6;\n"));
-        assert!(text.contains("  bytes bits = 4;\n"));
+        assert!(text.contains("  bytes upper = 4;\n"));
     }
 }

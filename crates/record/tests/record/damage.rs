@@ -319,9 +319,15 @@ fn a_tampered_outcome_replays_but_does_not_agree() {
         if topic == "/outcomes" {
             let mut outcomes = umwelt_record::schema::Outcomes::decode(data.as_slice()).unwrap();
             if outcomes.index == 7 {
-                // Entry 0's transition to itself: valid wherever its state is seen.
-                outcomes.bits[0] ^= 1;
-                outcomes.valid_count = outcomes.bits.iter().map(|b| b.count_ones()).sum();
+                // Entry 0's transition to itself (bit 0 of the upper triangle):
+                // valid wherever its state is seen.
+                let was_valid = outcomes.upper[0] & 1 == 1;
+                outcomes.upper[0] ^= 1;
+                outcomes.valid_count = if was_valid {
+                    outcomes.valid_count - 1
+                } else {
+                    outcomes.valid_count + 1
+                };
                 *data = outcomes.encode_to_vec();
             }
         }

@@ -201,7 +201,7 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     index,
                     entries,
                     valid_count,
-                    bits
+                    upper
                 }
             ),
             "umwelt.record.Counts" => compare!(
