@@ -9,6 +9,12 @@ use umwelt::explore::Algorithm;
 use umwelt::run::{RunOptions, Summary, run};
 use umwelt::study::{StudyOptions, merge, study};
 
+/// mimalloc keeps freed pages for reuse: every agent allocates and frees
+/// matrices of about a megabyte, which glibc's allocator returns to the system
+/// and faults back in (84 k page faults and 13 % of a 64-agent sim2 study).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Sensorimotor object discovery (Laflaquière & Hemion, ICDL 2015): a naive agent
 /// explores simulated worlds and discovers objects as networks of transitions
 /// that stay valid from scene to scene.
