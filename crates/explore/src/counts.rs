@@ -8,9 +8,11 @@
 //! C as a sprs matrix, built from it by the caller.
 //!
 //! [`Tally`] accumulates per-scene [`Validity`] bit matrices into counts with
-//! bit-sliced ("vertical") counters: bit `k` of every count of a row lives in
-//! one bit plane, so adding a scene costs a few word operations per 64
-//! transitions instead of one addition per valid transition.
+//! bit-sliced ("vertical") counters: bit `k` of 64 counts lives in one word of
+//! bit plane `k`, so adding a scene costs one word operation per plane per 64
+//! transitions instead of one addition per valid transition, and only for the
+//! non-zero words of the validity's non-empty rows (in sim2, about 2.4 of 6
+//! words in each of about 90 of 327 rows).
 //!
 //! ```
 //! use umwelt_explore::{Counts, Tally, Validity};
@@ -107,9 +109,8 @@ pub struct Tally {
     words: usize,
     planes: usize,
     scenes: u32,
-    /// `[row][plane][word]`.
+    /// `[row][word][plane]`: the planes of one word of counters are adjacent.
     bits: Vec<u64>,
-    carry: Vec<u64>,
 }
 
 impl Tally {
@@ -122,8 +123,7 @@ impl Tally {
             words,
             planes,
             scenes: 0,
-            bits: vec![0; n * planes * words],
-            carry: vec![0; words],
+            bits: vec![0; n * words * planes],
         }
     }
 
@@ -134,6 +134,11 @@ impl Tally {
 
     /// Adds one scene: every valid transition's counter goes up by one.
     ///
+    /// Only the validity's non-empty rows are visited, and only their non-zero
+    /// words; each of those is added through every plane, without a branch per
+    /// plane (in sim2, a branch on where the carry dies costs more than
+    /// finishing the ripple).
+    ///
     /// # Panics
     /// If more scenes are added than the capacity given to [`Tally::new`].
     pub fn add(&mut self, validity: &Validity) {
@@ -142,24 +147,23 @@ impl Tally {
             "tally capacity exceeded"
         );
         debug_assert_eq!(validity.len(), self.n);
-        let stride = self.planes * self.words;
-        for i in 0..self.n {
-            let row = validity.row(i);
-            if row.iter().all(|&w| w == 0) {
-                continue;
-            }
-            self.carry.copy_from_slice(row);
-            let planes = &mut self.bits[i * stride..(i + 1) * stride];
-            for plane in planes.chunks_exact_mut(self.words) {
-                let mut any = 0;
-                for (bits, carry) in plane.iter_mut().zip(self.carry.iter_mut()) {
-                    let next = *bits & *carry;
-                    *bits ^= *carry;
-                    *carry = next;
-                    any |= next;
+        let stride = self.words * self.planes;
+        for &i in validity.nonempty_rows() {
+            let i = i as usize;
+            let counters = &mut self.bits[i * stride..(i + 1) * stride];
+            for (&valid, planes) in validity
+                .row(i)
+                .iter()
+                .zip(counters.chunks_exact_mut(self.planes))
+            {
+                if valid == 0 {
+                    continue;
                 }
-                if any == 0 {
-                    break;
+                let mut carry = valid;
+                for plane in planes {
+                    let next = *plane & carry;
+                    *plane ^= carry;
+                    carry = next;
                 }
             }
         }
@@ -169,15 +173,13 @@ impl Tally {
     /// The counts accumulated so far.
     pub fn counts(&self) -> Counts {
         let mut valid = Array2::zeros((self.n, self.n));
-        let stride = self.planes * self.words;
+        let stride = self.words * self.planes;
         for (i, mut row) in valid.rows_mut().into_iter().enumerate() {
             let row = row.as_slice_mut().expect("standard layout");
-            for (k, plane) in self.bits[i * stride..(i + 1) * stride]
-                .chunks_exact(self.words)
-                .enumerate()
-            {
-                for (w, &word) in plane.iter().enumerate() {
-                    let mut word = word;
+            let counters = &self.bits[i * stride..(i + 1) * stride];
+            for (w, planes) in counters.chunks_exact(self.planes).enumerate() {
+                for (k, &plane) in planes.iter().enumerate() {
+                    let mut word = plane;
                     while word != 0 {
                         row[w * 64 + word.trailing_zeros() as usize] += 1 << k;
                         word &= word - 1;

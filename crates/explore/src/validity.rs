@@ -27,6 +27,10 @@
 //! Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, &moved, &mut fast);
 //! assert_eq!(fast, literal(&memory, &sensor, &moved));
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
+//! // Both rows hold a valid transition; clearing touches only listed rows.
+//! assert_eq!(fast.nonempty_rows().len(), 2);
+//! fast.clear();
+//! assert_eq!(fast, Validity::new(memory.len()));
 //! ```
 
 use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, State, strides, volume};
@@ -34,12 +38,28 @@ use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, State, strides, volume};
 use crate::Memory;
 
 /// An `n × n` bit matrix: `get(i, j)` says whether transition `(i, j)` is valid.
-#[derive(Clone, Debug, PartialEq, Eq)]
+///
+/// It keeps the list of its non-empty rows, so that clearing it and adding it
+/// to a [`Tally`](crate::Tally) cost in proportion to the rows in use (a sim2
+/// scene validates the transitions of about 90 of 327 entries).
+#[derive(Clone, Debug)]
 pub struct Validity {
     n: usize,
     words: usize,
     bits: Vec<u64>,
+    /// The non-empty rows, each once, in the order they were first set.
+    rows: Vec<u32>,
+    /// Bit `i` says whether row `i` is in `rows`.
+    listed: Vec<u64>,
 }
+
+impl PartialEq for Validity {
+    fn eq(&self, other: &Self) -> bool {
+        self.n == other.n && self.bits == other.bits
+    }
+}
+
+impl Eq for Validity {}
 
 impl Validity {
     /// All transitions of an `n`-entry memory, none valid.
@@ -49,6 +69,8 @@ impl Validity {
             n,
             words,
             bits: vec![0; n * words],
+            rows: Vec::new(),
+            listed: vec![0; words],
         }
     }
 
@@ -69,7 +91,12 @@ impl Validity {
 
     /// Marks every transition invalid.
     pub fn clear(&mut self) {
-        self.bits.fill(0);
+        for &i in &self.rows {
+            let i = i as usize;
+            self.bits[i * self.words..(i + 1) * self.words].fill(0);
+        }
+        self.rows.clear();
+        self.listed.fill(0);
     }
 
     /// Whether `(i, j)` is valid.
@@ -79,7 +106,18 @@ impl Validity {
 
     /// Marks `(i, j)` valid.
     pub fn set(&mut self, i: usize, j: usize) {
+        self.touch(i);
         self.bits[i * self.words + j / 64] |= 1 << (j % 64);
+    }
+
+    /// Marks valid `(i, j)` for every bit `j` of `bits` (a row's words, not all zero).
+    #[inline]
+    fn set_row(&mut self, i: usize, bits: &[u64]) {
+        debug_assert!(bits.iter().any(|&b| b != 0));
+        self.touch(i);
+        for (word, &b) in self.row_mut(i).iter_mut().zip(bits) {
+            *word |= b;
+        }
     }
 
     /// Row `i` as bits, entry `j` at bit `j % 64` of word `j / 64`.
@@ -87,13 +125,34 @@ impl Validity {
         &self.bits[i * self.words..(i + 1) * self.words]
     }
 
+    /// The rows with at least one valid transition, each once, in no
+    /// particular order.
+    pub fn nonempty_rows(&self) -> &[u32] {
+        &self.rows
+    }
+
+    #[inline]
     fn row_mut(&mut self, i: usize) -> &mut [u64] {
         &mut self.bits[i * self.words..(i + 1) * self.words]
     }
 
+    /// Lists row `i` among the non-empty rows (before a bit of it is set).
+    #[inline]
+    fn touch(&mut self, i: usize) {
+        let (word, bit) = (i / 64, 1 << (i % 64));
+        if self.listed[word] & bit == 0 {
+            self.listed[word] |= bit;
+            self.rows.push(i as u32);
+        }
+    }
+
     /// Number of valid transitions.
     pub fn count(&self) -> usize {
-        self.bits.iter().map(|w| w.count_ones() as usize).sum()
+        self.rows
+            .iter()
+            .flat_map(|&i| self.row(i as usize))
+            .map(|w| w.count_ones() as usize)
+            .sum()
     }
 }
 
@@ -249,9 +308,7 @@ impl Matcher {
                 self.members[i as usize / 64] |= 1 << (i % 64);
             }
             for &i in clique {
-                for (word, &bits) in out.row_mut(i as usize).iter_mut().zip(&self.members) {
-                    *word |= bits;
-                }
+                out.set_row(i as usize, &self.members);
             }
         }
     }

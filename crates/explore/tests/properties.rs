@@ -3,7 +3,7 @@
 
 use proptest::prelude::*;
 use umwelt_explore::{
-    Agent, Algorithm, Counts, Matcher, Memory, Validity, literal, snapshots, split,
+    Agent, Algorithm, Counts, Matcher, Memory, Tally, Validity, literal, snapshots, split,
 };
 use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
 
@@ -190,5 +190,55 @@ fn the_first_scene_validates_every_transition() {
     for algorithm in [Algorithm::Fast, Algorithm::Literal] {
         let counts = agent.explorer(algorithm).batch(0..1, |_, _, _| {});
         assert!(counts.valid().iter().all(|&c| c == 1));
+    }
+}
+
+/// Random scenes of random transitions: `(i, j)` pairs for an `n`-entry memory.
+fn scenes_of_pairs() -> impl Strategy<Value = (usize, Vec<Vec<(usize, usize)>>)> {
+    (1usize..200).prop_flat_map(|n| {
+        (
+            Just(n),
+            proptest::collection::vec(proptest::collection::vec((0..n, 0..n), 0..300), 1..40),
+        )
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// One validity reused across scenes (cleared each time, as the explorer
+    /// does) holds exactly the scene's pairs, lists exactly its non-empty rows,
+    /// and tallies like plain addition.
+    #[test]
+    fn reused_validity_and_tally_match_plain_counting((n, scenes) in scenes_of_pairs()) {
+        let mut reused = Validity::new(n);
+        let mut tally = Tally::new(n, scenes.len() as u32);
+        let mut plain = Counts::zeros(n);
+        for pairs in &scenes {
+            reused.clear();
+            let mut fresh = Validity::new(n);
+            let mut dense = vec![false; n * n];
+            for &(i, j) in pairs {
+                reused.set(i, j);
+                fresh.set(i, j);
+                dense[i * n + j] = true;
+            }
+            prop_assert_eq!(&reused, &fresh);
+            for i in 0..n {
+                for j in 0..n {
+                    prop_assert_eq!(reused.get(i, j), dense[i * n + j]);
+                }
+            }
+            prop_assert_eq!(reused.count(), dense.iter().filter(|&&v| v).count());
+            let mut rows: Vec<u32> = reused.nonempty_rows().to_vec();
+            rows.sort_unstable();
+            let expected: Vec<u32> = (0..n as u32)
+                .filter(|&i| dense[i as usize * n..][..n].iter().any(|&v| v))
+                .collect();
+            prop_assert_eq!(rows, expected);
+            tally.add(&reused);
+            plain.add(&reused);
+        }
+        prop_assert_eq!(tally.counts(), plain);
     }
 }
