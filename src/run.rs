@@ -229,11 +229,12 @@ fn run_in<const D: usize>(
     let span = tracing::info_span!("cluster").entered();
     let clock = Instant::now();
     let objects = agent.world.objects().len();
+    let similarity = similarity(&c);
     let Clustered {
         clustering,
         metrics,
-        order,
-    } = cluster(&config, &c, &truth, objects)?;
+    } = cluster(&config, &c, &similarity, &truth, objects)?;
+    let order = order_by_cluster(&similarity, &clustering.labels);
     let boundaries: Vec<usize> = (1..order.len())
         .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
         .collect();
@@ -337,28 +338,43 @@ fn run_in<const D: usize>(
     Ok(summary)
 }
 
-/// C as the clustering's similarity matrix. C is symmetric by construction:
-/// `(i, j)` and `(j, i)` hold in the same scenes (their offset sets meet).
-fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
-    sprs::CsMat::csr_from_dense(c.view(), 0.0)
+/// C as the clustering's similarity matrix (its non-zero entries, row by row).
+/// C is symmetric by construction: `(i, j)` and `(j, i)` hold in the same
+/// scenes (their offset sets meet).
+pub fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
+    let n = c.nrows();
+    let mut indptr = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(c.len());
+    let mut data = Vec::with_capacity(c.len());
+    indptr.push(0);
+    for row in c.rows() {
+        for (j, &v) in row.iter().enumerate() {
+            if v != 0.0 {
+                indices.push(j);
+                data.push(v);
+            }
+        }
+        indptr.push(indices.len());
+    }
+    sprs::CsMat::new((n, c.ncols()), indptr, indices, data)
 }
 
-/// C clustered, measured against the truth, and the order that groups its clusters.
+/// C clustered and measured against the truth.
 #[derive(Clone, Debug)]
 pub struct Clustered {
     /// The spectral clustering.
     pub clustering: Clustering,
     /// Its metrics against the truth.
     pub metrics: Metrics,
-    /// The permutation grouping clusters, highest mean C first.
-    pub order: Vec<usize>,
 }
 
-/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
-/// clustering against the truth (object index, −1 background, −2 mixed).
+/// Clusters C (`config.cluster`, seeded by `config.seed`), given also as its
+/// [`similarity`] matrix, and measures the clustering against the truth
+/// (object index, −1 background, −2 mixed).
 pub fn cluster(
     config: &Config,
     c: &Array2<f64>,
+    similarity: &sprs::CsMat<f64>,
     truth: &[i16],
     objects: usize,
 ) -> Result<Clustered> {
@@ -372,9 +388,8 @@ pub fn cluster(
         max_k: config.cluster.max_k,
         solver: None,
     };
-    let similarity = similarity(c);
     let clustering =
-        spectral(&similarity, &options).map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+        spectral(similarity, &options).map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
     // The ARI and recovery are judged over non-mixed entries.
     let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
     let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
@@ -388,12 +403,30 @@ pub fn cluster(
         blocks: blocks(c, truth, objects),
         ari: adjusted_rand_index(&scored_truth, &scored_labels),
         objects_recovered: objects_recovered(&object_truth, &scored_labels),
-        cluster_means: cluster_means(&similarity, &clustering.labels, clustering.k),
+        cluster_means: cluster_means(similarity, &clustering.labels, clustering.k),
     };
-    let order = order_by_cluster(&similarity, &clustering.labels);
     Ok(Clustered {
         clustering,
         metrics,
-        order,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn similarity_holds_exactly_the_non_zero_entries_of_c() {
+        let c = Array2::from_shape_fn((7, 7), |(i, j)| {
+            if (i * 7 + j) % 3 == 0 {
+                0.0
+            } else {
+                ((i + 1) * (j + 1)) as f64 / 64.0
+            }
+        });
+        let s = similarity(&c);
+        assert_eq!(s, sprs::CsMat::csr_from_dense(c.view(), 0.0));
+        assert_eq!(s.nnz(), c.iter().filter(|&&v| v != 0.0).count());
+        assert_eq!(s.to_dense(), c);
+    }
 }
