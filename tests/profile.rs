@@ -127,24 +127,34 @@ fn spans<'a>(events: &'a [serde_json::Value], name: &str) -> Vec<&'a serde_json:
     done
 }
 
-#[test]
-fn run_trace_has_a_span_per_stage_and_per_batch() {
-    let dir = tmp("trace-run");
+/// Runs `umwelt ARGS --out DIR --trace FILE` and returns the trace's events.
+fn traced(name: &str, args: &[&str]) -> Vec<serde_json::Value> {
+    let dir = tmp(name);
     let trace = dir.with_extension("json");
-    ok(&umwelt(&[
-        "run",
-        "sim2",
-        "--set",
-        "scenes.changes=60",
-        "--threads",
-        "2",
+    let mut all = args.to_vec();
+    all.extend([
         "--out",
         dir.to_str().unwrap(),
         "--trace",
         trace.to_str().unwrap(),
-    ]));
-    let events = json(&trace);
-    let events = events.as_array().unwrap();
+    ]);
+    ok(&umwelt(&all));
+    json(&trace).as_array().unwrap().clone()
+}
+
+#[test]
+fn run_trace_has_a_span_per_stage_and_per_batch() {
+    let events = &traced(
+        "trace-run",
+        &[
+            "run",
+            "sim2",
+            "--set",
+            "scenes.changes=60",
+            "--threads",
+            "2",
+        ],
+    );
     for stage in ["world", "explore", "merge", "cluster", "output"] {
         assert!(!spans(events, stage).is_empty(), "no {stage} span");
     }
@@ -166,22 +176,17 @@ fn run_trace_has_a_span_per_stage_and_per_batch() {
 
 #[test]
 fn study_trace_has_a_span_per_agent() {
-    let dir = tmp("trace-study");
-    let trace = dir.with_extension("json");
-    ok(&umwelt(&[
-        "study",
-        "sim1",
-        "--agents",
-        "20",
-        "--set",
-        "scenes.changes=20",
-        "--out",
-        dir.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]));
-    let events = json(&trace);
-    let events = events.as_array().unwrap();
+    let events = &traced(
+        "trace-study",
+        &[
+            "study",
+            "sim1",
+            "--agents",
+            "20",
+            "--set",
+            "scenes.changes=20",
+        ],
+    );
     assert_eq!(spans(events, "agent").len(), 20);
     assert_eq!(spans(events, "cluster").len(), 20);
     assert_eq!(spans(events, "block").len(), 2);
