@@ -1,4 +1,5 @@
-//! Block means of C against the ground truth (the experimenter's view).
+//! Block means of C against the ground truth (the experimenter's view), and
+//! the means of any grouping of its entries.
 //!
 //! ```
 //! use ndarray::arr2;
@@ -23,11 +24,13 @@ pub struct Blocks {
     pub background_block: Option<f64>,
 }
 
-fn block_mean(c: &Array2<f64>, truth: &[i16], label: i16) -> Option<f64> {
-    let members: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] == label).collect();
+/// Mean of `c` over the off-diagonal pairs of the entries labelled `label`
+/// (row by row, in index order), or `None` if there are fewer than two.
+pub fn group_mean<L: PartialEq>(c: &Array2<f64>, labels: &[L], label: &L) -> Option<f64> {
+    let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
-        let sum: f64 = members
+        let sum = members
             .iter()
             .flat_map(|&i| {
                 members
@@ -35,7 +38,7 @@ fn block_mean(c: &Array2<f64>, truth: &[i16], label: i16) -> Option<f64> {
                     .filter(move |&&j| j != i)
                     .map(move |&j| c[[i, j]])
             })
-            .sum();
+            .fold(0.0, |sum, x| sum + x);
         sum / pairs as f64
     })
 }
@@ -44,8 +47,8 @@ fn block_mean(c: &Array2<f64>, truth: &[i16], label: i16) -> Option<f64> {
 pub fn blocks(c: &Array2<f64>, truth: &[i16], objects: usize) -> Blocks {
     Blocks {
         object_blocks: (0..objects as i16)
-            .map(|k| block_mean(c, truth, k))
+            .map(|k| group_mean(c, truth, &k))
             .collect(),
-        background_block: block_mean(c, truth, BACKGROUND),
+        background_block: group_mean(c, truth, &BACKGROUND),
     }
 }

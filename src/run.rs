@@ -25,9 +25,10 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
+use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
 use umwelt_cluster::{
-    Clustering, K, SpectralOptions, adjusted_rand_index, cluster_means, objects_recovered,
-    order_by_cluster, spectral,
+    Clustering, K, SpectralOptions, adjusted_rand_index, objects_recovered, order_by_cluster,
+    spectral_affinity,
 };
 use umwelt_explore::{Agent, Algorithm, snapshots, split};
 use umwelt_record::{RecordStats, Recorder};
@@ -35,7 +36,7 @@ use umwelt_world::MIXED;
 
 use crate::config::{ClusterCount, Config, Source, set};
 use crate::figures::{Panels, draw};
-use crate::metrics::{Blocks, blocks};
+use crate::metrics::{Blocks, blocks, group_mean};
 use crate::output::{write_json, write_npy};
 use crate::profile::{Stage, Timing, peak_rss_bytes};
 
@@ -229,12 +230,11 @@ fn run_in<const D: usize>(
     let span = tracing::info_span!("cluster").entered();
     let clock = Instant::now();
     let objects = agent.world.objects().len();
-    let similarity = similarity(&c);
     let Clustered {
         clustering,
         metrics,
-    } = cluster(&config, &c, &similarity, &truth, objects)?;
-    let order = order_by_cluster(&similarity, &clustering.labels);
+    } = cluster(&config, &c, &truth, objects)?;
+    let order = order_by_cluster(&similarity(&c), &clustering.labels);
     let boundaries: Vec<usize> = (1..order.len())
         .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
         .collect();
@@ -338,25 +338,11 @@ fn run_in<const D: usize>(
     Ok(summary)
 }
 
-/// C as the clustering's similarity matrix (its non-zero entries, row by row).
-/// C is symmetric by construction: `(i, j)` and `(j, i)` hold in the same
-/// scenes (their offset sets meet).
+/// C as a sparse similarity matrix (its non-zero entries), for the cluster
+/// order and means. C is symmetric by construction: `(i, j)` and `(j, i)`
+/// hold in the same scenes (their offset sets meet).
 pub fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
-    let n = c.nrows();
-    let mut indptr = Vec::with_capacity(n + 1);
-    let mut indices = Vec::with_capacity(c.len());
-    let mut data = Vec::with_capacity(c.len());
-    indptr.push(0);
-    for row in c.rows() {
-        for (j, &v) in row.iter().enumerate() {
-            if v != 0.0 {
-                indices.push(j);
-                data.push(v);
-            }
-        }
-        indptr.push(indices.len());
-    }
-    sprs::CsMat::new((n, c.ncols()), indptr, indices, data)
+    sparse_from_dense(c.view())
 }
 
 /// C clustered and measured against the truth.
@@ -368,13 +354,11 @@ pub struct Clustered {
     pub metrics: Metrics,
 }
 
-/// Clusters C (`config.cluster`, seeded by `config.seed`), given also as its
-/// [`similarity`] matrix, and measures the clustering against the truth
-/// (object index, −1 background, −2 mixed).
+/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
+/// clustering against the truth (object index, −1 background, −2 mixed).
 pub fn cluster(
     config: &Config,
     c: &Array2<f64>,
-    similarity: &sprs::CsMat<f64>,
     truth: &[i16],
     objects: usize,
 ) -> Result<Clustered> {
@@ -388,8 +372,9 @@ pub fn cluster(
         max_k: config.cluster.max_k,
         solver: None,
     };
-    let clustering =
-        spectral(similarity, &options).map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+    let clustering = NormalisedAffinity::from_dense(c.view())
+        .and_then(|affinity| spectral_affinity(&affinity, &options))
+        .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
     // The ARI and recovery are judged over non-mixed entries.
     let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
     let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
@@ -403,7 +388,9 @@ pub fn cluster(
         blocks: blocks(c, truth, objects),
         ari: adjusted_rand_index(&scored_truth, &scored_labels),
         objects_recovered: objects_recovered(&object_truth, &scored_labels),
-        cluster_means: cluster_means(similarity, &clustering.labels, clustering.k),
+        cluster_means: (0..clustering.k)
+            .map(|k| group_mean(c, &clustering.labels, &k).unwrap_or(0.0))
+            .collect(),
     };
     Ok(Clustered {
         clustering,

@@ -43,7 +43,7 @@ use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 use crate::config::{Config, set};
 use crate::output::{write_json, write_text};
 use crate::profile::{Stage, Timing, peak_rss_bytes};
-use crate::run::{Clustered, RunOptions, cluster, resolve, similarity};
+use crate::run::{Clustered, RunOptions, cluster, resolve};
 
 /// Agents per block: the unit of work, of resumption and of sharding.
 pub const BLOCK: usize = 16;
@@ -264,7 +264,7 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
     let Clustered {
         clustering,
         metrics,
-    } = cluster(config, &c, &similarity(&c), &truth, objects)?;
+    } = cluster(config, &c, &truth, objects)?;
     timing[Stage::Cluster] = clock.elapsed().as_secs_f64();
     drop(span);
     let b = &metrics.blocks;

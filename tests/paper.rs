@@ -29,9 +29,7 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     assert_eq!(c, c.t(), "C is symmetric by construction");
     let mut config = config.clone();
     config.seed = seed;
-    let similarity = umwelt::run::similarity(&c);
-    let clustered =
-        umwelt::run::cluster(&config, &c, &similarity, &agent.truth(), objects).unwrap();
+    let clustered = umwelt::run::cluster(&config, &c, &agent.truth(), objects).unwrap();
     let metrics = clustered.metrics;
     (
         clustered.clustering.k,

@@ -26,6 +26,7 @@
 
 use crate::ClusterError;
 use faer::{Mat, MatRef};
+use ndarray::ArrayView2;
 use sprs::{CsMat, CsMatView};
 use std::borrow::Cow;
 
@@ -148,6 +149,24 @@ impl NormalisedAffinity {
             }
         };
         Ok(Self::from_symmetric(symmetric))
+    }
+
+    /// [`NormalisedAffinity::new`] for a dense similarity matrix, without
+    /// the sparse copy: the same affinity, bit for bit, and the same errors.
+    ///
+    /// ```
+    /// use ndarray::arr2;
+    /// use umwelt_cluster::affinity::NormalisedAffinity;
+    /// let c = arr2(&[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    /// let affinity = NormalisedAffinity::from_dense(c.view()).unwrap();
+    /// assert_eq!(affinity.degrees(), &[0.5, 0.5, 0.0]);
+    /// assert_eq!(affinity.components(), &[vec![0, 1], vec![2]]);
+    /// ```
+    pub fn from_dense(similarity: ArrayView2<'_, f64>) -> Result<Self, ClusterError> {
+        match symmetrised_dense(similarity) {
+            Some(symmetric) => Ok(Self::from_symmetric(symmetric)),
+            None => Self::new(&sparse_from_dense(similarity)),
+        }
     }
 
     /// Builds `L` from the symmetrised affinity (diagonal already removed).
@@ -318,6 +337,68 @@ fn symmetrised_fast(csr: CsMatView<'_, f64>) -> Option<SymmetricCsr> {
         indptr: out_indptr,
         indices: out_indices,
         values: out_values,
+    })
+}
+
+/// The non-zero entries of a dense matrix, row by row, as CSR. Unlike
+/// `CsMat::csr_from_dense`, NaN entries are kept (and rejected later).
+pub fn sparse_from_dense(dense: ArrayView2<'_, f64>) -> CsMat<f64> {
+    let (rows, cols) = dense.dim();
+    let mut indptr = Vec::with_capacity(rows + 1);
+    let mut indices = Vec::with_capacity(dense.len());
+    let mut data = Vec::with_capacity(dense.len());
+    indptr.push(0);
+    for row in dense.rows() {
+        for (j, &v) in row.iter().enumerate() {
+            if v != 0.0 {
+                indices.push(j);
+                data.push(v);
+            }
+        }
+        indptr.push(indices.len());
+    }
+    CsMat::new((rows, cols), indptr, indices, data)
+}
+
+/// [`symmetrised`] of a dense, square, non-empty matrix whose entries are all
+/// valid and whose pairs are within tolerance; `None` otherwise (the sparse
+/// path then reports the first offending entry). Row `i` keeps the positive
+/// means `(s_ij + s_ji)/2`, `j ≠ i`, in column order, as the sparse paths do.
+fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricCsr> {
+    let n = s.nrows();
+    if n == 0 || s.ncols() != n {
+        return None;
+    }
+    let s = s.as_standard_layout();
+    let data = s.as_slice()?;
+    let valid = data
+        .iter()
+        .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v));
+    if !valid {
+        return None;
+    }
+    let mut indptr = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(n * n);
+    let mut values = Vec::with_capacity(n * n);
+    indptr.push(0);
+    for (i, row) in data.chunks_exact(n).enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            let w = data[j * n + i];
+            if (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w } {
+                return None;
+            }
+            let m = (v + w) / 2.0;
+            if j != i && m > 0.0 {
+                indices.push(j);
+                values.push(m);
+            }
+        }
+        indptr.push(indices.len());
+    }
+    Some(SymmetricCsr {
+        indptr,
+        indices,
+        values,
     })
 }
 
@@ -499,6 +580,43 @@ mod tests {
     }
 
     proptest::proptest! {
+        /// The dense constructor gives the sparse one's affinity, bit for bit,
+        /// or its error: on symmetric matrices with zeros, and with skewed,
+        /// one-sided, negative or non-finite entries.
+        #[test]
+        fn dense_path_agrees_with_the_sparse_one(
+            n in 1usize..10,
+            cells in proptest::collection::vec((0u8..10, 0.0f64..1.0), 100),
+            symmetric: bool,
+        ) {
+            let c = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
+                let (kind, v) = cells[i.min(j) * 10 + i.max(j)];
+                let upper = i <= j;
+                match kind {
+                    0 | 1 => 0.0,
+                    2 if !symmetric && upper => -v,
+                    3 if !symmetric && upper => f64::NAN,
+                    4 if !symmetric => if upper { v } else { 0.0 },
+                    5 => v * if upper { 1.0 } else { 1.0 + 1e-13 },
+                    6 if !symmetric => v * if upper { 1.0 } else { 1.0 + 1e-9 },
+                    _ => v,
+                }
+            });
+            let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view()));
+            match (NormalisedAffinity::from_dense(c.view()), sparse) {
+                (Ok(dense), Ok(sparse)) => {
+                    proptest::prop_assert_eq!(&dense.operator, &sparse.operator);
+                    proptest::prop_assert_eq!(dense.degrees(), sparse.degrees());
+                    proptest::prop_assert_eq!(dense.components(), sparse.components());
+                }
+                // Errors compare as text: a NaN entry is reported as NaN.
+                (dense, sparse) => proptest::prop_assert_eq!(
+                    dense.err().map(|e| e.to_string()),
+                    sparse.err().map(|e| e.to_string())
+                ),
+            }
+        }
+
         /// The one-pass path agrees with the transpose merge, bit for bit,
         /// whenever it applies, and applies to every valid matrix with a
         /// symmetric pattern of positive pairs.

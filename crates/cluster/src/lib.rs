@@ -47,4 +47,4 @@ pub use eigen::Solver;
 pub use error::ClusterError;
 pub use metrics::{adjusted_rand_index, cluster_means, objects_recovered};
 pub use reorder::{order_by_cluster, permute};
-pub use spectral::{Clustering, K, SpectralOptions, eigengap, spectral};
+pub use spectral::{Clustering, K, SpectralOptions, eigengap, spectral, spectral_affinity};

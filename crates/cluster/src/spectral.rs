@@ -115,35 +115,60 @@ pub fn spectral(
     similarity: &CsMat<f64>,
     opts: &SpectralOptions,
 ) -> Result<Clustering, ClusterError> {
+    check_options(opts)?;
+    spectral_affinity(&NormalisedAffinity::new(similarity)?, opts)
+}
+
+fn check_options(opts: &SpectralOptions) -> Result<(), ClusterError> {
     if opts.restarts == 0 {
         return Err(ClusterError::NoRestarts);
     }
     match opts.k {
-        K::Fixed(0) => return Err(ClusterError::KZero),
-        K::Auto if opts.max_k == 0 => return Err(ClusterError::MaxKZero),
-        _ => {}
+        K::Fixed(0) => Err(ClusterError::KZero),
+        K::Auto if opts.max_k == 0 => Err(ClusterError::MaxKZero),
+        _ => Ok(()),
     }
-    let affinity = NormalisedAffinity::new(similarity)?;
+}
+
+/// [`spectral`] from steps 2–4, on an affinity already built (e.g. by
+/// [`NormalisedAffinity::from_dense`], which needs no sparse copy).
+///
+/// ```
+/// use ndarray::Array2;
+/// use umwelt_cluster::affinity::NormalisedAffinity;
+/// use umwelt_cluster::synthetic::PlantedBlocks;
+/// use umwelt_cluster::{spectral, spectral_affinity, SpectralOptions};
+/// let c = PlantedBlocks::dense(vec![20, 30], vec![0.9, 0.7], 0.02).sample(1);
+/// let dense: Array2<f64> = c.to_dense();
+/// let affinity = NormalisedAffinity::from_dense(dense.view()).unwrap();
+/// let opts = SpectralOptions::default();
+/// assert_eq!(spectral_affinity(&affinity, &opts).unwrap(), spectral(&c, &opts).unwrap());
+/// ```
+pub fn spectral_affinity(
+    affinity: &NormalisedAffinity,
+    opts: &SpectralOptions,
+) -> Result<Clustering, ClusterError> {
+    check_options(opts)?;
     let n = affinity.n();
     let solver = opts
         .solver
-        .unwrap_or_else(|| Solver::for_affinity(&affinity));
+        .unwrap_or_else(|| Solver::for_affinity(affinity));
     let (k, eigenvalues, pairs) = match opts.k {
         K::Fixed(k) if k > n => return Err(ClusterError::KTooLarge { k, n }),
         K::Fixed(k) => {
-            let pairs = leading_eigenpairs(&affinity, k, k, solver)?;
+            let pairs = leading_eigenpairs(affinity, k, k, solver)?;
             (k, pairs.values.clone(), pairs)
         }
         K::Auto => {
             // The eigenvalues first; eigenvectors once k is known, unless the
             // solver already made enough of them accurate.
-            let pairs = leading_eigenpairs(&affinity, opts.max_k.saturating_add(1), 0, solver)?;
+            let pairs = leading_eigenpairs(affinity, opts.max_k.saturating_add(1), 0, solver)?;
             let k = eigengap(&pairs.values);
             let eigenvalues = pairs.values.clone();
             let pairs = if pairs.accurate >= k {
                 pairs
             } else {
-                leading_eigenpairs(&affinity, k, k, solver)?
+                leading_eigenpairs(affinity, k, k, solver)?
             };
             (k, eigenvalues, pairs)
         }
