@@ -23,8 +23,9 @@ use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
 use umwelt::config::{Config, Source};
+use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
-use umwelt_cluster::{Clustering, SpectralOptions, spectral};
+use umwelt_cluster::{Clustering, SpectralOptions, spectral_affinity};
 use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Validity};
 use umwelt_record::Recorder;
 use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
@@ -125,16 +126,18 @@ fn merge((mut total, batch): (Counts, Counts)) -> Counts {
     black_box(total)
 }
 
-fn spectral_setup() -> sprs::CsMat<f64> {
+fn spectral_setup() -> ndarray::Array2<f64> {
     // Three objects and a background, as in simulation 2's C.
     let blocks = PlantedBlocks::dense(vec![87, 87, 87, 89], vec![0.65, 0.65, 0.65, 0.03], 0.005);
-    blocks.sample(1)
+    blocks.sample(1).to_dense()
 }
 
 #[library_benchmark]
 #[bench::c_350(setup = spectral_setup)]
-fn spectral_clustering(c: sprs::CsMat<f64>) -> Clustering {
-    black_box(spectral(&c, &SpectralOptions::default()).unwrap())
+fn spectral_clustering(c: ndarray::Array2<f64>) -> Clustering {
+    // As `umwelt` clusters C: the affinity straight from the dense matrix.
+    let affinity = NormalisedAffinity::from_dense(c.view()).unwrap();
+    black_box(spectral_affinity(&affinity, &SpectralOptions::default()).unwrap())
 }
 
 struct Log {
