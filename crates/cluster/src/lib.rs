@@ -3,7 +3,9 @@
 //! Spectral clustering of similarity matrices, as used by Laflaquière &
 //! Hemion (ICDL 2015) to find objects in the matrix C of transition
 //! probabilities — but this crate knows nothing of worlds: it takes any
-//! sparse, symmetric, non-negative similarity matrix (`sprs::CsMat<f64>`).
+//! sparse, symmetric, non-negative similarity matrix (`sprs::CsMat<f64>`), or a
+//! dense one (`ndarray`), whose affinity [`affinity::NormalisedAffinity::from_dense`]
+//! builds without a sparse copy for [`spectral_affinity`].
 //!
 //! * [`spectral()`]: Ng, Jordan & Weiss (2002) — normalised affinity
 //!   ([`affinity`]), leading eigenvectors ([`eigen`]: dense faer or sparse
