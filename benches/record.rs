@@ -1,6 +1,6 @@
-//! The cost of recording: a full simulation-2 run (50×50 world, three 20×20
-//! objects, 3×3 sensor with the paper's filter, threshold 0.4 minmax, V = 10,
-//! 350 changes, p_env 0.05) explored in the batches `umwelt run` uses, without
+//! The cost of recording: a full simulation-2 run (the `sim2` preset: 50×50
+//! world, three 20×20 objects, 3×3 sensor with the paper's filter, threshold
+//! 0.4 minmax, V = 10, 350 changes, p_env 0.05) explored in the batches `umwelt run` uses, without
 //! and with an MCAP recorder; and the log's size per scene and per triplet.
 //!
 //! Before criterion's measurements it prints the ratio with/without of the
@@ -14,32 +14,23 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use criterion::{BatchSize, Criterion, Throughput};
-use umwelt_explore::{Agent, Algorithm, Counts, split};
+use umwelt::config::{Config, Source};
+use umwelt::run;
+use umwelt_explore::{Agent, Algorithm, Counts};
 use umwelt_record::{RecordStats, Recorder};
-use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+use umwelt_world::WorldSpec;
 
 fn sim2() -> WorldSpec<2> {
-    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
-    WorldSpec {
-        shape: [50, 50],
-        values: 10,
-        objects: vec![[20, 20]; 3],
-        sensor: [3, 3],
-        saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
-        changes: 350,
-        p_env: 0.05,
-        placement_tries: 10_000,
-    }
+    let table = Source::Preset("sim2".into()).load().unwrap();
+    Config::from_table(table)
+        .unwrap()
+        .world_spec::<2>()
+        .unwrap()
 }
 
-/// The batches `umwelt run` explores: split at the snapshot ends, about four per thread.
+/// The batches `umwelt run` explores.
 fn batches(scenes: usize) -> Vec<std::ops::Range<usize>> {
-    let threads = rayon::current_num_threads();
-    split(
-        scenes,
-        &[1, 5, 50, scenes],
-        scenes.div_ceil(4 * threads).max(8),
-    )
+    run::batches(scenes, &run::snapshot_ends(scenes))
 }
 
 fn explore(agent: &Agent<2>) -> Counts {

@@ -36,6 +36,7 @@ use std::fmt::Write as _;
 use std::fs::File;
 use std::ops::{Index, IndexMut};
 use std::path::Path;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -77,6 +78,20 @@ impl Stage {
         Stage::Record,
         Stage::Output,
     ];
+
+    /// The stage's `tracing` span, named after it.
+    pub fn span(self) -> tracing::Span {
+        match self {
+            Stage::World => tracing::info_span!("world"),
+            Stage::Scan => tracing::info_span!("scan"),
+            Stage::Match => tracing::info_span!("match"),
+            Stage::Count => tracing::info_span!("count"),
+            Stage::Merge => tracing::info_span!("merge"),
+            Stage::Cluster => tracing::info_span!("cluster"),
+            Stage::Record => tracing::info_span!("record"),
+            Stage::Output => tracing::info_span!("output"),
+        }
+    }
 
     /// The stage's name, as in `summary.json` and the `*_seconds` columns.
     pub fn name(self) -> &'static str {
@@ -123,6 +138,27 @@ impl Timing {
     /// The sum over stages.
     pub fn sum(&self) -> f64 {
         self.seconds.iter().sum()
+    }
+
+    /// Runs `work` as `stage`: inside the stage's span, adding its wall
+    /// seconds to the stage.
+    pub fn time<T>(&mut self, stage: Stage, work: impl FnOnce() -> T) -> T {
+        let _span = stage.span().entered();
+        let clock = Instant::now();
+        let result = work();
+        self[stage] += clock.elapsed().as_secs_f64();
+        result
+    }
+
+    /// Runs `work`, an exploration on `threads` threads returning its result
+    /// and its stages' thread time, inside the span `explore`, and shares its
+    /// wall seconds out with [`Timing::add_exploration`].
+    pub fn time_exploration<T>(&mut self, threads: usize, work: impl FnOnce() -> (T, Stages)) -> T {
+        let _span = tracing::info_span!("explore").entered();
+        let clock = Instant::now();
+        let (result, stages) = work();
+        self.add_exploration(clock.elapsed().as_secs_f64(), &stages, threads);
+        result
     }
 
     /// Shares an exploration's `wall` seconds out among its stages in

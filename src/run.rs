@@ -18,6 +18,7 @@
 //! assert_eq!(summary.scenes, 4);
 //! ```
 
+use std::ops::Range;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -146,10 +147,17 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
 }
 
 /// Snapshot ends: C after scenes 1, 5, 50 and the last, as in the paper's figures.
-fn snapshot_ends(scenes: usize) -> Vec<usize> {
+pub fn snapshot_ends(scenes: usize) -> Vec<usize> {
     let mut ends: Vec<usize> = [1, 5, 50].into_iter().filter(|&e| e < scenes).collect();
     ends.push(scenes);
     ends
+}
+
+/// The batches a run explores: about four per thread, at least 8 scenes each,
+/// none straddling one of `ends`.
+pub fn batches(scenes: usize, ends: &[usize]) -> Vec<Range<usize>> {
+    let threads = rayon::current_num_threads();
+    split(scenes, ends, scenes.div_ceil(4 * threads).max(8))
 }
 
 fn progress_bar(scenes: usize, enabled: bool) -> ProgressBar {
@@ -171,136 +179,129 @@ fn run_in<const D: usize>(
 ) -> Result<Summary> {
     let start = Instant::now();
     let mut timing = Timing::default();
-    let span = tracing::info_span!("world").entered();
-    let clock = Instant::now();
-    let agent = Agent::new(config.world_spec::<D>()?, config.seed, 0)?;
-    let first = agent.first_scene();
-    let truth = agent.truth();
-    timing[Stage::World] = clock.elapsed().as_secs_f64();
-    drop(span);
-
+    let (agent, first, truth) = timing.time(Stage::World, || -> Result<_> {
+        let agent = Agent::new(config.world_spec::<D>()?, config.seed, 0)?;
+        let (first, truth) = (agent.first_scene(), agent.truth());
+        Ok((agent, first, truth))
+    })?;
     let recorder = match &options.record {
-        Some(path) => {
-            let _span = tracing::info_span!("record").entered();
-            let clock = Instant::now();
-            let recorder =
-                Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)?;
-            timing[Stage::Record] = clock.elapsed().as_secs_f64();
-            Some(recorder)
-        }
+        Some(path) => Some(timing.time(Stage::Record, || {
+            Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)
+                .map_err(anyhow::Error::from)
+        })?),
         None => None,
     };
 
-    let span = tracing::info_span!("explore").entered();
-    let clock = Instant::now();
     let scenes = agent.plan.len();
     let ends = snapshot_ends(scenes);
     let threads = rayon::current_num_threads();
-    let batches = split(scenes, &ends, scenes.div_ceil(4 * threads).max(8));
-    let bar = progress_bar(scenes, options.progress);
-    let progress = |done: usize| bar.inc(done as u64);
-    let explorer = agent.explorer(options.algorithm);
-    let explored = match &recorder {
-        Some(recorder) => {
-            explorer.explore_with(&batches, &progress, |range| recorder.observer(range))
-        }
-        None => explorer.explore(&batches, &progress),
-    };
-    bar.finish_and_clear();
-    let stages = if recorder.is_some() {
-        explored.stages
-    } else {
-        explored.stages.without_observer()
-    };
-    timing.add_exploration(clock.elapsed().as_secs_f64(), &stages, threads);
-    drop(span);
+    let batches = batches(scenes, &ends);
+    let explored = timing.time_exploration(threads, || {
+        let bar = progress_bar(scenes, options.progress);
+        let progress = |done: usize| bar.inc(done as u64);
+        let explorer = agent.explorer(options.algorithm);
+        let explored = match &recorder {
+            Some(recorder) => {
+                explorer.explore_with(&batches, &progress, |range| recorder.observer(range))
+            }
+            None => explorer.explore(&batches, &progress),
+        };
+        bar.finish_and_clear();
+        // Without a recorder the observer's slot is the loop's bookkeeping.
+        let stages = if recorder.is_some() {
+            explored.stages
+        } else {
+            explored.stages.without_observer()
+        };
+        (explored.counts, stages)
+    });
 
-    let span = tracing::info_span!("merge").entered();
-    let clock = Instant::now();
-    let history: Vec<_> = ends
-        .iter()
-        .copied()
-        .zip(snapshots(&batches, &explored.counts, &ends))
-        .collect();
+    let (history, c) = timing.time(Stage::Merge, || {
+        let history: Vec<_> = ends
+            .iter()
+            .copied()
+            .zip(snapshots(&batches, &explored, &ends))
+            .collect();
+        let c = history.last().expect("at least one scene").1.probability();
+        (history, c)
+    });
     let counts = &history.last().expect("at least one scene").1;
-    let c = counts.probability();
-    timing[Stage::Merge] = clock.elapsed().as_secs_f64();
-    drop(span);
 
-    let span = tracing::info_span!("cluster").entered();
-    let clock = Instant::now();
     let objects = agent.world.objects().len();
+    let (clustered, order) = timing.time(Stage::Cluster, || -> Result<_> {
+        let clustered = cluster(&config, &c, &truth, objects)?;
+        // C is symmetric by construction: `(i, j)` and `(j, i)` hold in the
+        // same scenes (their offset sets meet).
+        let order = order_by_cluster(&sparse_from_dense(c.view()), &clustered.clustering.labels);
+        Ok((clustered, order))
+    })?;
     let Clustered {
         clustering,
         metrics,
-    } = cluster(&config, &c, &truth, objects)?;
-    let order = order_by_cluster(&similarity(&c), &clustering.labels);
-    let boundaries: Vec<usize> = (1..order.len())
-        .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
-        .collect();
-    timing[Stage::Cluster] = clock.elapsed().as_secs_f64();
-    drop(span);
+    } = clustered;
 
-    let span = tracing::info_span!("output").entered();
-    let clock = Instant::now();
-    std::fs::create_dir_all(out.join("figures"))
-        .with_context(|| format!("cannot create {}", out.join("figures").display()))?;
-    let world = &agent.world;
-    let memory = &agent.memory;
-    let n = memory.len();
-    write_npy(
-        &out.join("scene.npy"),
-        &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
-    )?;
-    write_npy(
-        &out.join("salient.npy"),
-        &ArrayD::from_shape_vec(
-            IxDyn(&world.sensor().motor_shape()),
-            world.sensor().salient_map(&first, world.saliency()),
-        )?,
-    )?;
-    write_npy(&out.join("C.npy"), &c)?;
-    write_npy(&out.join("counts.npy"), counts.valid())?;
-    write_npy(
-        &out.join("T.npy"),
-        &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
-    )?;
-    let cells = world.sensor().cell_count();
-    let mut entries = Array2::<i32>::zeros((n, D + cells));
-    for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
-        let state = world.sensor().cells(entry.state);
-        let values = entry
-            .motor
-            .iter()
-            .copied()
-            .chain(state.iter().map(|&x| i32::from(x)));
-        for (k, v) in values.enumerate() {
-            row[k] = v;
+    let n = agent.memory.len();
+    timing.time(Stage::Output, || -> Result<()> {
+        let boundaries: Vec<usize> = (1..order.len())
+            .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
+            .collect();
+        std::fs::create_dir_all(out.join("figures"))
+            .with_context(|| format!("cannot create {}", out.join("figures").display()))?;
+        let world = &agent.world;
+        let memory = &agent.memory;
+        write_npy(
+            &out.join("scene.npy"),
+            &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
+        )?;
+        write_npy(
+            &out.join("salient.npy"),
+            &ArrayD::from_shape_vec(
+                IxDyn(&world.sensor().motor_shape()),
+                world.sensor().salient_map(&first, world.saliency()),
+            )?,
+        )?;
+        write_npy(&out.join("C.npy"), &c)?;
+        write_npy(&out.join("counts.npy"), counts.valid())?;
+        write_npy(
+            &out.join("T.npy"),
+            &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
+        )?;
+        let cells = world.sensor().cell_count();
+        let mut entries = Array2::<i32>::zeros((n, D + cells));
+        for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
+            let state = world.sensor().cells(entry.state);
+            let values = entry
+                .motor
+                .iter()
+                .copied()
+                .chain(state.iter().map(|&x| i32::from(x)));
+            for (k, v) in values.enumerate() {
+                row[k] = v;
+            }
         }
-    }
-    write_npy(&out.join("memory.npy"), &entries)?;
-    let column = |v: &[i64]| Array1::from_vec(v.to_vec());
-    write_npy(
-        &out.join("truth.npy"),
-        &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
-    )?;
-    let labels: Vec<i64> = clustering.labels.iter().map(|&l| l as i64).collect();
-    write_npy(&out.join("labels.npy"), &column(&labels))?;
-    let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
-    write_npy(&out.join("order.npy"), &column(&order_column))?;
-    draw(
-        &out.join("figures"),
-        &agent,
-        &Panels {
-            history: &history,
-            order: &order,
-            boundaries: &boundaries,
-            k: clustering.k,
-            scale: config.world.scale,
-        },
-    )?;
-    timing[Stage::Output] = clock.elapsed().as_secs_f64();
-    drop(span);
+        write_npy(&out.join("memory.npy"), &entries)?;
+        let column = |v: &[i64]| Array1::from_vec(v.to_vec());
+        write_npy(
+            &out.join("truth.npy"),
+            &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
+        )?;
+        let labels: Vec<i64> = clustering.labels.iter().map(|&l| l as i64).collect();
+        write_npy(&out.join("labels.npy"), &column(&labels))?;
+        let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
+        write_npy(&out.join("order.npy"), &column(&order_column))?;
+        draw(
+            &out.join("figures"),
+            &agent,
+            &Panels {
+                history: &history,
+                order: &order,
+                boundaries: &boundaries,
+                k: clustering.k,
+                scale: config.world.scale,
+            },
+        )?;
+        Ok(())
+    })?;
     let mut summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
         source: source.name(),
@@ -324,25 +325,19 @@ fn run_in<const D: usize>(
         record: None,
     };
     if let Some(recorder) = recorder {
-        let _span = tracing::info_span!("record").entered();
-        let clock = Instant::now();
-        summary.record = Some(recorder.finish(counts, &serde_json::to_string(&summary)?)?);
-        summary.timing[Stage::Record] += clock.elapsed().as_secs_f64();
+        let json = serde_json::to_string(&summary)?;
+        let stats = summary
+            .timing
+            .time(Stage::Record, || recorder.finish(counts, &json))?;
+        summary.record = Some(stats);
     }
     summary.peak_rss_bytes = peak_rss_bytes();
     summary.timing.total = start.elapsed().as_secs_f64();
     // The summary is written last: its presence marks a complete output. Its
     // own writing is the one step its timing leaves out.
-    let _span = tracing::info_span!("output").entered();
+    let _span = Stage::Output.span().entered();
     write_json(&summary.out.join("summary.json"), &summary)?;
     Ok(summary)
-}
-
-/// C as a sparse similarity matrix (its non-zero entries), for the cluster
-/// order and means. C is symmetric by construction: `(i, j)` and `(j, i)`
-/// hold in the same scenes (their offset sets meet).
-pub fn similarity(c: &Array2<f64>) -> sprs::CsMat<f64> {
-    sparse_from_dense(c.view())
 }
 
 /// C clustered and measured against the truth.
@@ -396,24 +391,4 @@ pub fn cluster(
         clustering,
         metrics,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn similarity_holds_exactly_the_non_zero_entries_of_c() {
-        let c = Array2::from_shape_fn((7, 7), |(i, j)| {
-            if (i * 7 + j) % 3 == 0 {
-                0.0
-            } else {
-                ((i + 1) * (j + 1)) as f64 / 64.0
-            }
-        });
-        let s = similarity(&c);
-        assert_eq!(s, sprs::CsMat::csr_from_dense(c.view(), 0.0));
-        assert_eq!(s.nnz(), c.iter().filter(|&&v| v != 0.0).count());
-        assert_eq!(s.to_dense(), c);
-    }
 }

@@ -237,36 +237,25 @@ impl Row {
 fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Result<Row> {
     let start = Instant::now();
     let mut timing = Timing::default();
-    let span = tracing::info_span!("world").entered();
-    let clock = Instant::now();
     let id = ((point as u64) << 32) | agent as u64;
-    let spec = config.world_spec::<D>()?;
-    let objects = spec.objects.len();
-    let explorer = Agent::new(spec, config.seed, id)?;
-    let truth = explorer.truth();
-    timing[Stage::World] = clock.elapsed().as_secs_f64();
-    drop(span);
-    let span = tracing::info_span!("explore").entered();
-    let clock = Instant::now();
-    let scenes = explorer.plan.len();
-    let (counts, stages) = explorer
-        .explorer(Algorithm::Fast)
-        .batch_timed(0..scenes, |_, _, _| {});
-    timing.add_exploration(clock.elapsed().as_secs_f64(), &stages.without_observer(), 1);
-    drop(span);
-    let span = tracing::info_span!("merge").entered();
-    let clock = Instant::now();
-    let c = counts.probability();
-    timing[Stage::Merge] = clock.elapsed().as_secs_f64();
-    drop(span);
-    let span = tracing::info_span!("cluster").entered();
-    let clock = Instant::now();
+    let (explorer, truth) = timing.time(Stage::World, || -> Result<_> {
+        let explorer = Agent::new(config.world_spec::<D>()?, config.seed, id)?;
+        let truth = explorer.truth();
+        Ok((explorer, truth))
+    })?;
+    let counts = timing.time_exploration(1, || {
+        let scenes = explorer.plan.len();
+        let (counts, stages) = explorer
+            .explorer(Algorithm::Fast)
+            .batch_timed(0..scenes, |_, _, _| {});
+        (counts, stages.without_observer())
+    });
+    let c = timing.time(Stage::Merge, || counts.probability());
+    let objects = explorer.world.objects().len();
     let Clustered {
         clustering,
         metrics,
-    } = cluster(config, &c, &truth, objects)?;
-    timing[Stage::Cluster] = clock.elapsed().as_secs_f64();
-    drop(span);
+    } = timing.time(Stage::Cluster, || cluster(config, &c, &truth, objects))?;
     let b = &metrics.blocks;
     let present: Vec<f64> = b.object_blocks.iter().flatten().copied().collect();
     timing.total = start.elapsed().as_secs_f64();

@@ -579,6 +579,21 @@ mod tests {
         assert_eq!(dense[(0, 0)], 0.0);
     }
 
+    #[test]
+    fn sparse_from_dense_holds_exactly_the_non_zero_entries() {
+        let c = ndarray::Array2::from_shape_fn((7, 7), |(i, j)| {
+            if (i * 7 + j) % 3 == 0 {
+                0.0
+            } else {
+                ((i + 1) * (j + 1)) as f64 / 64.0
+            }
+        });
+        let s = sparse_from_dense(c.view());
+        assert_eq!(s, CsMat::csr_from_dense(c.view(), 0.0));
+        assert_eq!(s.nnz(), c.iter().filter(|&&v| v != 0.0).count());
+        assert_eq!(s.to_dense(), c);
+    }
+
     proptest::proptest! {
         /// The dense constructor gives the sparse one's affinity, bit for bit,
         /// or its error: on symmetric matrices with zeros, and with skewed,
