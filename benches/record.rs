@@ -5,7 +5,10 @@
 //!
 //! Before criterion's measurements it prints the ratio with/without of the
 //! median wall time and of the process's CPU time (all threads, from
-//! `/proc/self/stat`; the wall ratio depends on what else the machine runs).
+//! `/proc/self/stat`; the wall ratio depends on what else the machine runs),
+//! first of the exploration alone (the recorder's own cost), then of the whole
+//! `umwelt run sim2` (world, exploration, clustering, figures and outputs)
+//! with and without `--record`.
 //!
 //! `cargo bench --bench record`
 
@@ -15,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{BatchSize, Criterion, Throughput};
 use umwelt::config::{Config, Source};
-use umwelt::run;
+use umwelt::run::{self, RunOptions};
 use umwelt_explore::{Agent, Algorithm, Counts};
 use umwelt_record::{RecordStats, Recorder};
 use umwelt_world::WorldSpec;
@@ -121,11 +124,41 @@ fn report(agent: &Agent<2>, path: &Path) {
     );
 }
 
+/// Interleaved whole runs of the `sim2` preset without and with `--record`.
+fn report_run(path: &Path) {
+    const RUNS: usize = 11;
+    let out = std::env::temp_dir().join(format!("umwelt-bench-run-{}", std::process::id()));
+    let options = |record: Option<PathBuf>| RunOptions {
+        source: "sim2".into(),
+        out: Some(out.clone()),
+        record,
+        ..RunOptions::default()
+    };
+    let (mut plain, mut recorded) = (Vec::new(), Vec::new());
+    for _ in 0..RUNS {
+        let start = Instant::now();
+        black_box(run::run(&options(None)).unwrap());
+        plain.push(start.elapsed());
+        fresh(path);
+        let start = Instant::now();
+        black_box(run::run(&options(Some(path.to_path_buf()))).unwrap());
+        recorded.push(start.elapsed());
+    }
+    let (plain, recorded) = (median(plain), median(recorded));
+    println!(
+        "record/run-sim2: umwelt run sim2 {plain:.1?}, with --record {recorded:.1?} (medians of \
+         {RUNS}): wall ratio {:.2}×",
+        recorded.as_secs_f64() / plain.as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(out);
+}
+
 fn main() {
     let agent = Agent::new(sim2(), 1, 0).unwrap();
     let path: PathBuf =
         std::env::temp_dir().join(format!("umwelt-bench-record-{}.mcap", std::process::id()));
     report(&agent, &path);
+    report_run(&path);
 
     let mut c = Criterion::default()
         .sample_size(20)

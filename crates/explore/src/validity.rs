@@ -131,6 +131,17 @@ impl Validity {
         &self.rows
     }
 
+    /// The rows with at least one valid transition, in ascending order.
+    pub fn nonempty_rows_ascending(&self) -> impl Iterator<Item = usize> + '_ {
+        self.listed.iter().enumerate().flat_map(|(k, &word)| {
+            std::iter::successors((word != 0).then_some(word), |&w| {
+                let rest = w & (w - 1);
+                (rest != 0).then_some(rest)
+            })
+            .map(move |w| 64 * k + w.trailing_zeros() as usize)
+        })
+    }
+
     #[inline]
     fn row_mut(&mut self, i: usize) -> &mut [u64] {
         &mut self.bits[i * self.words..(i + 1) * self.words]

@@ -12,7 +12,7 @@
 //!   encodes its scenes on the batch's thread, one writer thread compresses
 //!   (zstd) and writes. Recording changes no result. Since validity is
 //!   symmetric, a scene's outcomes are stored as the upper triangle of its bit
-//!   matrix, diagonal included.
+//!   matrix, diagonal included, and only its non-zero 64-bit words.
 //! - [`replay`] reads a log and rebuilds the counts three ways (from the logged
 //!   outcomes, by re-checking the logged scenes, and as logged); a cut or
 //!   corrupt log is an error naming the damage and the scenes recoverable.
@@ -62,5 +62,5 @@ mod replay;
 pub mod schema;
 
 pub use read::Damage;
-pub use recorder::{RecordError, RecordOptions, RecordStats, Recorder};
+pub use recorder::{RecordError, RecordOptions, RecordStats, Recorder, SCENES_PER_SEND};
 pub use replay::{Replay, ReplayError, replay};

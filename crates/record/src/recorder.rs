@@ -12,7 +12,6 @@ use std::thread::JoinHandle;
 
 use mcap::records::MessageHeader;
 use prost::Message as _;
-use prost::encoding::{WireType, encode_key, encode_varint};
 use thiserror::Error;
 use umwelt_explore::{Agent, Counts, Validity};
 use umwelt_world::{Grid, Layout};
@@ -23,19 +22,19 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 /// matrices as well as the default level 3 (within 2 %), about 1.7× faster, and
 /// the single writer thread's compression is what recording costs.
 ///
-/// Measured alternatives on a sim2 run (instructions per scene on the writer
-/// thread, callgrind): LZ4 costs about 10 % less than zstd level 1 but writes
+/// Measured alternatives on a sim2 run, when the log still held the whole upper
+/// triangle of each scene's bits (instructions per scene on the writer thread,
+/// callgrind): LZ4 costs about 10 % less than zstd level 1 but writes
 /// twice the bytes (1 065 against 532 bytes per scene); zstd's negative levels
 /// (which `mcap` cannot express) save 3–8 % for 20–35 % more bytes; chunks of
 /// 256 KiB, 1 MiB or 4 MiB cost the same (594, 532, 507 bytes per scene), so
 /// the default 1 MiB stays, bounding what a killed run loses.
 const ZSTD_LEVEL: u32 = 1;
 
-/// Field numbers written by hand (see [`encode_with_bytes`]); tests check them
-/// against the schema.
-const SCENE_VALUES: u32 = 5;
-const OUTCOMES_VALID_COUNT: u32 = 3;
-const OUTCOMES_UPPER: u32 = 4;
+/// Scenes an observer encodes before it hands them to the writer thread in one
+/// go (and at the end of its batch): one wake-up of the writer per group
+/// rather than per scene.
+pub const SCENES_PER_SEND: usize = 8;
 
 /// Why a log could not be recorded.
 #[derive(Debug, Error)]
@@ -83,9 +82,10 @@ pub enum RecordError {
 pub struct RecordOptions {
     /// Target uncompressed size of an MCAP chunk, in bytes.
     pub chunk_size: u64,
-    /// Encoded scenes (a `/scene` and an `/outcomes` message each) that may
-    /// wait for the writer thread: the recorder's memory is bounded by this
-    /// times a scene's encoded size, plus one chunk.
+    /// Groups of up to [`SCENES_PER_SEND`] encoded scenes (a `/scene` and an
+    /// `/outcomes` message each) that may wait for the writer thread: the
+    /// recorder's memory is bounded by this times the group's encoded size,
+    /// plus one group per batch being explored, plus one chunk.
     pub capacity: usize,
 }
 
@@ -93,7 +93,7 @@ impl Default for RecordOptions {
     fn default() -> Self {
         Self {
             chunk_size: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
-            capacity: 32,
+            capacity: 8,
         }
     }
 }
@@ -138,9 +138,19 @@ struct Encoded {
 
 #[derive(Debug)]
 enum Command {
-    /// Messages to write in order (a scene's two, or the final two).
+    /// Messages to write in order (a group of scenes' pairs, or the final two).
     Write(Vec<Encoded>),
     Finish,
+}
+
+/// Both messages of one time.
+fn pair(time: usize, (first, second): ((u16, Vec<u8>), (u16, Vec<u8>))) -> [Encoded; 2] {
+    let encoded = |(channel, data)| Encoded {
+        channel,
+        time: time as u64,
+        data,
+    };
+    [encoded(first), encoded(second)]
 }
 
 /// What the writer thread wrote when told to finish.
@@ -170,19 +180,20 @@ struct Channels {
 ///
 /// Nothing is serialised behind a lock: the batch threads only encode and send
 /// (blocking only when the channel is full), and the writer thread alone
-/// compresses (zstd, no extra compression threads) and writes. Memory stays
-/// bounded by the channel's capacity times a message's size plus one chunk.
+/// compresses (zstd, no extra compression threads) and writes. Each observer
+/// hands over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes
+/// once per group. Memory stays bounded by the channel's capacity and one
+/// group per batch, plus one chunk.
 ///
-/// The writer thread's compression is what bounds a recorded run: with the
-/// explorer on every core, scenes cannot be compressed faster than that one
-/// thread gets through them. So the batch threads hand it as few bytes as the
-/// log's layout allows: each scene's outcomes are the upper triangle of its
-/// symmetric validity matrix ([`schema::pack_outcomes`]), half the bits, packed
-/// from the non-empty rows alone. Of what is left, the scene's element values
-/// (2 500 bytes in sim2, compressing to about 360) cost zstd about twice what
-/// the 6 700 bytes of mostly-zero outcome bits do; packing two values per byte
-/// halves their bytes but not zstd's work (the same matches and literals), so
-/// they stay one byte per element.
+/// The writer thread's compression is what bounds a recorded exploration: with
+/// the explorer on every core, scenes cannot be compressed faster than that
+/// one thread gets through them (`mcap`'s writer compresses each chunk on the
+/// thread that writes it). So the batch threads hand it as few bytes as the
+/// log's layout allows: each scene's outcomes are only the non-zero words of
+/// the upper triangle of its symmetric validity matrix ([`schema::Outcomes::of`]),
+/// about 1.4 kB in sim2 where the whole triangle is 6.7 kB. What is left to
+/// compress is mostly the scene's element values (2 500 bytes in sim2, about
+/// 300 once compressed), which the log keeps one byte per element.
 ///
 /// Batches run in parallel, so scenes reach the writer out of order. They are
 /// written as they arrive: MCAP allows it, and readers that sort by log time
@@ -263,24 +274,6 @@ fn write_message<W: Write + Seek>(
         publish_time: message.time,
     };
     writer.write_to_known_channel(&header, &message.data)
-}
-
-/// The encoding of `head` with its bytes field `tag` set to the `len` bytes
-/// that `write` appends: a scene's large field is written in place, copied once.
-fn encode_with_bytes(
-    head: &impl prost::Message,
-    tag: u32,
-    len: usize,
-    write: impl FnOnce(&mut Vec<u8>),
-) -> Vec<u8> {
-    let mut out = Vec::with_capacity(head.encoded_len() + 16 + len);
-    head.encode(&mut out).expect("a Vec grows as needed");
-    encode_key(tag, WireType::LengthDelimited, &mut out);
-    encode_varint(len as u64, &mut out);
-    let start = out.len();
-    write(&mut out);
-    debug_assert_eq!(out.len() - start, len);
-    out
 }
 
 /// The `/world` message of an agent.
@@ -471,11 +464,24 @@ impl<const D: usize> Recorder<D> {
         range: &Range<usize>,
     ) -> impl FnMut(usize, &Grid<D>, &Validity) + use<'a, D> {
         let range = range.clone();
+        let mut group = Vec::with_capacity(2 * SCENES_PER_SEND);
         move |index, scene, validity| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
-            if let Err(error) = self.record(&range, index, scene, validity) {
+            let recorded = self
+                .encode(&range, index, scene, validity)
+                .and_then(|pair| {
+                    group.extend(pair);
+                    if group.len() < 2 * SCENES_PER_SEND && index + 1 < range.end {
+                        return Ok(());
+                    }
+                    let scenes = group.len() / 2;
+                    self.send(Command::Write(std::mem::take(&mut group)))?;
+                    self.recorded.fetch_add(scenes, Ordering::Relaxed);
+                    Ok(())
+                });
+            if let Err(error) = recorded {
                 self.fail(error);
             }
         }
@@ -495,27 +501,14 @@ impl<const D: usize> Recorder<D> {
             .map_err(|_| RecordError::WriterStopped)
     }
 
-    /// Both messages of one time, as one command.
-    fn send_pair(
-        &self,
-        time: usize,
-        (first, second): ((u16, Vec<u8>), (u16, Vec<u8>)),
-    ) -> Result<(), RecordError> {
-        let encoded = |(channel, data)| Encoded {
-            channel,
-            time: time as u64,
-            data,
-        };
-        self.send(Command::Write(vec![encoded(first), encoded(second)]))
-    }
-
-    fn record(
+    /// The `/scene` and `/outcomes` messages of scene `index` of batch `range`.
+    fn encode(
         &self,
         range: &Range<usize>,
         index: usize,
         scene: &Grid<D>,
         validity: &Validity,
-    ) -> Result<(), RecordError> {
+    ) -> Result<[Encoded; 2], RecordError> {
         let layout = self
             .plan
             .get(index)
@@ -535,39 +528,20 @@ impl<const D: usize> Recorder<D> {
                 self.entries
             )));
         }
-        let head = schema::Scene {
+        let scene = schema::Scene {
             index: index as u32,
             environment: layout.environment as u32,
             placements: numbers(layout.placements.iter().flatten().copied()),
             paste_order: numbers(layout.paste_order.iter().copied()),
-            values: Vec::new(),
-        };
-        let values = scene.values();
-        let scene = encode_with_bytes(&head, SCENE_VALUES, values.len(), |out| {
-            out.extend_from_slice(values);
-        });
-        let head = schema::Outcomes {
-            index: index as u32,
-            entries: self.entries as u32,
-            valid_count: 0,
-            upper: Vec::new(),
-        };
-        let mut valid = 0;
-        let len = schema::upper_len(self.entries);
-        let mut outcomes = encode_with_bytes(&head, OUTCOMES_UPPER, len, |out| {
-            valid = schema::pack_outcomes(validity, out);
-        });
-        if valid > 0 {
-            encode_key(OUTCOMES_VALID_COUNT, WireType::Varint, &mut outcomes);
-            encode_varint(valid as u64, &mut outcomes);
+            values: scene.values().to_vec(),
         }
+        .encode_to_vec();
+        let outcomes = schema::Outcomes::of(index, validity).encode_to_vec();
         let channels = self.channels;
-        self.send_pair(
+        Ok(pair(
             index,
             ((channels.scene, scene), (channels.outcomes, outcomes)),
-        )?;
-        self.recorded.fetch_add(1, Ordering::Relaxed);
-        Ok(())
+        ))
     }
 
     /// Writes the final `/counts` and the caller's `/summary` (a JSON
@@ -634,13 +608,16 @@ impl<const D: usize> Recorder<D> {
             summary_json: summary_json.to_string(),
         };
         let (channels, time) = (self.channels, recorded);
-        self.send_pair(
-            time,
-            (
-                (channels.counts, counts.encode_to_vec()),
-                (channels.summary, summary.encode_to_vec()),
-            ),
-        )?;
+        self.send(Command::Write(
+            pair(
+                time,
+                (
+                    (channels.counts, counts.encode_to_vec()),
+                    (channels.summary, summary.encode_to_vec()),
+                ),
+            )
+            .into(),
+        ))?;
         self.send(Command::Finish)
     }
 }
@@ -735,28 +712,6 @@ mod tests {
                 .to_string()
                 .starts_with("cannot write the log full.mcap")
         );
-    }
-
-    #[test]
-    fn fields_written_in_place_are_the_schemas_and_decode_as_set() {
-        let number = |message: &str, field: &str| {
-            let fields = schema::message(message).unwrap().fields;
-            fields.iter().find(|f| f.name == field).unwrap().number as u32
-        };
-        assert_eq!(SCENE_VALUES, number("Scene", "values"));
-        assert_eq!(OUTCOMES_VALID_COUNT, number("Outcomes", "valid_count"));
-        assert_eq!(OUTCOMES_UPPER, number("Outcomes", "upper"));
-        let head = schema::Scene {
-            index: 4,
-            placements: vec![1, 2],
-            ..schema::Scene::default()
-        };
-        let data = encode_with_bytes(&head, SCENE_VALUES, 3, |out| out.extend([7, 8, 9]));
-        let expected = schema::Scene {
-            values: vec![7, 8, 9],
-            ..head
-        };
-        assert_eq!(schema::Scene::decode(data.as_slice()).unwrap(), expected);
     }
 
     #[test]

@@ -375,12 +375,13 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
     let mut validity = Validity::new(n);
     for ((&index, outcomes), grid) in contents.outcomes.iter().zip(&grids) {
         let logged = (outcomes.entries as usize == n)
-            .then(|| schema::unpack_outcomes(n, &outcomes.upper))
+            .then(|| outcomes.validity())
             .flatten()
-            .filter(|v| v.count() == outcomes.valid_count as usize)
             .ok_or_else(|| {
                 invalid(format!(
-                    "/outcomes of scene {index} is not the upper triangle of a {n} × {n} bit matrix"
+                    "/outcomes of scene {index} is not the upper triangle of a {n} × {n} bit \
+                     matrix with {} valid triplets",
+                    outcomes.valid_count
                 ))
             })?;
         from_outcomes.add(&logged);

@@ -42,6 +42,8 @@ pub enum Kind {
     Uint64,
     /// `fixed32` (always four bytes).
     Fixed32,
+    /// `fixed64` (always eight bytes).
+    Fixed64,
     /// `int32`.
     Int32,
     /// `sint32` (zigzag: small negative numbers stay short).
@@ -61,6 +63,7 @@ impl Kind {
             Kind::Uint32 => "uint32",
             Kind::Uint64 => "uint64",
             Kind::Fixed32 => "fixed32",
+            Kind::Fixed64 => "fixed64",
             Kind::Int32 => "int32",
             Kind::Sint32 => "sint32",
             Kind::Sint64 => "sint64",
@@ -74,6 +77,7 @@ impl Kind {
             Kind::Uint32 => Type::Uint32,
             Kind::Uint64 => Type::Uint64,
             Kind::Fixed32 => Type::Fixed32,
+            Kind::Fixed64 => Type::Fixed64,
             Kind::Int32 => Type::Int32,
             Kind::Sint32 => Type::Sint32,
             Kind::Sint64 => Type::Sint64,
@@ -122,6 +126,7 @@ macro_rules! rust_type {
     (uint32) => { u32 };
     (uint64) => { u64 };
     (fixed32) => { u32 };
+    (fixed64) => { u64 };
     (int32) => { i32 };
     (sint32) => { i32 };
     (sint64) => { i64 };
@@ -138,6 +143,9 @@ macro_rules! kind {
     };
     (fixed32) => {
         Kind::Fixed32
+    };
+    (fixed64) => {
+        Kind::Fixed64
     };
     (int32) => {
         Kind::Int32
@@ -275,7 +283,8 @@ messages! {
         values: single bytes = 5,
     }
 
-    /// Every triplet's outcome in one scene: the validity bit matrix, which is symmetric.
+    /// Every triplet's outcome in one scene: the upper triangle (j >= i) of the symmetric validity
+    /// bit matrix, as its non-zero 64-bit words; every triplet not set in them is invalid.
     Outcomes on "/outcomes" {
         /// Scene index (also the log time).
         index: single uint32 = 1,
@@ -283,9 +292,12 @@ messages! {
         entries: single uint32 = 2,
         /// Number of valid triplets (i, j) of the whole n x n matrix.
         valid_count: single uint32 = 3,
-        /// The upper triangle, row by row: (i, j) for j >= i is bit t = i*n - i*(i-1)/2 + (j - i),
-        /// bit t%8 (LSB first) of byte t/8, ceil(n*(n+1)/16) bytes; (j, i) is (i, j).
-        upper: single bytes = 4,
+        /// Where each word lies, ascending: word i*W + k holds columns 64k..64k+63 of row i,
+        /// W = ceil(n/64) words per row.
+        word_index: repeated uint32 = 4,
+        /// The words: bit b (LSB first) of word i*W + k is (i, 64k + b), set only for
+        /// i <= 64k + b < n; (j, i) is (i, j).
+        words: repeated fixed64 = 5,
     }
 
     /// The run's final counts: in how many scenes each triplet was valid.
@@ -375,98 +387,95 @@ pub fn proto_source() -> String {
     out
 }
 
-/// Bytes of [`Outcomes::upper`] for `n` entries: `n(n+1)/2` bits.
-pub fn upper_len(n: usize) -> usize {
-    (n * (n + 1) / 2).div_ceil(8)
-}
-
-/// Appends the upper triangle of a validity matrix to `out` as
-/// [`Outcomes::upper`] packs it, and returns the number of valid transitions
-/// of the whole matrix.
-///
-/// Validity is symmetric: `(i, j)` holds iff some position shows `s_i` and the
-/// position `Δm_ij` away shows `s_j`, and then the move `Δm_ji = −Δm_ij` from
-/// there leads back to `s_i`. So the entries `j ≥ i` of row `i`, row after row,
-/// hold the whole matrix in half the bits; the diagonal `(i, i)` is kept (it
-/// holds iff `s_i` is seen anywhere in the scene). Bit `t` of the stream is bit
-/// `t % 8` (least significant first) of byte `t / 8`; row `i` starts at bit
-/// `i·n − i(i−1)/2`. Each non-empty row (a sim2 scene has about 90 of 327) is
-/// copied a word at a time, shifted into place.
-///
-/// ```
-/// use umwelt_explore::Validity;
-/// use umwelt_record::schema::{pack_outcomes, unpack_outcomes, upper_len};
-/// let mut v = Validity::new(3);
-/// for (i, j) in [(0, 0), (0, 2), (2, 0)] {
-///     v.set(i, j);
-/// }
-/// let mut upper = Vec::new();
-/// assert_eq!(pack_outcomes(&v, &mut upper), 3);
-/// // (0,0) (0,1) (0,2) (1,1) (1,2) (2,2): bits 0 and 2.
-/// assert_eq!(upper, [0b101]);
-/// assert_eq!(upper.len(), upper_len(3));
-/// assert_eq!(unpack_outcomes(3, &upper), Some(v));
-/// ```
-pub fn pack_outcomes(validity: &umwelt_explore::Validity, out: &mut Vec<u8>) -> usize {
-    let n = validity.len();
-    let len = upper_len(n);
-    // The stream as words, one spare for the high half of a shifted last word.
-    let mut stream = vec![0u64; len.div_ceil(8) + 1];
-    let (mut upper, mut diagonal) = (0, 0);
-    for &i in validity.nonempty_rows() {
-        let i = i as usize;
-        let first = i / 64;
-        // Column j of row i is stream bit `i·n − i(i−1)/2 + (j − i)`: the row's
-        // words from `first` on all move by one shift.
-        let to = i * n - i * i.saturating_sub(1) / 2 - i + first * 64;
-        let (word_at, shift) = (to / 64, to % 64);
-        let row = &validity.row(i)[first..];
-        for (k, &word) in row.iter().enumerate() {
-            // Columns below i belong to the lower triangle, bits from n on to no column.
-            let mut word = if k == 0 { word & !0 << (i % 64) } else { word };
-            if k + 1 == row.len() && !n.is_multiple_of(64) {
-                word &= (1 << (n % 64)) - 1;
+impl Outcomes {
+    /// The `/outcomes` message of scene `index` with validity matrix `validity`.
+    ///
+    /// Validity is symmetric: `(i, j)` holds iff some position shows `s_i` and
+    /// the position `Δm_ij` away shows `s_j`, and then the move `Δm_ji = −Δm_ij`
+    /// from there leads back to `s_i`. So the entries `j ≥ i` hold the whole
+    /// matrix; the diagonal `(i, i)` is kept (it holds iff `s_i` is seen
+    /// anywhere in the scene). Of that upper triangle, laid out as the
+    /// validity's own rows of `W = ⌈n/64⌉` words, only the non-zero words are
+    /// logged, with their flat index `i·W + k`: a sim2 scene has about 160 of
+    /// 327 × 6, read straight from the validity's non-empty rows.
+    ///
+    /// ```
+    /// use umwelt_explore::Validity;
+    /// use umwelt_record::schema::Outcomes;
+    /// let mut v = Validity::new(70);
+    /// for (i, j) in [(0, 0), (0, 66), (66, 0)] {
+    ///     v.set(i, j);
+    /// }
+    /// let outcomes = Outcomes::of(4, &v);
+    /// // Row 0 has two words; (66, 0) lies below the diagonal.
+    /// assert_eq!(outcomes.word_index, [0, 1]);
+    /// assert_eq!(outcomes.words, [1, 1 << 2]);
+    /// assert_eq!(outcomes.valid_count, 3);
+    /// assert_eq!(outcomes.validity(), Some(v));
+    /// ```
+    pub fn of(index: usize, validity: &umwelt_explore::Validity) -> Self {
+        let (n, w) = (validity.len(), validity.words());
+        let rows = validity.nonempty_rows().len();
+        let mut word_index = Vec::with_capacity(rows * w);
+        let mut words = Vec::with_capacity(rows * w);
+        let (mut upper, mut diagonal) = (0, 0);
+        for i in validity.nonempty_rows_ascending() {
+            let (row, first) = (validity.row(i), i / 64);
+            for (k, &word) in row.iter().enumerate().skip(first) {
+                // Columns below i belong to the lower triangle.
+                let word = if k == first {
+                    word & !0 << (i % 64)
+                } else {
+                    word
+                };
+                if word != 0 {
+                    word_index.push((i * w + k) as u32);
+                    words.push(word);
+                    upper += word.count_ones();
+                }
             }
-            upper += word.count_ones() as usize;
-            let wide = u128::from(word) << shift;
-            stream[word_at + k] |= wide as u64;
-            stream[word_at + k + 1] |= (wide >> 64) as u64;
+            diagonal += (row[first] >> (i % 64) & 1) as u32;
         }
-        diagonal += (row[0] >> (i % 64) & 1) as usize;
+        Self {
+            index: index as u32,
+            entries: n as u32,
+            valid_count: 2 * upper - diagonal,
+            word_index,
+            words,
+        }
     }
-    let start = out.len();
-    out.resize(start + len, 0);
-    let (whole, part) = out[start..].split_at_mut(len / 8 * 8);
-    for (bytes, word) in whole.chunks_exact_mut(8).zip(&stream) {
-        bytes.copy_from_slice(&word.to_le_bytes());
-    }
-    part.copy_from_slice(&stream[len / 8].to_le_bytes()[..part.len()]);
-    2 * upper - diagonal
-}
 
-/// The validity matrix of `n` entries packed by [`pack_outcomes`], or `None`
-/// if `upper` has the wrong length or sets a padding bit.
-pub fn unpack_outcomes(n: usize, upper: &[u8]) -> Option<umwelt_explore::Validity> {
-    let total = n * (n + 1) / 2;
-    if upper.len() != upper_len(n) || (total..upper.len() * 8).any(|t| bit(upper, t)) {
-        return None;
-    }
-    let mut validity = umwelt_explore::Validity::new(n);
-    let mut t = 0;
-    for i in 0..n {
-        for j in i..n {
-            if bit(upper, t) {
+    /// The validity matrix these outcomes log, or `None` unless the words are
+    /// non-zero, in ascending place, inside the upper triangle of an
+    /// `entries × entries` matrix, and set `valid_count` triplets in all.
+    pub fn validity(&self) -> Option<umwelt_explore::Validity> {
+        let n = self.entries as usize;
+        let w = n.div_ceil(64);
+        let ascending = self.word_index.windows(2).all(|p| p[0] < p[1]);
+        if self.word_index.len() != self.words.len() || !ascending {
+            return None;
+        }
+        // The bits below `bits` of a word.
+        let low = |bits: usize| if bits >= 64 { !0 } else { (1u64 << bits) - 1 };
+        let mut validity = umwelt_explore::Validity::new(n);
+        for (&at, &word) in self.word_index.iter().zip(&self.words) {
+            let (i, k) = (at as usize / w.max(1), at as usize % w.max(1));
+            let start = 64 * k;
+            // Columns i..n of this word's 64.
+            let inside = low(n.saturating_sub(start)) & !low(i.saturating_sub(start));
+            if i >= n || word == 0 || word & !inside != 0 {
+                return None;
+            }
+            let mut bits = word;
+            while bits != 0 {
+                let j = start + bits.trailing_zeros() as usize;
                 validity.set(i, j);
                 validity.set(j, i);
+                bits &= bits - 1;
             }
-            t += 1;
         }
+        (validity.count() == self.valid_count as usize).then_some(validity)
     }
-    Some(validity)
-}
-
-fn bit(bytes: &[u8], t: usize) -> bool {
-    bytes[t / 8] >> (t % 8) & 1 == 1
 }
 
 #[cfg(test)]
@@ -490,8 +499,8 @@ mod tests {
     }
 
     #[test]
-    fn outcomes_pack_the_upper_triangle_and_unpack_exactly() {
-        for n in [1, 7, 8, 9, 63, 64, 65, 130, 200] {
+    fn outcomes_hold_the_upper_triangle_and_give_back_the_validity() {
+        for n in [1, 7, 63, 64, 65, 130, 200] {
             let mut v = Validity::new(n);
             for i in 0..n {
                 for j in 0..n {
@@ -500,23 +509,58 @@ mod tests {
                     }
                 }
             }
-            let mut upper = vec![7];
-            assert_eq!(pack_outcomes(&v, &mut upper), v.count());
-            let upper = upper.split_off(1);
-            assert_eq!(upper.len(), (n * (n + 1) / 2).div_ceil(8));
-            for (i, j) in [(0, 0), (0, n - 1), (n / 2, n - 1), (n - 1, n - 1)] {
-                let t = i * n - i * i.saturating_sub(1) / 2 + (j - i);
-                assert_eq!(bit(&upper, t), v.get(i, j), "n {n}, ({i}, {j})");
+            let outcomes = Outcomes::of(9, &v);
+            assert_eq!((outcomes.index, outcomes.entries), (9, n as u32));
+            assert_eq!(outcomes.valid_count as usize, v.count());
+            let w = n.div_ceil(64);
+            let mut logged = 0;
+            for (i, j) in (0..n).flat_map(|i| (0..n).map(move |j| (i, j))) {
+                let at = outcomes
+                    .word_index
+                    .iter()
+                    .position(|&a| a as usize == i * w + j / 64);
+                let bit = at.is_some_and(|m| outcomes.words[m] >> (j % 64) & 1 == 1);
+                assert_eq!(bit, j >= i && v.get(i, j), "n {n}, ({i}, {j})");
+                logged += usize::from(bit);
             }
-            assert_eq!(unpack_outcomes(n, &upper), Some(v));
+            assert_eq!(
+                logged,
+                (v.count() + (0..n).filter(|&i| v.get(i, i)).count()) / 2
+            );
+            assert_eq!(outcomes.validity(), Some(v));
         }
-        // Three entries: six bits in one byte, the top two are padding.
-        assert_eq!(unpack_outcomes(3, &[0, 0]), None);
-        assert_eq!(unpack_outcomes(3, &[0b0100_0000]), None);
         assert_eq!(
-            unpack_outcomes(3, &[0b0010_0000]).map(|v| v.get(2, 2)),
-            Some(true)
+            Outcomes::of(0, &Validity::new(5)).validity(),
+            Some(Validity::new(5))
         );
+    }
+
+    #[test]
+    fn outcomes_outside_the_upper_triangle_are_refused() {
+        let outcomes = |word_index: Vec<u32>, words: Vec<u64>, valid_count| Outcomes {
+            index: 0,
+            entries: 70,
+            valid_count,
+            word_index,
+            words,
+        };
+        // (1, 1) and (1, 65): two valid triplets and their mirror.
+        assert!(
+            outcomes(vec![2, 3], vec![0b10, 0b10], 3)
+                .validity()
+                .is_some()
+        );
+        for bad in [
+            outcomes(vec![2, 3], vec![0b10, 0b10], 4), // wrong count
+            outcomes(vec![3, 2], vec![0b10, 0b10], 3), // not ascending
+            outcomes(vec![2], vec![0b10, 0b10], 3),    // lengths differ
+            outcomes(vec![2], vec![0b01], 1),          // (1, 0) is below the diagonal
+            outcomes(vec![3], vec![1 << 6], 2),        // column 70 is past n
+            outcomes(vec![2], vec![0], 0),             // a zero word
+            outcomes(vec![140], vec![1], 1),           // row 70 is past n
+        ] {
+            assert_eq!(bad.validity(), None, "{bad:?}");
+        }
     }
 
     #[test]
@@ -524,6 +568,6 @@ mod tests {
         let text = proto_source();
         assert!(text.contains("message Outcomes {\n"));
         assert!(text.contains("  repeated sint32 weights = 6;\n"));
-        assert!(text.contains("  bytes upper = 4;\n"));
+        assert!(text.contains("  repeated fixed64 words = 5;\n"));
     }
 }

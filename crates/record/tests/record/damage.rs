@@ -319,10 +319,19 @@ fn a_tampered_outcome_replays_but_does_not_agree() {
         if topic == "/outcomes" {
             let mut outcomes = umwelt_record::schema::Outcomes::decode(data.as_slice()).unwrap();
             if outcomes.index == 7 {
-                // Entry 0's transition to itself (bit 0 of the upper triangle):
+                // Entry 0's transition to itself (bit 0 of word 0 of row 0):
                 // valid wherever its state is seen.
-                let was_valid = outcomes.upper[0] & 1 == 1;
-                outcomes.upper[0] ^= 1;
+                let was_valid =
+                    outcomes.word_index.first() == Some(&0) && outcomes.words[0] & 1 == 1;
+                if outcomes.word_index.first() != Some(&0) {
+                    outcomes.word_index.insert(0, 0);
+                    outcomes.words.insert(0, 0);
+                }
+                outcomes.words[0] ^= 1;
+                if outcomes.words[0] == 0 {
+                    outcomes.word_index.remove(0);
+                    outcomes.words.remove(0);
+                }
                 outcomes.valid_count = if was_valid {
                     outcomes.valid_count - 1
                 } else {

@@ -116,7 +116,7 @@ macro_rules! repeated {
         }
     )*};
 }
-repeated!(u32, i32);
+repeated!(u32, u64, i32);
 
 /// Decodes `data` both ways and compares every field by name.
 macro_rules! compare {
@@ -201,7 +201,8 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     index,
                     entries,
                     valid_count,
-                    upper
+                    word_index,
+                    words
                 }
             ),
             "umwelt.record.Counts" => compare!(
