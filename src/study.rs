@@ -327,14 +327,7 @@ fn line(manifest: &Manifest, points: &[Vec<usize>], row: &Row) -> String {
     fields.join(",")
 }
 
-fn parse_line(manifest: &Manifest, text: &str) -> Result<Row> {
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .from_reader(text.as_bytes());
-    let record = reader
-        .records()
-        .next()
-        .ok_or_else(|| anyhow!("empty row"))??;
+fn parse_record(manifest: &Manifest, record: &csv::StringRecord) -> Result<Row> {
     let f: Vec<&str> = record.iter().skip(manifest.sweeps.len()).collect();
     let fields = 3 + METRICS.len() + measured_columns().len();
     if f.len() != fields {
@@ -382,17 +375,25 @@ fn read_block(dir: &Path, manifest: &Manifest, block: usize) -> Result<Vec<Row>>
     let path = block_path(dir, block);
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    if lines.next() != Some(header(manifest).as_str()) {
+    let (first, rest) = text.split_once('\n').unwrap_or((&text, ""));
+    if first != header(manifest) {
         bail!(
             "{}: not a block of this study (header differs)",
             path.display()
         );
     }
-    let rows = lines
+    // One reader for the whole block: building one per line costs more than
+    // parsing the line.
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(rest.as_bytes());
+    let rows = reader
+        .records()
         .enumerate()
-        .map(|(i, l)| {
-            parse_line(manifest, l).with_context(|| format!("{} line {}", path.display(), i + 2))
+        .map(|(i, record)| {
+            parse_record(manifest, &record?)
+                .with_context(|| format!("{} line {}", path.display(), i + 2))
         })
         .collect::<Result<Vec<Row>>>()?;
     let expected = block_items(manifest, block);
@@ -709,99 +710,103 @@ fn plots(
     rows: &[Row],
     stats: &[Vec<Option<Stat>>],
 ) -> Result<()> {
-    for (m, name) in METRICS.iter().enumerate() {
-        let path = dir.join(format!("{name}.png"));
-        let Some(first) = manifest.sweeps.first() else {
-            let values: Vec<f64> = rows.iter().filter_map(|r| r.metric(name)).collect();
-            if !values.is_empty() {
-                histogram(
-                    &path,
-                    &Histogram {
-                        values: &values,
-                        bins: Bins::Auto,
-                        title: &format!("{name} over {} agents", values.len()),
-                        x_label: name,
-                        y_label: "agents",
-                    },
-                )?;
-            }
-            continue;
-        };
-        let Ok(xs) = first
-            .values
-            .iter()
-            .map(|v| v.parse::<f64>())
-            .collect::<Result<Vec<f64>, _>>()
-        else {
-            continue; // a non-numeric first sweep has no x axis to plot against
-        };
-        // One series per combination of the other sweeps' values.
-        let mut series: Vec<(String, Vec<(f64, Stat)>)> = Vec::new();
-        for (p, point) in points.iter().enumerate() {
-            let label: Vec<String> = manifest.sweeps[1..]
-                .iter()
-                .zip(&point[1..])
-                .map(|(s, &v)| format!("{}={}", s.key, s.values[v]))
-                .collect();
-            let label = label.join(", ");
-            let slot = match series.iter().position(|(l, _)| *l == label) {
-                Some(i) => i,
-                None => {
-                    series.push((label, Vec::new()));
-                    series.len() - 1
+    // One figure per metric, drawn in parallel: they share nothing.
+    METRICS
+        .par_iter()
+        .enumerate()
+        .try_for_each(|(m, name)| -> Result<()> {
+            let path = dir.join(format!("{name}.png"));
+            let Some(first) = manifest.sweeps.first() else {
+                let values: Vec<f64> = rows.iter().filter_map(|r| r.metric(name)).collect();
+                if !values.is_empty() {
+                    histogram(
+                        &path,
+                        &Histogram {
+                            values: &values,
+                            bins: Bins::Auto,
+                            title: &format!("{name} over {} agents", values.len()),
+                            x_label: name,
+                            y_label: "agents",
+                        },
+                    )?;
                 }
+                return Ok(());
             };
-            if let Some(s) = stats[p][m] {
-                series[slot].1.push((xs[point[0]], s));
-            }
-        }
-        let columns: Vec<(String, [Vec<f64>; 4])> = series
-            .into_iter()
-            .filter(|(_, v)| !v.is_empty())
-            .map(|(label, mut v)| {
-                v.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let col = |f: fn(&(f64, Stat)) -> f64| v.iter().map(f).collect::<Vec<f64>>();
-                (
-                    label,
-                    [
-                        col(|p| p.0),
-                        col(|p| p.1.mean),
-                        col(|p| p.1.low),
-                        col(|p| p.1.high),
-                    ],
-                )
-            })
-            .collect();
-        if columns.is_empty()
-            || columns
+            let Ok(xs) = first
+                .values
                 .iter()
-                .any(|(_, c)| c[0].windows(2).any(|w| w[0] >= w[1]))
-        {
-            continue;
-        }
-        let series: Vec<Series> = columns
-            .iter()
-            .map(|(label, [x, mean, lower, upper])| Series {
-                label,
-                x,
-                mean,
-                lower,
-                upper,
-            })
-            .collect();
-        line_band(
-            &path,
-            &LineBand {
-                series: &series,
-                title: &format!(
-                    "{name} against {} (mean, 95 % interval, {} agents per point)",
-                    first.key, manifest.agents
-                ),
-                x_label: &first.key,
-                y_label: name,
-                y_range: None,
-            },
-        )?;
-    }
-    Ok(())
+                .map(|v| v.parse::<f64>())
+                .collect::<Result<Vec<f64>, _>>()
+            else {
+                return Ok(()); // a non-numeric first sweep has no x axis to plot against
+            };
+            // One series per combination of the other sweeps' values.
+            let mut series: Vec<(String, Vec<(f64, Stat)>)> = Vec::new();
+            for (p, point) in points.iter().enumerate() {
+                let label: Vec<String> = manifest.sweeps[1..]
+                    .iter()
+                    .zip(&point[1..])
+                    .map(|(s, &v)| format!("{}={}", s.key, s.values[v]))
+                    .collect();
+                let label = label.join(", ");
+                let slot = match series.iter().position(|(l, _)| *l == label) {
+                    Some(i) => i,
+                    None => {
+                        series.push((label, Vec::new()));
+                        series.len() - 1
+                    }
+                };
+                if let Some(s) = stats[p][m] {
+                    series[slot].1.push((xs[point[0]], s));
+                }
+            }
+            let columns: Vec<(String, [Vec<f64>; 4])> = series
+                .into_iter()
+                .filter(|(_, v)| !v.is_empty())
+                .map(|(label, mut v)| {
+                    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    let col = |f: fn(&(f64, Stat)) -> f64| v.iter().map(f).collect::<Vec<f64>>();
+                    (
+                        label,
+                        [
+                            col(|p| p.0),
+                            col(|p| p.1.mean),
+                            col(|p| p.1.low),
+                            col(|p| p.1.high),
+                        ],
+                    )
+                })
+                .collect();
+            if columns.is_empty()
+                || columns
+                    .iter()
+                    .any(|(_, c)| c[0].windows(2).any(|w| w[0] >= w[1]))
+            {
+                return Ok(());
+            }
+            let series: Vec<Series> = columns
+                .iter()
+                .map(|(label, [x, mean, lower, upper])| Series {
+                    label,
+                    x,
+                    mean,
+                    lower,
+                    upper,
+                })
+                .collect();
+            line_band(
+                &path,
+                &LineBand {
+                    series: &series,
+                    title: &format!(
+                        "{name} against {} (mean, 95 % interval, {} agents per point)",
+                        first.key, manifest.agents
+                    ),
+                    x_label: &first.key,
+                    y_label: name,
+                    y_range: None,
+                },
+            )?;
+            Ok(())
+        })
 }

@@ -222,3 +222,38 @@ fn bad_study_input_is_one_line_and_exit_code_2() {
         assert!(!stderr.contains("panicked"));
     }
 }
+
+#[test]
+fn a_damaged_block_is_named_by_merge_and_recomputed_by_resume() {
+    let (whole, damaged) = (tmp("undamaged"), tmp("damaged"));
+    ok(study(&whole, &[]));
+    ok(study(&damaged, &[]));
+    let block = damaged.join("parts").join("block-000001.csv");
+    let text = std::fs::read_to_string(&block).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    // Row 2 of the block (file line 3) gets a memory size that is not a number.
+    let mut fields: Vec<String> = lines[2].split(',').map(String::from).collect();
+    let memory_size = lines[0]
+        .split(',')
+        .position(|h| h == "memory_size")
+        .unwrap();
+    fields[memory_size] = "many".into();
+    lines[2] = fields.join(",");
+    std::fs::write(&block, lines.join("\n") + "\n").unwrap();
+
+    let merged = tmp("damaged-merged");
+    let out = umwelt(&[
+        "merge",
+        damaged.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("block-000001.csv line 3"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+
+    ok(study(&damaged, &["--resume"]));
+    assert_eq!(deterministic_runs(&whole), deterministic_runs(&damaged));
+    assert_eq!(summary(&whole), summary(&damaged));
+}
