@@ -6,10 +6,14 @@
 //! row and column in `L` (the convention `0^-1/2 = 0`), so it is a connected
 //! component of its own whose only eigenvalue is 0.
 //!
-//! When the stored pattern is symmetric (as for a dense C, which stores every
-//! pair), validation and symmetrisation are one pass over the CSR arrays, with
-//! no transpose; otherwise the transpose is built and merged row by row. Both
-//! give the same affinity, bit for bit, and the same errors.
+//! `L` is held as the input was given. From a sparse matrix
+//! ([`NormalisedAffinity::new`]) it is CSR: when the stored pattern is
+//! symmetric, validation and symmetrisation are one pass over the CSR arrays,
+//! with no transpose; otherwise the transpose is built and merged row by row.
+//! From a dense matrix ([`NormalisedAffinity::from_dense`], as for C, which
+//! stores every pair) it is one dense `n × n` array, built in place, that the
+//! eigensolvers apply as it is. All give the same affinity, bit for bit, and
+//! the same errors.
 //!
 //! ```
 //! use sprs::TriMat;
@@ -25,7 +29,8 @@
 //! ```
 
 use crate::ClusterError;
-use faer::{Mat, MatRef};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
 use ndarray::ArrayView2;
 use sprs::{CsMat, CsMatView};
 use std::borrow::Cow;
@@ -36,8 +41,11 @@ use std::borrow::Cow;
 /// within the tolerance are averaged, so the affinity is exactly symmetric.
 pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 
-/// A symmetric matrix with an empty diagonal in compressed sparse row form,
-/// the operator the eigensolvers work on.
+/// A connected component is handed to the eigensolvers as a dense matrix when
+/// it stores at least one pair in this many, as CSR otherwise.
+const DENSE_OPERATOR_SHARE: usize = 4;
+
+/// A symmetric matrix with an empty diagonal in compressed sparse row form.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct SymmetricCsr {
     /// Row start offsets into `indices` and `values` (`n + 1` of them).
@@ -50,19 +58,20 @@ pub(crate) struct SymmetricCsr {
 
 impl SymmetricCsr {
     /// Order of the matrix.
-    pub(crate) fn n(&self) -> usize {
+    fn n(&self) -> usize {
         self.indptr.len() - 1
     }
 
-    /// Number of stored values.
-    pub(crate) fn nnz(&self) -> usize {
-        self.values.len()
+    /// The columns and values stored in row `i`.
+    fn row(&self, i: usize) -> (&[usize], &[f64]) {
+        let row = self.indptr[i]..self.indptr[i + 1];
+        (&self.indices[row.clone()], &self.values[row])
     }
 
     /// `M X` for a block of column vectors `X`. The block is processed row by
     /// row (row-major copies of `X` and of the result), so the matrix is read
     /// once per block rather than once per vector.
-    pub(crate) fn apply_block(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+    fn apply_block(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         let (n, b) = (x.nrows(), x.ncols());
         let mut rows = vec![0.0; n * b];
         for j in 0..b {
@@ -72,12 +81,9 @@ impl SymmetricCsr {
         }
         let mut out = vec![0.0; n * b];
         for (i, acc) in out.chunks_exact_mut(b.max(1)).enumerate().take(n) {
-            for p in self.indptr[i]..self.indptr[i + 1] {
-                let (v, xj) = (
-                    self.values[p],
-                    &rows[self.indices[p] * b..(self.indices[p] + 1) * b],
-                );
-                for (a, x) in acc.iter_mut().zip(xj) {
+            let (columns, values) = self.row(i);
+            for (&v, &j) in values.iter().zip(columns) {
+                for (a, x) in acc.iter_mut().zip(&rows[j * b..(j + 1) * b]) {
                     *a += v * x;
                 }
             }
@@ -85,28 +91,152 @@ impl SymmetricCsr {
         Mat::from_fn(n, b, |i, j| out[i * b + j])
     }
 
-    /// The matrix as a dense `n × n` matrix, column-major (see
-    /// [`SymmetricCsr::dense_ref`]).
-    pub(crate) fn to_dense(&self) -> Vec<f64> {
-        let n = self.n();
-        let mut dense = vec![0.0; n * n];
-        // The matrix is exactly symmetric: row `i` is column `i`, written
-        // contiguously.
-        for (column, w) in dense.chunks_exact_mut(n.max(1)).zip(self.indptr.windows(2)) {
-            for (&j, &v) in self.indices[w[0]..w[1]]
-                .iter()
-                .zip(&self.values[w[0]..w[1]])
-            {
-                column[j] = v;
-            }
+    /// The matrix restricted to `members` (ascending), in their local indices.
+    fn restrict(&self, members: &[usize]) -> Self {
+        let mut local = vec![usize::MAX; self.n()];
+        for (l, &g) in members.iter().enumerate() {
+            local[g] = l;
         }
-        dense
+        let mut indptr = Vec::with_capacity(members.len() + 1);
+        indptr.push(0);
+        let mut indices = Vec::new();
+        let mut values = Vec::new();
+        for &g in members {
+            let (columns, row) = self.row(g);
+            // `local` is increasing on the members, so columns stay sorted.
+            indices.extend(columns.iter().map(|&j| local[j]));
+            values.extend_from_slice(row);
+            indptr.push(indices.len());
+        }
+        Self {
+            indptr,
+            indices,
+            values,
+        }
     }
 
-    /// A column-major dense matrix made by [`SymmetricCsr::to_dense`], as a
-    /// faer matrix.
-    pub(crate) fn dense_ref<'a>(&self, dense: &'a [f64]) -> MatRef<'a, f64> {
-        MatRef::from_column_major_slice(dense, self.n(), self.n())
+    /// The matrix as a dense one.
+    fn to_dense(&self) -> SymmetricDense {
+        let n = self.n();
+        let mut values = vec![0.0; n * n];
+        for (i, row) in values.chunks_exact_mut(n).enumerate() {
+            let (columns, stored) = self.row(i);
+            for (&j, &v) in columns.iter().zip(stored) {
+                row[j] = v;
+            }
+        }
+        SymmetricDense { n, values }
+    }
+}
+
+/// A symmetric matrix with an empty diagonal as a dense `n × n` array,
+/// column-major, which for a symmetric matrix is also row-major: row `i` is
+/// column `i`, contiguous.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SymmetricDense {
+    /// Order of the matrix.
+    n: usize,
+    /// The `n²` entries.
+    values: Vec<f64>,
+}
+
+impl SymmetricDense {
+    /// Row (and column) `i`.
+    fn row(&self, i: usize) -> &[f64] {
+        &self.values[i * self.n..(i + 1) * self.n]
+    }
+
+    /// The matrix as a faer matrix.
+    pub(crate) fn view(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.values, self.n, self.n)
+    }
+
+    /// `M X` for a block of column vectors `X`: one GEMM.
+    fn apply_block(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(self.n, x.ncols());
+        matmul(out.as_mut(), Accum::Replace, self.view(), x, 1.0, Par::Seq);
+        out
+    }
+
+    /// The matrix restricted to `members` (ascending), in their local indices.
+    fn restrict(&self, members: &[usize]) -> Self {
+        let mut values = Vec::with_capacity(members.len() * members.len());
+        for &g in members {
+            let row = self.row(g);
+            values.extend(members.iter().map(|&h| row[h]));
+        }
+        Self {
+            n: members.len(),
+            values,
+        }
+    }
+
+    /// The non-zero entries as CSR. An entry of `L` whose value underflowed
+    /// to 0 is left out: it adds `0 · x` to a product, which changes no sum
+    /// of finite terms.
+    fn to_csr(&self) -> SymmetricCsr {
+        let mut indptr = Vec::with_capacity(self.n + 1);
+        indptr.push(0);
+        let mut indices = Vec::new();
+        let mut values = Vec::new();
+        for row in self.values.chunks_exact(self.n) {
+            for (j, &v) in row.iter().enumerate() {
+                if v != 0.0 {
+                    indices.push(j);
+                    values.push(v);
+                }
+            }
+            indptr.push(indices.len());
+        }
+        SymmetricCsr {
+            indptr,
+            indices,
+            values,
+        }
+    }
+}
+
+/// `L`, or its restriction to a connected component, as the eigensolvers
+/// apply it: symmetric, with an empty diagonal.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Operator {
+    /// Applied row by row (see [`SymmetricCsr::apply_block`]).
+    Sparse(SymmetricCsr),
+    /// Applied as one GEMM per block.
+    Dense(SymmetricDense),
+}
+
+impl Operator {
+    /// Order of the matrix.
+    pub(crate) fn n(&self) -> usize {
+        match self {
+            Operator::Sparse(a) => a.n(),
+            Operator::Dense(a) => a.n,
+        }
+    }
+
+    /// `M X` for a block of column vectors `X`.
+    pub(crate) fn apply_block(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        match self {
+            Operator::Sparse(a) => a.apply_block(x),
+            Operator::Dense(a) => a.apply_block(x),
+        }
+    }
+
+    /// The matrix as a dense one (no copy if it is one).
+    pub(crate) fn to_dense(&self) -> Cow<'_, SymmetricDense> {
+        match self {
+            Operator::Sparse(a) => Cow::Owned(a.to_dense()),
+            Operator::Dense(a) => Cow::Borrowed(a),
+        }
+    }
+
+    /// The matrix restricted to `members` (ascending), in their local indices.
+    fn restrict(&self, members: &[usize]) -> Self {
+        match self {
+            Operator::Sparse(a) => Operator::Sparse(a.restrict(members)),
+            Operator::Dense(a) => Operator::Dense(a.restrict(members)),
+        }
     }
 }
 
@@ -114,12 +244,15 @@ impl SymmetricCsr {
 /// connected components.
 #[derive(Clone, Debug)]
 pub struct NormalisedAffinity {
-    /// `L` without its (zero) diagonal; only positive entries are stored.
-    operator: SymmetricCsr,
+    /// `L`: sparse from a sparse similarity (only positive off-diagonal
+    /// entries stored), dense from a dense one.
+    operator: Operator,
     /// `d_i = Σ_{j≠i} A_ij`.
     degrees: Vec<f64>,
     /// Connected components of the graph of positive off-diagonal entries.
     components: Vec<Vec<usize>>,
+    /// Number of positive off-diagonal entries of `A` in each component.
+    stored: Vec<usize>,
 }
 
 impl NormalisedAffinity {
@@ -148,11 +281,12 @@ impl NormalisedAffinity {
                 symmetrised(csr.view())?
             }
         };
-        Ok(Self::from_symmetric(symmetric))
+        Ok(Self::from_symmetric(Operator::Sparse(symmetric)))
     }
 
     /// [`NormalisedAffinity::new`] for a dense similarity matrix, without
-    /// the sparse copy: the same affinity, bit for bit, and the same errors.
+    /// a sparse copy: `L` is one dense array, which the eigensolvers apply
+    /// directly. The same affinity, bit for bit, and the same errors.
     ///
     /// ```
     /// use ndarray::arr2;
@@ -164,38 +298,62 @@ impl NormalisedAffinity {
     /// ```
     pub fn from_dense(similarity: ArrayView2<'_, f64>) -> Result<Self, ClusterError> {
         match symmetrised_dense(similarity) {
-            Some(symmetric) => Ok(Self::from_symmetric(symmetric)),
+            Some(symmetric) => Ok(Self::from_symmetric(Operator::Dense(symmetric))),
             None => Self::new(&sparse_from_dense(similarity)),
         }
     }
 
-    /// Builds `L` from the symmetrised affinity (diagonal already removed).
-    fn from_symmetric(affinity: SymmetricCsr) -> Self {
-        let rows = || affinity.indptr.windows(2).map(|w| w[0]..w[1]);
-        let degrees: Vec<f64> = rows()
-            .map(|row| affinity.values[row].iter().sum())
-            .collect();
+    /// Builds `L` from the symmetrised affinity `A` (no diagonal; positive
+    /// values only, zeros elsewhere in the dense form): one pass over its rows
+    /// gives the components and the degrees (the positive values of each row
+    /// summed in column order, as the sparse form stores them), then `A` is
+    /// scaled in place.
+    fn from_symmetric(mut operator: Operator) -> Self {
+        let n = operator.n();
+        let (components, stored, degrees) = match &operator {
+            Operator::Sparse(a) => walk(n, |i| {
+                let (columns, values) = a.row(i);
+                columns.iter().copied().zip(values.iter().copied())
+            }),
+            Operator::Dense(a) => walk(n, |i| {
+                a.row(i)
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|&(_, v)| v > 0.0)
+            }),
+        };
         let scale: Vec<f64> = degrees
             .iter()
             .map(|&d| if d > 0.0 { d.sqrt().recip() } else { 0.0 })
             .collect();
-        let mut operator = affinity;
-        for (i, w) in operator.indptr.windows(2).enumerate() {
-            let row = w[0]..w[1];
-            let si = scale[i];
-            for (v, &j) in operator.values[row.clone()]
-                .iter_mut()
-                .zip(&operator.indices[row])
-            {
-                // `scale[i] * scale[j]` is commutative, so L stays exactly symmetric.
-                *v *= si * scale[j];
+        // `scale[i] * scale[j]` is commutative, so L stays exactly symmetric.
+        match &mut operator {
+            Operator::Sparse(a) => {
+                for (i, w) in a.indptr.windows(2).enumerate() {
+                    let row = w[0]..w[1];
+                    let si = scale[i];
+                    for (v, &j) in a.values[row.clone()].iter_mut().zip(&a.indices[row]) {
+                        *v *= si * scale[j];
+                    }
+                }
+            }
+            Operator::Dense(a) => {
+                for (row, &si) in a.values.chunks_exact_mut(n).zip(&scale) {
+                    for (v, &sj) in row.iter_mut().zip(&scale) {
+                        // The zeros stay zeros, even where `si * sj`
+                        // overflows (and `0 · ∞` would be NaN).
+                        let scaled = *v * (si * sj);
+                        *v = if *v > 0.0 { scaled } else { 0.0 };
+                    }
+                }
             }
         }
-        let components = connected_components(&operator);
         Self {
             operator,
             degrees,
             components,
+            stored,
         }
     }
 
@@ -204,9 +362,11 @@ impl NormalisedAffinity {
         self.operator.n()
     }
 
-    /// Number of stored (positive, off-diagonal) values of `L`.
+    /// Number of stored (positive, off-diagonal) values of `L`; for a dense
+    /// `L`, of the off-diagonal entries whose (symmetrised) similarity is
+    /// positive.
     pub fn nnz(&self) -> usize {
-        self.operator.values.len()
+        self.stored.iter().sum()
     }
 
     /// The degrees `d_i = Σ_{j≠i} A_ij` of the (symmetrised) affinity.
@@ -227,34 +387,23 @@ impl NormalisedAffinity {
     }
 
     /// `L` restricted to component `c`, in the component's local indices
-    /// (its members in ascending order).
-    pub(crate) fn component_operator(&self, c: usize) -> Cow<'_, SymmetricCsr> {
+    /// (its members in ascending order): dense when it stores at least one
+    /// pair in [`DENSE_OPERATOR_SHARE`], CSR otherwise. `L` itself when it is
+    /// connected and already in that form.
+    pub(crate) fn component_operator(&self, c: usize) -> Cow<'_, Operator> {
         let members = &self.components[c];
-        if members.len() == self.n() {
-            return Cow::Borrowed(&self.operator);
-        }
-        let mut local = vec![usize::MAX; self.n()];
-        for (l, &g) in members.iter().enumerate() {
-            local[g] = l;
-        }
-        let op = &self.operator;
-        let mut indptr = Vec::with_capacity(members.len() + 1);
-        indptr.push(0);
-        let mut indices = Vec::new();
-        let mut values = Vec::new();
-        for &g in members {
-            // `local` is increasing on the component, so columns stay sorted.
-            for p in op.indptr[g]..op.indptr[g + 1] {
-                indices.push(local[op.indices[p]]);
-                values.push(op.values[p]);
-            }
-            indptr.push(indices.len());
-        }
-        Cow::Owned(SymmetricCsr {
-            indptr,
-            indices,
-            values,
-        })
+        let operator = if members.len() == self.n() {
+            Cow::Borrowed(&self.operator)
+        } else {
+            Cow::Owned(self.operator.restrict(members))
+        };
+        let dense = self.stored[c] * DENSE_OPERATOR_SHARE >= members.len() * members.len();
+        let converted = match (&*operator, dense) {
+            (Operator::Sparse(a), true) => Some(Operator::Dense(a.to_dense())),
+            (Operator::Dense(a), false) => Some(Operator::Sparse(a.to_csr())),
+            _ => None,
+        };
+        converted.map_or(operator, Cow::Owned)
     }
 }
 
@@ -361,10 +510,12 @@ pub fn sparse_from_dense(dense: ArrayView2<'_, f64>) -> CsMat<f64> {
 }
 
 /// [`symmetrised`] of a dense, square, non-empty matrix whose entries are all
-/// valid and whose pairs are within tolerance; `None` otherwise (the sparse
-/// path then reports the first offending entry). Row `i` keeps the positive
-/// means `(s_ij + s_ji)/2`, `j ≠ i`, in column order, as the sparse paths do.
-fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricCsr> {
+/// valid and whose pairs are within tolerance, as a dense matrix; `None`
+/// otherwise (the sparse path then reports the first offending entry). Entry
+/// `(i, j)`, `j ≠ i`, is the mean `(s_ij + s_ji)/2` when positive, 0 otherwise:
+/// the values the sparse paths keep, computed once per pair (the sum is
+/// commutative).
+fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricDense> {
     let n = s.nrows();
     if n == 0 || s.ncols() != n {
         return None;
@@ -377,29 +528,21 @@ fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricCsr> {
     if !valid {
         return None;
     }
-    let mut indptr = Vec::with_capacity(n + 1);
-    let mut indices = Vec::with_capacity(n * n);
-    let mut values = Vec::with_capacity(n * n);
-    indptr.push(0);
-    for (i, row) in data.chunks_exact(n).enumerate() {
-        for (j, &v) in row.iter().enumerate() {
-            let w = data[j * n + i];
+    let mut values = vec![0.0; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let (v, w) = (data[i * n + j], data[j * n + i]);
             if (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w } {
                 return None;
             }
             let m = (v + w) / 2.0;
-            if j != i && m > 0.0 {
-                indices.push(j);
-                values.push(m);
+            if m > 0.0 {
+                values[i * n + j] = m;
+                values[j * n + i] = m;
             }
         }
-        indptr.push(indices.len());
     }
-    Some(SymmetricCsr {
-        indptr,
-        indices,
-        values,
-    })
+    Some(SymmetricDense { n, values })
 }
 
 /// Checks symmetry and returns `(S + Sᵀ)/2` without its diagonal, keeping
@@ -462,39 +605,64 @@ fn symmetrised(csr: CsMatView<'_, f64>) -> Result<SymmetricCsr, ClusterError> {
     })
 }
 
-/// Connected components by breadth-first search from each unvisited entry
-/// in index order.
-fn connected_components(op: &SymmetricCsr) -> Vec<Vec<usize>> {
-    let n = op.n();
+/// One pass over the rows of a symmetric matrix, each given as its stored
+/// `(column, value)` pairs in column order: the connected components, by
+/// breadth-first search from each unvisited entry in index order; the number
+/// of stored values in each; and the sum of each row.
+fn walk<I: Iterator<Item = (usize, f64)>>(
+    n: usize,
+    row: impl Fn(usize) -> I,
+) -> (Vec<Vec<usize>>, Vec<usize>, Vec<f64>) {
     let mut seen = vec![false; n];
+    let mut sums = vec![0.0; n];
     let mut components = Vec::new();
+    let mut stored = Vec::new();
     for start in 0..n {
         if seen[start] {
             continue;
         }
         seen[start] = true;
         let mut members = vec![start];
+        let mut values = 0;
         let mut next = 0;
         while next < members.len() {
             let i = members[next];
             next += 1;
-            for &j in &op.indices[op.indptr[i]..op.indptr[i + 1]] {
-                if !seen[j] {
-                    seen[j] = true;
-                    members.push(j);
-                }
-            }
+            sums[i] = row(i)
+                .map(|(j, v)| {
+                    values += 1;
+                    if !seen[j] {
+                        seen[j] = true;
+                        members.push(j);
+                    }
+                    v
+                })
+                .sum();
         }
         members.sort_unstable();
         components.push(members);
+        stored.push(values);
     }
-    components
+    (components, stored, sums)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use sprs::TriMat;
+
+    /// The bits of every value: `-0.0` and `0.0` differ.
+    fn bits(values: &[f64]) -> Vec<u64> {
+        values.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// The operator's form and the bits of its dense entries.
+    fn entries(op: &Operator) -> (bool, Vec<u64>) {
+        (
+            matches!(op, Operator::Dense(_)),
+            bits(&op.to_dense().values),
+        )
+    }
 
     fn matrix(n: usize, entries: &[(usize, usize, f64)]) -> CsMat<f64> {
         let mut t = TriMat::new((n, n));
@@ -573,7 +741,7 @@ mod tests {
         // The explicit zeros and the diagonal are not stored.
         assert_eq!(a.nnz(), 4);
         let dense = a.operator.to_dense();
-        let dense = a.operator.dense_ref(&dense);
+        let dense = dense.view();
         assert_eq!(dense[(0, 1)], dense[(1, 0)]);
         assert!((dense[(1, 2)] - 0.25 / (0.75f64 * 0.25).sqrt()).abs() < 1e-12);
         assert_eq!(dense[(0, 0)], 0.0);
@@ -596,18 +764,23 @@ mod tests {
 
     proptest::proptest! {
         /// The dense constructor gives the sparse one's affinity, bit for bit,
-        /// or its error: on symmetric matrices with zeros, and with skewed,
-        /// one-sided, negative or non-finite entries.
+        /// or its error: on symmetric matrices with zeros (`sparsity` of them
+        /// made zero, for components that store few of their pairs and
+        /// isolated entries), and with skewed, one-sided, negative or
+        /// non-finite entries. The degrees, components, stored counts and `L`
+        /// agree, and so does the operator of every component, in form too.
         #[test]
         fn dense_path_agrees_with_the_sparse_one(
-            n in 1usize..10,
-            cells in proptest::collection::vec((0u8..10, 0.0f64..1.0), 100),
+            n in 1usize..16,
+            cells in proptest::collection::vec((0u8..10, 0.0f64..1.0, 0.0f64..1.0), 256),
+            sparsity in 0.0f64..1.0,
             symmetric: bool,
         ) {
             let c = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
-                let (kind, v) = cells[i.min(j) * 10 + i.max(j)];
+                let (kind, v, keep) = cells[i.min(j) * 16 + i.max(j)];
                 let upper = i <= j;
                 match kind {
+                    _ if keep < sparsity => 0.0,
                     0 | 1 => 0.0,
                     2 if !symmetric && upper => -v,
                     3 if !symmetric && upper => f64::NAN,
@@ -620,9 +793,27 @@ mod tests {
             let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view()));
             match (NormalisedAffinity::from_dense(c.view()), sparse) {
                 (Ok(dense), Ok(sparse)) => {
-                    proptest::prop_assert_eq!(&dense.operator, &sparse.operator);
-                    proptest::prop_assert_eq!(dense.degrees(), sparse.degrees());
+                    proptest::prop_assert!(matches!(dense.operator, Operator::Dense(_)));
+                    proptest::prop_assert!(matches!(sparse.operator, Operator::Sparse(_)));
+                    proptest::prop_assert_eq!(
+                        &dense.operator.to_dense().values,
+                        &sparse.operator.to_dense().values
+                    );
+                    proptest::prop_assert_eq!(
+                        bits(&dense.operator.to_dense().values),
+                        bits(&sparse.operator.to_dense().values)
+                    );
+                    proptest::prop_assert_eq!(bits(dense.degrees()), bits(sparse.degrees()));
                     proptest::prop_assert_eq!(dense.components(), sparse.components());
+                    proptest::prop_assert_eq!(&dense.stored, &sparse.stored);
+                    proptest::prop_assert_eq!(dense.nnz(), sparse.nnz());
+                    for c in 0..dense.components().len() {
+                        let (d, s) = (dense.component_operator(c), sparse.component_operator(c));
+                        proptest::prop_assert_eq!(entries(&d), entries(&s));
+                        if let (Operator::Sparse(d), Operator::Sparse(s)) = (&*d, &*s) {
+                            proptest::prop_assert_eq!(d, s);
+                        }
+                    }
                 }
                 // Errors compare as text: a NaN entry is reported as NaN.
                 (dense, sparse) => proptest::prop_assert_eq!(
@@ -693,7 +884,9 @@ mod tests {
             let checked = check_entries(s.view()).and(merged);
             proptest::prop_assert_eq!(
                 NormalisedAffinity::new(&s).map(|a| a.degrees().to_vec()),
-                checked.map(|m| NormalisedAffinity::from_symmetric(m).degrees().to_vec())
+                checked.map(|m| {
+                    NormalisedAffinity::from_symmetric(Operator::Sparse(m)).degrees().to_vec()
+                })
             );
         }
     }
@@ -704,7 +897,7 @@ mod tests {
         let a = NormalisedAffinity::new(&s).unwrap();
         let b = NormalisedAffinity::new(&s.to_csc()).unwrap();
         assert_eq!(a.degrees(), b.degrees());
-        assert_eq!(a.operator.values, b.operator.values);
+        assert_eq!(a.operator, b.operator);
     }
 
     #[test]
@@ -723,17 +916,78 @@ mod tests {
         let a = NormalisedAffinity::new(&s).unwrap();
         assert_eq!(a.components(), &[vec![0, 3], vec![1, 4, 5], vec![2]]);
         assert_eq!(a.largest_component(), 3);
+        // Four of the nine pairs of {1, 4, 5} are stored: dense.
         let op = a.component_operator(1);
+        assert!(matches!(*op, Operator::Dense(_)));
         assert_eq!(op.n(), 3);
         let dense = op.to_dense();
-        let dense = op.dense_ref(&dense);
+        let dense = dense.view();
         assert!((dense[(0, 1)] - 2.0 / (2.0f64 * 3.0).sqrt()).abs() < 1e-15);
         assert_eq!(dense[(0, 2)], 0.0);
+        // Both forms apply the matrix.
+        let Operator::Dense(d) = &*op else {
+            unreachable!()
+        };
+        let csr = Operator::Sparse(d.to_csr());
+        assert_eq!(csr.to_dense().view(), dense);
         let x = Mat::from_fn(3, 2, |i, j| (i + 2 * j) as f64);
-        let y = op.apply_block(x.as_ref());
         let expected = dense * &x;
-        assert!((&y - &expected).norm_max() < 1e-15);
-        assert_eq!(op.apply_block(x.as_ref().subcols(0, 0)).ncols(), 0);
+        for op in [&*op, &csr] {
+            assert!((&op.apply_block(x.as_ref()) - &expected).norm_max() < 1e-15);
+            assert_eq!(op.apply_block(x.as_ref().subcols(0, 0)).ncols(), 0);
+        }
         assert_eq!(a.component_operator(2).n(), 1);
+    }
+
+    #[test]
+    fn dense_input_gives_a_dense_operator_and_sparse_components_as_csr() {
+        // A path 0 - 2 - 4 - 6 - 8 - 10 - 12 (12 of 49 pairs stored: CSR) and
+        // a triangle 1 - 3 - 5 (6 of 9: dense), interleaved.
+        let mut c = ndarray::Array2::<f64>::eye(13);
+        for (i, j, v) in [
+            (0, 2, 0.5),
+            (2, 4, 0.25),
+            (4, 6, 0.5),
+            (6, 8, 0.125),
+            (8, 10, 0.5),
+            (10, 12, 0.75),
+            (1, 3, 0.5),
+            (3, 5, 0.5),
+            (1, 5, 0.25),
+        ] {
+            c[(i, j)] = v;
+            c[(j, i)] = v;
+        }
+        let dense = NormalisedAffinity::from_dense(c.view()).unwrap();
+        let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view())).unwrap();
+        assert!(matches!(dense.operator, Operator::Dense(_)));
+        assert_eq!(
+            dense.components(),
+            &[
+                vec![0, 2, 4, 6, 8, 10, 12],
+                vec![1, 3, 5],
+                vec![7],
+                vec![9],
+                vec![11]
+            ]
+        );
+        assert_eq!(dense.stored, [12, 6, 0, 0, 0]);
+        assert_eq!(dense.nnz(), 18);
+        assert_eq!(bits(dense.degrees()), bits(sparse.degrees()));
+        // Isolated entries: degree 0, as the (empty) sum of the sparse row.
+        assert_eq!(
+            bits(&dense.degrees()[7..8]),
+            bits(&[std::iter::empty::<f64>().sum()])
+        );
+        // The path as CSR, the triangle dense (isolated entries are not solved).
+        assert!(matches!(*dense.component_operator(0), Operator::Sparse(_)));
+        assert!(matches!(*dense.component_operator(1), Operator::Dense(_)));
+        for c in 0..5 {
+            assert_eq!(
+                entries(&dense.component_operator(c)),
+                entries(&sparse.component_operator(c))
+            );
+        }
+        assert_eq!(*dense.component_operator(0), *sparse.component_operator(0));
     }
 }

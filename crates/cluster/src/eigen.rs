@@ -14,8 +14,10 @@
 //!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
 //!   eigenvalues; the random starting block has a fixed seed. A component
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
-//!   dense matrix, one GEMM per block, and restarts after three blocks rather
-//!   than five: its products are cheap next to Rayleigh–Ritz on a long basis.
+//!   dense matrix, one GEMM per block (a connected affinity built by
+//!   [`NormalisedAffinity::from_dense`] is used as it is, without a copy),
+//!   and restarts after three blocks rather than five: its products are
+//!   cheap next to Rayleigh–Ritz on a long basis.
 //!
 //! Both solve each connected component separately and merge the spectra, so
 //! a disconnected graph is handled exactly: every component of two or more
@@ -45,7 +47,7 @@
 //! ```
 
 use crate::ClusterError;
-use crate::affinity::{NormalisedAffinity, SymmetricCsr};
+use crate::affinity::{NormalisedAffinity, Operator};
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
@@ -79,10 +81,6 @@ use std::fmt;
 /// `DENSE_KRYLOV_BLOCKS`). The dense path's cost falls as n³, so the switch
 /// sits at 160, where both are a few million instructions.
 pub const DENSE_MAX_N: usize = 160;
-
-/// The sparse solver applies a component as a dense matrix when at least one
-/// pair in this many is stored.
-const DENSE_OPERATOR_SHARE: usize = 4;
 
 /// Largest residual `‖L y − θ y‖` the sparse solver accepts for an eigenpair
 /// whose eigenvector is wanted (`‖L‖ ≤ 1`). The eigenvalue is then within
@@ -237,8 +235,7 @@ pub fn leading_eigenpairs(
             let op = affinity.component_operator(c);
             let solved = match solver {
                 Solver::Dense => {
-                    let dense = op.to_dense();
-                    dense_leading(op.dense_ref(&dense), wanted).map(|(values, vectors)| Spectrum {
+                    dense_leading(op.to_dense().view(), wanted).map(|(values, vectors)| Spectrum {
                         values,
                         vectors,
                         accurate: wanted,
@@ -329,36 +326,20 @@ fn dense_leading(a: MatRef<'_, f64>, count: usize) -> Option<(Vec<f64>, Mat<f64>
 /// vectors and grows the basis again from their residuals `R = L Y − Y Θ`,
 /// so that `L Y = Y Θ + R` holds in the new basis and nothing the basis knew
 /// about the wanted pairs is lost.
-fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectrum> {
+fn block_lanczos(op: &Operator, count: usize, tight: usize) -> Option<Spectrum> {
     let n = op.n();
     let block = n.min(count + OVERSAMPLING);
-    // A matrix that stores most of its pairs (C is dense by construction) is
-    // applied as a dense product: one cache-friendly GEMM per block.
-    let dense = (op.nnz() * DENSE_OPERATOR_SHARE >= n * n).then(|| op.to_dense());
-    let max_dim = n.min(match dense {
-        Some(_) => block + DENSE_KRYLOV_BLOCKS * block,
-        None => (block + KRYLOV_BLOCKS * block).max(MIN_BASIS),
+    // A component that stores most of its pairs (C is dense by construction)
+    // comes as a dense matrix, applied as one cache-friendly GEMM per block.
+    let max_dim = n.min(match op {
+        Operator::Dense(_) => block + DENSE_KRYLOV_BLOCKS * block,
+        Operator::Sparse(_) => (block + KRYLOV_BLOCKS * block).max(MIN_BASIS),
     });
     let mut q = Mat::<f64>::zeros(n, max_dim);
     let mut aq = Mat::<f64>::zeros(n, max_dim);
     let mut d = 0;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
     let mut next = Mat::from_fn(n, block, |_, _| rng.random_range(-1.0..1.0));
-    let apply = |x: MatRef<'_, f64>| match &dense {
-        Some(a) => {
-            let mut out = Mat::<f64>::zeros(n, x.ncols());
-            matmul(
-                out.as_mut(),
-                Accum::Replace,
-                op.dense_ref(a),
-                x,
-                1.0,
-                Par::Seq,
-            );
-            out
-        }
-        None => op.apply_block(x),
-    };
     for _ in 0..MAX_RESTARTS {
         // Grow the basis from `next`.
         let mut invariant = false;
@@ -374,7 +355,7 @@ fn block_lanczos(op: &SymmetricCsr, count: usize, tight: usize) -> Option<Spectr
                 break;
             }
             let new = new.as_ref().subcols(0, take);
-            let images = apply(new);
+            let images = op.apply_block(new);
             q.as_mut().subcols_mut(d, take).copy_from(new);
             aq.as_mut().subcols_mut(d, take).copy_from(&images);
             next = images;

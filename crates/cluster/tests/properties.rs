@@ -1,10 +1,13 @@
 //! Properties of the metrics, the reordering and the clustering.
 
+use ndarray::Array2;
 use proptest::prelude::*;
 use sprs::{CsMat, TriMat};
+use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
+use umwelt_cluster::eigen::leading_eigenpairs;
 use umwelt_cluster::{
-    K, Solver, SpectralOptions, adjusted_rand_index, cluster_means, objects_recovered,
-    order_by_cluster, permute, spectral,
+    ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, cluster_means,
+    objects_recovered, order_by_cluster, permute, spectral, spectral_affinity,
 };
 
 /// A labelling of `n` entries into at most `k` clusters.
@@ -34,6 +37,52 @@ fn similarity(max_n: usize) -> impl Strategy<Value = CsMat<f64>> {
             },
         )
     })
+}
+
+/// A dense similarity matrix with a unit diagonal whose entries fall, in
+/// random order, into up to five groups or none: a pair inside group `g` is
+/// linked with probability `density[g]` (similarity in `[0.05, 1)`), any other
+/// pair is 0. So several connected components, some that store few of their
+/// pairs, and isolated entries.
+fn several_components(max_n: usize) -> impl Strategy<Value = Array2<f64>> {
+    (1..=max_n).prop_flat_map(|n| {
+        (
+            prop::collection::vec(0..6usize, n),
+            prop::collection::vec(0.0..1.0f64, 5),
+            prop::collection::vec((0.0..1.0f64, 0.05..1.0f64), n * n),
+        )
+            .prop_map(move |(group, density, pairs)| {
+                Array2::from_shape_fn((n, n), |(i, j)| {
+                    let (a, b) = (i.min(j), i.max(j));
+                    let (draw, value) = pairs[a * n + b];
+                    let g = group[a];
+                    if a == b {
+                        1.0
+                    } else if g < 5 && g == group[b] && draw < density[g] {
+                        value
+                    } else {
+                        0.0
+                    }
+                })
+            })
+    })
+}
+
+/// A clustering's labels, k, eigenvalues and inertia (as bits) and solver.
+type ClusteringBits = (Vec<usize>, usize, Vec<u64>, u64, Solver);
+
+/// Everything a clustering holds, floats as bits; an error as its message.
+fn bits(result: &Result<Clustering, ClusterError>) -> Result<ClusteringBits, String> {
+    match result {
+        Ok(c) => Ok((
+            c.labels.clone(),
+            c.k,
+            c.eigenvalues.iter().map(|v| v.to_bits()).collect(),
+            c.inertia.to_bits(),
+            c.solver,
+        )),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// A bijective renaming of labels `0..k` (a permutation shifted by 100).
@@ -131,5 +180,43 @@ proptest! {
             prop_assert!(c.k <= 10);
         }
         prop_assert_eq!(&spectral(&s, &opts).unwrap(), &c);
+    }
+
+    /// The affinity built from the dense matrix and from its sparse copy
+    /// give the same clustering and eigenpairs, bit for bit, with either
+    /// solver (and the one picked by size).
+    #[test]
+    fn dense_and_sparse_input_cluster_identically(
+        (c, k, seed) in several_components(80).prop_flat_map(|c| {
+            let n = c.nrows();
+            (Just(c), 0..=n.min(6), any::<u64>())
+        }),
+        solver in prop_oneof![Just(None), Just(Some(Solver::Dense)), Just(Some(Solver::Sparse))],
+    ) {
+        let dense = NormalisedAffinity::from_dense(c.view()).unwrap();
+        let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view())).unwrap();
+        prop_assert_eq!(dense.components(), sparse.components());
+        let opts = SpectralOptions {
+            k: if k == 0 { K::Auto } else { K::Fixed(k) },
+            seed,
+            restarts: 3,
+            solver,
+            ..SpectralOptions::default()
+        };
+        prop_assert_eq!(
+            bits(&spectral_affinity(&dense, &opts)),
+            bits(&spectral_affinity(&sparse, &opts))
+        );
+        let solver = solver.unwrap_or_else(|| Solver::for_affinity(&dense));
+        let count = c.nrows().min(11);
+        let pairs = |affinity| {
+            leading_eigenpairs(affinity, count, count.min(4), solver).map(|p| {
+                let mut all = p.values.clone();
+                (0..p.values.len()).for_each(|j| all.extend_from_slice(p.vector(j)));
+                let all: Vec<u64> = all.iter().map(|v| v.to_bits()).collect();
+                (p.accurate, all)
+            })
+        };
+        prop_assert_eq!(pairs(&dense), pairs(&sparse));
     }
 }

@@ -1,12 +1,13 @@
 //! End-to-end behaviour of `spectral` on planted-block matrices and edge cases.
 
+use ndarray::Array2;
 use sprs::{CsMat, TriMat};
-use umwelt_cluster::affinity::NormalisedAffinity;
+use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
 use umwelt_cluster::eigen::{VALUE_TOLERANCE, leading_eigenpairs};
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{
     ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, objects_recovered,
-    spectral,
+    spectral, spectral_affinity,
 };
 
 fn options(k: K) -> SpectralOptions {
@@ -316,6 +317,62 @@ fn same_seed_same_result_whatever_the_threads() {
         assert_eq!(one, run(2, opts));
         assert_eq!(one, spectral(&s, &opts).unwrap());
         assert_eq!(one.labels[0], 0, "labels are numbered by first appearance");
+    }
+}
+
+#[test]
+fn dense_and_sparse_input_give_identical_clusterings() {
+    // Interleaved: two dense blocks (170 and 120 entries, every pair), a
+    // path of 70 entries (138 of its 4900 pairs: solved as CSR), and five
+    // isolated entries.
+    let n = 365;
+    let mut group = vec![0; n];
+    for (i, g) in group.iter_mut().enumerate() {
+        *g = match i % 73 {
+            0..=33 => 0,
+            34..=57 => 1,
+            58..=71 => 2,
+            _ => 3,
+        };
+    }
+    let blocks = PlantedBlocks::dense(vec![n], vec![0.5], 0.0)
+        .sample(3)
+        .to_dense();
+    let path: Vec<usize> = (0..n).filter(|&i| group[i] == 2).collect();
+    let mut c = Array2::from_shape_fn((n, n), |(i, j)| {
+        if i == j {
+            1.0
+        } else if group[i] == group[j] && group[i] < 2 {
+            blocks[(i, j)]
+        } else {
+            0.0
+        }
+    });
+    for w in path.windows(2) {
+        c[(w[0], w[1])] = blocks[(w[0], w[1])];
+        c[(w[1], w[0])] = blocks[(w[0], w[1])];
+    }
+    let dense = NormalisedAffinity::from_dense(c.view()).unwrap();
+    let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view())).unwrap();
+    let sizes: Vec<usize> = dense.components().iter().map(Vec::len).collect();
+    assert_eq!(&sizes[..3], &[170, 120, 70]);
+    assert_eq!(sizes.len(), 3 + 5);
+    assert_eq!(dense.components(), sparse.components());
+    let bits = |c: &Clustering| {
+        let values: Vec<u64> = c.eigenvalues.iter().map(|v| v.to_bits()).collect();
+        (c.labels.clone(), c.k, values, c.inertia.to_bits(), c.solver)
+    };
+    for solver in [None, Some(Solver::Dense), Some(Solver::Sparse)] {
+        for k in [K::Auto, K::Fixed(3), K::Fixed(6)] {
+            let opts = SpectralOptions {
+                k,
+                solver,
+                ..SpectralOptions::default()
+            };
+            let a = spectral_affinity(&dense, &opts).unwrap();
+            assert_eq!(bits(&a), bits(&spectral_affinity(&sparse, &opts).unwrap()));
+            assert_eq!(a.solver, solver.unwrap_or(Solver::Sparse));
+        }
     }
 }
 
