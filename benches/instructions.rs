@@ -11,7 +11,9 @@
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means);
 //! * `record::sim2_scene`: encoding one scene's log messages (scene and
-//!   outcomes) and handing them to the log's writer.
+//!   outcomes) and handing them to the log's writer, for scene 1 (right after
+//!   the first scene, nearly every row of the validity holds: the densest
+//!   outcomes) and for scene 200 (a typical one).
 //!
 //! Each setup runs outside the measurement and warms the scratch buffers on an
 //! earlier scene, so the counts are those of the steady state.
@@ -142,12 +144,14 @@ fn spectral_clustering(c: ndarray::Array2<f64>) -> Clustering {
 
 struct Log {
     agent: Agent<2>,
+    /// The scene encoded.
+    index: usize,
     recorder: Recorder<2>,
     scene: Grid<2>,
     validity: Validity,
 }
 
-fn record_setup() -> Log {
+fn record_setup(index: usize) -> Log {
     let agent = sim2();
     let path =
         std::env::temp_dir().join(format!("umwelt-instructions-{}.mcap", std::process::id()));
@@ -158,10 +162,11 @@ fn record_setup() -> Log {
     let first = scene(&agent, 0);
     matcher.validity(&agent.memory, sensor, saliency, &first, &mut validity);
     recorder.observer(&(0..1))(0, &first, &validity);
-    let scene = scene(&agent, 1);
+    let scene = scene(&agent, index);
     matcher.validity(&agent.memory, sensor, saliency, &scene, &mut validity);
     Log {
         agent,
+        index,
         recorder,
         scene,
         validity,
@@ -172,15 +177,17 @@ fn record_teardown(log: Log) {
     let counts = log
         .agent
         .explorer(Algorithm::Fast)
-        .batch(0..2, |_, _, _| {});
+        .batch(0..2, |_, _, _| {}); // as many scenes as were recorded
     let path = log.recorder.finish(&counts, "{}").unwrap().path;
     std::fs::remove_file(path).unwrap();
 }
 
 #[library_benchmark]
-#[bench::sim2_scene(setup = record_setup, teardown = record_teardown)]
+#[bench::sim2_scene(args = (1), setup = record_setup, teardown = record_teardown)]
+#[bench::sim2_scene_200(args = (200), setup = record_setup, teardown = record_teardown)]
 fn record(log: Log) -> Log {
-    log.recorder.observer(&(1..2))(1, &log.scene, &log.validity);
+    let index = log.index;
+    log.recorder.observer(&(index..index + 1))(index, &log.scene, &log.validity);
     log
 }
 
