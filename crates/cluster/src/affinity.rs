@@ -407,6 +407,19 @@ impl NormalisedAffinity {
     }
 }
 
+/// Whether every value is finite and non-negative (NaN fails both
+/// comparisons); no early exit, so that the loop vectorises.
+fn all_valid(data: &[f64]) -> bool {
+    data.iter()
+        .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v))
+}
+
+/// Whether the valid entries `v = s_ij` and `w = s_ji` differ by more than
+/// [`SYMMETRY_TOLERANCE`] allows.
+fn asymmetric(v: f64, w: f64) -> bool {
+    (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w }
+}
+
 /// Rejects non-finite and negative entries.
 fn check_entries(csr: CsMatView<'_, f64>) -> Result<(), ClusterError> {
     for (row, vec) in csr.outer_iterator().enumerate() {
@@ -435,12 +448,7 @@ fn symmetrised_fast(csr: CsMatView<'_, f64>) -> Option<SymmetricCsr> {
     let indptr = csr.indptr();
     let indptr = indptr.to_proper();
     let (indices, data) = (csr.indices(), csr.data());
-    // Finite and non-negative (NaN fails both comparisons); no early exit,
-    // so that the loop vectorises.
-    let valid = data
-        .iter()
-        .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v));
-    if !valid {
+    if !all_valid(data) {
         return None;
     }
     // The mean of every stored pair, aligned with `data`.
@@ -468,7 +476,7 @@ fn symmetrised_fast(csr: CsMatView<'_, f64>) -> Option<SymmetricCsr> {
             // The value `symmetrised` computes for either entry; a zero pair
             // (not kept) is left to it too.
             let m = (v + w) / 2.0;
-            if (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w } || m <= 0.0 {
+            if asymmetric(v, w) || m <= 0.0 {
                 return None;
             }
             mean[p] = m;
@@ -522,17 +530,14 @@ fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricDense> {
     }
     let s = s.as_standard_layout();
     let data = s.as_slice()?;
-    let valid = data
-        .iter()
-        .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v));
-    if !valid {
+    if !all_valid(data) {
         return None;
     }
     let mut values = vec![0.0; n * n];
     for i in 0..n {
         for j in i + 1..n {
             let (v, w) = (data[i * n + j], data[j * n + i]);
-            if (v - w).abs() > SYMMETRY_TOLERANCE * if v > w { v } else { w } {
+            if asymmetric(v, w) {
                 return None;
             }
             let m = (v + w) / 2.0;
@@ -582,7 +587,7 @@ fn symmetrised(csr: CsMatView<'_, f64>) -> Result<SymmetricCsr, ClusterError> {
                     (j, 0.0, y)
                 }
             };
-            if (value - transposed).abs() > SYMMETRY_TOLERANCE * value.max(transposed) {
+            if asymmetric(value, transposed) {
                 return Err(ClusterError::NotSymmetric {
                     row,
                     col,

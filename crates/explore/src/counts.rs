@@ -34,7 +34,7 @@
 
 use ndarray::Array2;
 
-use crate::Validity;
+use crate::{Validity, ones};
 
 /// Scenes in which each transition was valid, over a number of scenes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -179,10 +179,8 @@ impl Tally {
             let counters = &self.bits[i * stride..(i + 1) * stride];
             for (w, planes) in counters.chunks_exact(self.planes).enumerate() {
                 for (k, &plane) in planes.iter().enumerate() {
-                    let mut word = plane;
-                    while word != 0 {
-                        row[w * 64 + word.trailing_zeros() as usize] += 1 << k;
-                        word &= word - 1;
+                    for b in ones(plane) {
+                        row[w * 64 + b] += 1 << k;
                     }
                 }
             }

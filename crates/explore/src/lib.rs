@@ -39,7 +39,7 @@ pub use counts::{Counts, Tally};
 pub use explorer::{Agent, Algorithm, Explored, Explorer, snapshots, split};
 pub use memory::{Entry, Memory};
 pub use stages::Stages;
-pub use validity::{Matcher, Validity, literal};
+pub use validity::{Matcher, Validity, literal, ones};
 
 use thiserror::Error;
 use umwelt_world::WorldError;

@@ -37,6 +37,23 @@ use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, State, strides, volume};
 
 use crate::Memory;
 
+/// The positions of the set bits of `word`, ascending (bit 0 is the least
+/// significant).
+///
+/// ```
+/// assert!(umwelt_explore::ones(0b1010_0001).eq([0, 5, 7]));
+/// ```
+pub fn ones(word: u64) -> impl Iterator<Item = usize> {
+    let mut rest = word;
+    std::iter::from_fn(move || {
+        (rest != 0).then(|| {
+            let bit = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            bit
+        })
+    })
+}
+
 /// An `n × n` bit matrix: `get(i, j)` says whether transition `(i, j)` is valid.
 ///
 /// It keeps the list of its non-empty rows, so that clearing it and adding it
@@ -133,13 +150,10 @@ impl Validity {
 
     /// The rows with at least one valid transition, in ascending order.
     pub fn nonempty_rows_ascending(&self) -> impl Iterator<Item = usize> + '_ {
-        self.listed.iter().enumerate().flat_map(|(k, &word)| {
-            std::iter::successors((word != 0).then_some(word), |&w| {
-                let rest = w & (w - 1);
-                (rest != 0).then_some(rest)
-            })
-            .map(move |w| 64 * k + w.trailing_zeros() as usize)
-        })
+        self.listed
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &word)| ones(word).map(move |b| 64 * k + b))
     }
 
     #[inline]

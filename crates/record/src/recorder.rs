@@ -477,7 +477,9 @@ impl<const D: usize> Recorder<D> {
                         return Ok(());
                     }
                     let scenes = group.len() / 2;
-                    self.send(Command::Write(std::mem::take(&mut group)))?;
+                    let full =
+                        std::mem::replace(&mut group, Vec::with_capacity(2 * SCENES_PER_SEND));
+                    self.send(Command::Write(full))?;
                     self.recorded.fetch_add(scenes, Ordering::Relaxed);
                     Ok(())
                 });

@@ -450,7 +450,8 @@ impl Outcomes {
     /// `entries × entries` matrix, and set `valid_count` triplets in all.
     pub fn validity(&self) -> Option<umwelt_explore::Validity> {
         let n = self.entries as usize;
-        let w = n.div_ceil(64);
+        // Words per row (at least one, so that an empty matrix refuses every word).
+        let w = n.div_ceil(64).max(1);
         let ascending = self.word_index.windows(2).all(|p| p[0] < p[1]);
         if self.word_index.len() != self.words.len() || !ascending {
             return None;
@@ -459,19 +460,16 @@ impl Outcomes {
         let low = |bits: usize| if bits >= 64 { !0 } else { (1u64 << bits) - 1 };
         let mut validity = umwelt_explore::Validity::new(n);
         for (&at, &word) in self.word_index.iter().zip(&self.words) {
-            let (i, k) = (at as usize / w.max(1), at as usize % w.max(1));
+            let (i, k) = (at as usize / w, at as usize % w);
             let start = 64 * k;
             // Columns i..n of this word's 64.
             let inside = low(n.saturating_sub(start)) & !low(i.saturating_sub(start));
             if i >= n || word == 0 || word & !inside != 0 {
                 return None;
             }
-            let mut bits = word;
-            while bits != 0 {
-                let j = start + bits.trailing_zeros() as usize;
+            for j in umwelt_explore::ones(word).map(|b| start + b) {
                 validity.set(i, j);
                 validity.set(j, i);
-                bits &= bits - 1;
             }
         }
         (validity.count() == self.valid_count as usize).then_some(validity)
