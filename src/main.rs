@@ -220,6 +220,19 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
     Ok(())
 }
 
+/// An error and its causes on one line, `outer: inner: …`, leaving out a
+/// cause that its outer message already quotes (many error types print their
+/// source and also return it).
+fn one_line(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1).map(ToString::to_string) {
+        if !text.contains(&cause) {
+            text = format!("{text}: {cause}");
+        }
+    }
+    text.replace('\n', " ")
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -321,7 +334,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            eprintln!("error: {}", one_line(&e));
             ExitCode::from(2)
         }
     }

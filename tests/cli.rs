@@ -167,6 +167,21 @@ fn bad_input_is_one_line_and_exit_code_2() {
         );
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
+    // An error whose message quotes its cause gives the cause once.
+    let out = run(
+        "sim1",
+        &dir,
+        &["--record", "/nonexistent-umwelt-dir/run.mcap"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("cannot create the log /nonexistent-umwelt-dir/run.mcap"));
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
     let out = umwelt(&["run", "nosuchpreset"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
