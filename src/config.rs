@@ -26,6 +26,24 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("sim2", include_str!("../data/presets/sim2.toml")),
 ];
 
+/// Most scene changes a run may ask for (`scenes.changes`): counts are 32-bit
+/// and the scene plan is held in memory.
+pub const MAX_CHANGES: usize = 10_000_000;
+/// Most tries to place the objects (`objects.placement_tries`).
+pub const MAX_PLACEMENT_TRIES: u32 = 1_000_000;
+/// Most k-means restarts (`cluster.restarts`).
+pub const MAX_RESTARTS: usize = 1_000;
+
+/// Code generic over the world's dimension, called by [`Config::dispatch`]
+/// with `D` = the config's dimension: the one place where a dimension read at
+/// run time becomes a type.
+pub trait ForDimension {
+    /// What the call returns.
+    type Output;
+    /// Runs with the world's dimension `D`.
+    fn call<const D: usize>(self, config: &Config) -> Self::Output;
+}
+
 /// A complete run configuration (see the README's config reference).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -318,6 +336,30 @@ fn key_error(key: &str, message: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("{key}: {message}")
 }
 
+/// `value` as the exact fraction it was written as.
+fn exact(key: &str, value: f64) -> Result<Rational> {
+    Rational::from_f64(value).ok_or_else(|| {
+        if value.is_finite() {
+            key_error(
+                key,
+                format!(
+                    "{value:e} cannot be held exactly as a fraction of 64-bit integers (at most 18 significant digits, 10^-18 to 10^18)"
+                ),
+            )
+        } else {
+            key_error(key, format!("{value} is not a finite number"))
+        }
+    })
+}
+
+/// Refuses `value` above `max`, naming `key`.
+fn at_most<T: PartialOrd + std::fmt::Display>(key: &str, value: T, max: T) -> Result<()> {
+    if value > max {
+        bail!("{key} = {value} is above its maximum {max}");
+    }
+    Ok(())
+}
+
 impl Config {
     /// Deserialises a table, naming the key at fault on error.
     pub fn from_table(table: toml::Table) -> Result<Self> {
@@ -330,6 +372,43 @@ impl Config {
                 key_error(&path, message)
             }
         })
+    }
+
+    /// Checks the dimension ([`Config::dimension`], returned) and the documented
+    /// maxima of scenes, placement tries and restarts, and that the objects can
+    /// fit in the world without overlap at all.
+    pub fn validate(&self) -> Result<usize> {
+        let d = self.dimension()?;
+        at_most("scenes.changes", self.scenes.changes, MAX_CHANGES)?;
+        at_most(
+            "objects.placement_tries",
+            self.objects.placement_tries,
+            MAX_PLACEMENT_TRIES,
+        )?;
+        at_most("cluster.restarts", self.cluster.restarts, MAX_RESTARTS)?;
+        let volume = |shape: &[usize]| shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s));
+        let objects = volume(&self.objects.shape).and_then(|v| v.checked_mul(self.objects.count));
+        let world = volume(&self.world.shape).unwrap_or(usize::MAX);
+        if objects.is_none_or(|cells| cells > world) {
+            bail!(
+                "objects.count = {}: {} objects of shape {:?} cover more than the {world} cells of world.shape {:?}, so they cannot be placed without overlap",
+                self.objects.count,
+                self.objects.count,
+                self.objects.shape,
+                self.world.shape
+            );
+        }
+        Ok(d)
+    }
+
+    /// Validates ([`Config::validate`]) and calls `f` with the dimension `D`.
+    pub fn dispatch<F: ForDimension<Output = Result<T>>, T>(&self, f: F) -> Result<T> {
+        match self.validate()? {
+            1 => f.call::<1>(self),
+            2 => f.call::<2>(self),
+            3 => f.call::<3>(self),
+            d => unreachable!("Config::dimension admits 1, 2 or 3 axes, not {d}"),
+        }
     }
 
     /// The world's dimension (1, 2 or 3), checked to agree across world, objects and sensor.
@@ -368,16 +447,13 @@ impl Config {
                     .iter()
                     .enumerate()
                     .map(|(k, c)| {
+                        let key = format!("saliency.filter[{k}]");
                         match c {
-                            Coefficient::Number(x) => Rational::from_f64(*x),
-                            Coefficient::Fraction(s) => Rational::parse(s),
+                            Coefficient::Number(x) => exact(&key, *x),
+                            Coefficient::Fraction(s) => Rational::parse(s).ok_or_else(|| {
+                                key_error(&key, format!("`{s}` is not a number or fraction such as \"-3/16\" that 64-bit integers hold exactly"))
+                            }),
                         }
-                        .ok_or_else(|| {
-                            key_error(
-                                &format!("saliency.filter[{k}]"),
-                                "not a finite number or fraction",
-                            )
-                        })
                     })
                     .collect::<Result<_>>()?,
             ),
@@ -404,8 +480,7 @@ impl Config {
                 value: p_env
             });
         }
-        let threshold = Rational::from_f64(self.saliency.threshold)
-            .ok_or_else(|| key_error("saliency.threshold", "not a finite number"))?;
+        let threshold = exact("saliency.threshold", self.saliency.threshold)?;
         let (scale, values) = (self.world.scale, self.world.values);
         if values < 2 {
             bail!(WorldError::TooFewValues(values));

@@ -24,7 +24,9 @@
 //! assert!(dir.join("summary.json").exists());
 //! ```
 
+pub mod budget;
 pub mod config;
+pub mod error;
 pub mod figures;
 pub mod metrics;
 pub mod output;

@@ -3,9 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use umwelt::config::{Config, PRESETS};
+use umwelt::error::{AtRunTime, exit_code, one_line};
 use umwelt::explore::Algorithm;
+use umwelt::output::{StagedDir, check_replaceable, write_npy};
 use umwelt::run::{RunOptions, Summary, run};
 use umwelt::study::{StudyOptions, merge, study};
 
@@ -25,6 +27,29 @@ struct Cli {
     command: Command,
 }
 
+/// Arguments that `run` and `study` share.
+#[derive(Args)]
+struct Common {
+    /// Seed of every random stream, 0 to 2^63 − 1 like a TOML integer (default: the
+    /// config's `seed`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
+    seed: Option<u64>,
+    /// Worker threads (default: one per core; at most four per core).
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    threads: Option<usize>,
+    /// Overrides a config key, e.g. --set scenes.p_env=0.1 or --set sensor.shape=[5].
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// The memory the run may use, e.g. 4G or 512M (default: what the system has
+    /// available); a run estimated above it is refused before it allocates.
+    #[arg(long, value_name = "SIZE", value_parser = parse_memory)]
+    max_memory: Option<u64>,
+    /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per stage and per
+    /// parallel batch or agent, one track per thread.
+    #[arg(long, value_name = "FILE.json")]
+    trace: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Runs one agent per config (a preset or a TOML file): explores, clusters C and writes
@@ -33,19 +58,12 @@ enum Command {
         /// Presets (see `umwelt presets`) or FILE.toml, e.g. `sim1 sim1-changing sim2`.
         #[arg(required = true, value_name = "PRESET|FILE.toml")]
         configs: Vec<String>,
-        /// Seed of every random stream (default: the config's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Output directory (default: out/<preset or file stem>); with several configs,
-        /// each writes to DIR/<preset or file stem>.
+        /// Output directory (default: out/<preset or file stem>), replaced whole when the
+        /// run is complete; with several configs, each writes to DIR/<preset or file stem>.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Worker threads (default: one per core).
-        #[arg(long, value_name = "N")]
-        threads: Option<usize>,
-        /// Overrides a config key, e.g. --set scenes.p_env=0.1 or --set sensor.shape=[5].
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        common: Common,
         /// Number of clusters, or `auto` for the largest eigengap (default: the config's cluster.k).
         #[arg(long, value_name = "N|auto")]
         k: Option<String>,
@@ -59,10 +77,6 @@ enum Command {
         /// count, merge, cluster, record, output) after each run.
         #[arg(long)]
         profile: bool,
-        /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per stage and per
-        /// parallel batch, one track per thread.
-        #[arg(long, value_name = "FILE.json")]
-        trace: Option<PathBuf>,
     },
     /// Replays an MCAP log: rebuilds the counts and C from the logged outcomes, re-derives
     /// them by re-running the explorer on the logged scenes and memory, and checks both
@@ -82,41 +96,32 @@ enum Command {
         /// A preset name or a FILE.toml.
         #[arg(value_name = "PRESET|FILE.toml")]
         config: String,
-        /// Agents per sweep point.
+        /// Agents per sweep point (a study holds at most 10 000 000 agents).
         #[arg(long, value_name = "N")]
         agents: usize,
-        /// Sweeps a key over values, e.g. --sweep scenes.p_env=0,0.05,0.1 (repeatable).
+        /// Sweeps a key over values, e.g. --sweep scenes.p_env=0,0.05,0.1 (repeatable, each
+        /// key once).
         #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
         sweeps: Vec<String>,
-        /// Overrides a config key before sweeping (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Seed of every random stream (default: the config's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
         /// Output directory (default: out/study-<preset or file stem>).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Worker threads (default: one per core).
-        #[arg(long, value_name = "N")]
-        threads: Option<usize>,
+        #[command(flatten)]
+        common: Common,
         /// Runs only part I of N (0-based); combine the parts with `umwelt merge`.
         #[arg(long, value_name = "I/N", value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
         /// Continues the study in DIR from the blocks already on disk.
         #[arg(long)]
         resume: bool,
-        /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per agent and per
-        /// stage, one track per thread, showing how the agents spread over the cores.
-        #[arg(long, value_name = "FILE.json")]
-        trace: Option<PathBuf>,
     },
     /// Combines the shards of a study (their output directories) into the files one run writes.
     Merge {
         /// The shards' output directories.
         #[arg(required = true, value_name = "DIR")]
         dirs: Vec<PathBuf>,
-        /// Where to write runs.csv, summary.csv and figures/ (default: the first DIR).
+        /// Where to write runs.csv, summary.csv and figures/ (default: the first DIR): one of
+        /// the DIRs, a new directory, or one holding the same study.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
@@ -133,6 +138,25 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     parse().ok_or_else(|| format!("`{text}` is not I/N with 0 ≤ I < N"))
 }
 
+/// The most worker threads: four per logical core.
+fn max_threads() -> usize {
+    4 * std::thread::available_parallelism().map_or(1, usize::from)
+}
+
+fn parse_threads(text: &str) -> Result<usize, String> {
+    let max = max_threads();
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "expected 1 to {max} threads (four per core of this machine)"
+        )),
+    }
+}
+
+fn parse_memory(text: &str) -> Result<u64, String> {
+    umwelt::budget::parse_size(text).map_err(|e| e.to_string())
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum AlgorithmArg {
     Fast,
@@ -141,12 +165,10 @@ enum AlgorithmArg {
 
 fn threads(n: Option<usize>) -> anyhow::Result<()> {
     if let Some(n) = n {
-        if n == 0 {
-            anyhow::bail!("--threads must be at least 1");
-        }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
-            .build_global()?;
+            .build_global()
+            .at_run_time()?;
     }
     Ok(())
 }
@@ -184,16 +206,24 @@ fn report(summary: &Summary) {
 
 /// `umwelt replay`: checks a log and writes the counts it rebuilt.
 fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()> {
-    let replayed =
-        umwelt_record::replay(log).map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
     let stem = log
         .file_stem()
         .map_or("log".into(), |s| s.to_string_lossy().into_owned());
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("replay-{stem}")));
-    std::fs::create_dir_all(&out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
-    umwelt::output::write_npy(&out.join("counts.npy"), replayed.from_outcomes.valid())?;
-    umwelt::output::write_npy(&out.join("C.npy"), &replayed.from_outcomes.probability())?;
+    let owns = |name: &str| matches!(name, "counts.npy" | "C.npy");
+    check_replaceable(&out, owns)?;
+    let replayed =
+        umwelt_record::replay(log).map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
+    let staged = StagedDir::new(&out, owns)?;
+    write_npy(
+        &staged.path().join("counts.npy"),
+        replayed.from_outcomes.valid(),
+    )?;
+    write_npy(
+        &staged.path().join("C.npy"),
+        &replayed.from_outcomes.probability(),
+    )?;
+    staged.commit()?;
     let same = |a: &umwelt::explore::Counts| {
         if a == &replayed.logged {
             "equal"
@@ -212,48 +242,83 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
         out.display()
     );
     if !replayed.agrees() {
-        anyhow::bail!(
+        return Err(anyhow::anyhow!(
             "{}: the logged counts disagree with the logged outcomes or scenes",
             log.display()
-        );
+        ))
+        .at_run_time();
     }
     Ok(())
 }
 
-/// An error and its causes on one line, `outer: inner: …`, leaving out a
-/// cause that its outer message already quotes (many error types print their
-/// source and also return it).
-fn one_line(error: &anyhow::Error) -> String {
-    let mut text = error.to_string();
-    for cause in error.chain().skip(1).map(ToString::to_string) {
-        if !text.contains(&cause) {
-            text = format!("{text}: {cause}");
+/// A command-line error on one line: clap's message without its usage block,
+/// its lines joined.
+fn usage_line(error: &clap::Error) -> String {
+    let text = error.render().to_string();
+    let text = text.split("\nUsage:").next().unwrap_or(&text);
+    let text = text.split("\nFor more information").next().unwrap_or(text);
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let text = lines.join(" ");
+    text.strip_prefix("error: ").unwrap_or(&text).to_string()
+}
+
+/// Refuses configs that would write to the same directory.
+fn distinct_outputs(configs: &[String]) -> anyhow::Result<()> {
+    let names: Vec<String> = configs
+        .iter()
+        .map(|c| umwelt::config::Source::parse(c).name())
+        .collect();
+    for (i, name) in names.iter().enumerate() {
+        if let Some(j) = names[..i].iter().position(|n| n == name) {
+            anyhow::bail!(
+                "{} and {} would both write to the outputs named {name}: run them separately with their own --out",
+                configs[j],
+                configs[i]
+            );
         }
     }
-    text.replace('\n', " ")
+    Ok(())
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version
+            print!("{}", e.render());
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("error: {}", usage_line(&e));
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Run {
             configs,
-            seed,
             out,
-            threads: n,
-            mut sets,
+            common,
             k,
             algorithm,
             record,
             profile,
-            trace,
-        } => threads(n).and_then(|()| {
-            let _trace = trace.as_deref().map(umwelt::profile::trace).transpose()?;
+        } => threads(common.threads).and_then(|()| {
+            let _trace = common
+                .trace
+                .as_deref()
+                .map(umwelt::profile::trace)
+                .transpose()?;
+            let mut sets = common.sets;
             sets.extend(k.map(|k| format!("cluster.k={k}")));
             let several = configs.len() > 1;
             if several && record.is_some() {
                 anyhow::bail!("--record takes one config: a log records one run");
             }
+            distinct_outputs(&configs)?;
             for source in configs {
                 let out = match (&out, several) {
                     (Some(dir), true) => {
@@ -263,7 +328,7 @@ fn main() -> ExitCode {
                 };
                 let summary = run(&RunOptions {
                     source,
-                    seed,
+                    seed: common.seed,
                     out,
                     sets: sets.clone(),
                     algorithm: match algorithm {
@@ -272,6 +337,7 @@ fn main() -> ExitCode {
                     },
                     progress: true,
                     record: record.clone(),
+                    max_memory: common.max_memory,
                 })?;
                 report(&summary);
                 if profile {
@@ -286,25 +352,27 @@ fn main() -> ExitCode {
             config,
             agents,
             sweeps,
-            sets,
-            seed,
             out,
-            threads: n,
+            common,
             shard,
             resume,
-            trace,
-        } => threads(n).and_then(|()| {
-            let _trace = trace.as_deref().map(umwelt::profile::trace).transpose()?;
+        } => threads(common.threads).and_then(|()| {
+            let _trace = common
+                .trace
+                .as_deref()
+                .map(umwelt::profile::trace)
+                .transpose()?;
             let done = study(&StudyOptions {
                 source: config,
                 agents,
                 sweeps,
-                sets,
-                seed,
+                sets: common.sets,
+                seed: common.seed,
                 out,
                 shard,
                 resume,
                 progress: true,
+                max_memory: common.max_memory,
             })?;
             match shard {
                 Some((i, n)) if n > 1 => println!(
@@ -335,7 +403,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", one_line(&e));
-            ExitCode::from(2)
+            ExitCode::from(exit_code(&e))
         }
     }
 }

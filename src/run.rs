@@ -19,10 +19,10 @@
 //! ```
 
 use std::ops::Range;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
@@ -35,10 +35,12 @@ use umwelt_explore::{Agent, Algorithm, snapshots, split};
 use umwelt_record::{RecordStats, Recorder};
 use umwelt_world::MIXED;
 
-use crate::config::{ClusterCount, Config, Source, set};
+use crate::budget::{Budget, memory_bytes, run_pair_bytes, world_bytes};
+use crate::config::{ClusterCount, Config, ForDimension, Source, set};
+use crate::error::AtRunTime;
 use crate::figures::{Panels, draw};
 use crate::metrics::{Blocks, blocks, group_mean};
-use crate::output::{write_json, write_npy};
+use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
 use crate::profile::{Stage, Timing, peak_rss_bytes};
 
 /// What `umwelt run` was asked to do.
@@ -58,6 +60,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Record every scene and triplet outcome to this MCAP log.
     pub record: Option<PathBuf>,
+    /// The memory the run may use (default: what the system has available).
+    pub max_memory: Option<u64>,
 }
 
 /// Metrics of C and of its clustering against the ground truth.
@@ -127,22 +131,91 @@ pub fn resolve(options: &RunOptions) -> Result<(Source, Config)> {
     if let Some(seed) = options.seed {
         config.seed = seed;
     }
-    config.dimension()?;
+    config.validate()?;
     Ok((source, config))
 }
 
-/// Runs one configuration and writes its outputs.
+/// Whether `name` is a file or folder that a run writes in its directory.
+pub fn run_output(name: &str) -> bool {
+    name == "summary.json" || name == "figures" || name.ends_with(".npy")
+}
+
+/// Checks a `--record` path before anything is opened: its directory exists,
+/// and it does not lie inside the run's directory, which the run replaces whole.
+fn check_log(log: &Path, out: &Path) -> Result<()> {
+    let dir = match log.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "cannot create the log {}: its directory {} does not exist",
+            log.display(),
+            dir.display()
+        );
+    }
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    if absolute(log).starts_with(absolute(out)) {
+        bail!(
+            "--record {} lies inside the output directory {}, which the run replaces whole: put the log elsewhere",
+            log.display(),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Runs one configuration and writes its outputs: into a directory beside
+/// `out`, swapped in whole when complete (see [`StagedDir`]), so that `out`
+/// holds either its earlier outputs or all of this run's.
 pub fn run(options: &RunOptions) -> Result<Summary> {
     let (source, config) = resolve(options)?;
     let out = options
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(source.name()));
-    match config.dimension()? {
-        1 => run_in::<1>(options, source, config, out),
-        2 => run_in::<2>(options, source, config, out),
-        3 => run_in::<3>(options, source, config, out),
-        _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
+    check_replaceable(&out, run_output)?;
+    if let Some(log) = &options.record {
+        check_log(log, &out)?;
+    }
+    let budget = Budget::new(options.max_memory);
+    let threads = rayon::current_num_threads();
+    let scenes = config.scenes.changes as u64 + 1;
+    budget.check(
+        world_bytes(
+            &config.world.shape,
+            &config.sensor.shape,
+            config.objects.count,
+            scenes,
+            threads,
+        ),
+        || {
+            format!(
+                "world.shape {:?} with sensor.shape {:?} over {scenes} scenes on {threads} threads",
+                config.world.shape, config.sensor.shape
+            )
+        },
+    )?;
+    config.dispatch(Pipeline {
+        options,
+        source,
+        out,
+        budget,
+    })
+}
+
+/// One run, once its dimension is known.
+struct Pipeline<'a> {
+    options: &'a RunOptions,
+    source: Source,
+    out: PathBuf,
+    budget: Budget,
+}
+
+impl ForDimension for Pipeline<'_> {
+    type Output = Result<Summary>;
+    fn call<const D: usize>(self, config: &Config) -> Result<Summary> {
+        run_in::<D>(self, config.clone())
     }
 }
 
@@ -171,12 +244,13 @@ fn progress_bar(scenes: usize, enabled: bool) -> ProgressBar {
     )
 }
 
-fn run_in<const D: usize>(
-    options: &RunOptions,
-    source: Source,
-    config: Config,
-    out: PathBuf,
-) -> Result<Summary> {
+fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summary> {
+    let Pipeline {
+        options,
+        source,
+        out,
+        budget,
+    } = pipeline;
     let start = Instant::now();
     let mut timing = Timing::default();
     let (agent, first, truth) = timing.time(Stage::World, || -> Result<_> {
@@ -184,18 +258,33 @@ fn run_in<const D: usize>(
         let (first, truth) = (agent.first_scene(), agent.truth());
         Ok((agent, first, truth))
     })?;
-    let recorder = match &options.record {
-        Some(path) => Some(timing.time(Stage::Record, || {
-            Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)
-                .map_err(anyhow::Error::from)
-        })?),
-        None => None,
-    };
-
     let scenes = agent.plan.len();
     let ends = snapshot_ends(scenes);
     let threads = rayon::current_num_threads();
     let batches = batches(scenes, &ends);
+    // Everything that can be checked is checked before any output is opened.
+    let n = agent.memory.len();
+    if let ClusterCount::Fixed(k) = config.cluster.k
+        && k > n
+    {
+        bail!("cluster.k: k = {k} is larger than the number of entries ({n})");
+    }
+    budget.check(
+        memory_bytes(n, run_pair_bytes(batches.len(), ends.len(), D), 1),
+        || {
+            format!(
+                "the memory's {n} entries (set by world.shape, sensor.shape and saliency.threshold)"
+            )
+        },
+    )?;
+    let recorder = match &options.record {
+        Some(path) => Some(timing.time(Stage::Record, || {
+            Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)
+                .at_run_time()
+        })?),
+        None => None,
+    };
+
     let explored = timing.time_exploration(threads, || {
         let bar = progress_bar(scenes, options.progress);
         let progress = |done: usize| bar.inc(done as u64);
@@ -240,30 +329,32 @@ fn run_in<const D: usize>(
         metrics,
     } = clustered;
 
-    let n = agent.memory.len();
+    let staged = StagedDir::new(&out, run_output)?;
+    let dir = staged.path();
     timing.time(Stage::Output, || -> Result<()> {
         let boundaries: Vec<usize> = (1..order.len())
             .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
             .collect();
-        std::fs::create_dir_all(out.join("figures"))
-            .with_context(|| format!("cannot create {}", out.join("figures").display()))?;
+        std::fs::create_dir_all(dir.join("figures"))
+            .with_context(|| format!("cannot create {}", dir.join("figures").display()))
+            .at_run_time()?;
         let world = &agent.world;
         let memory = &agent.memory;
         write_npy(
-            &out.join("scene.npy"),
+            &dir.join("scene.npy"),
             &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
         )?;
         write_npy(
-            &out.join("salient.npy"),
+            &dir.join("salient.npy"),
             &ArrayD::from_shape_vec(
                 IxDyn(&world.sensor().motor_shape()),
                 world.sensor().salient_map(&first, world.saliency()),
             )?,
         )?;
-        write_npy(&out.join("C.npy"), &c)?;
-        write_npy(&out.join("counts.npy"), counts.valid())?;
+        write_npy(&dir.join("C.npy"), &c)?;
+        write_npy(&dir.join("counts.npy"), counts.valid())?;
         write_npy(
-            &out.join("T.npy"),
+            &dir.join("T.npy"),
             &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
         )?;
         let cells = world.sensor().cell_count();
@@ -279,18 +370,18 @@ fn run_in<const D: usize>(
                 row[k] = v;
             }
         }
-        write_npy(&out.join("memory.npy"), &entries)?;
+        write_npy(&dir.join("memory.npy"), &entries)?;
         let column = |v: &[i64]| Array1::from_vec(v.to_vec());
         write_npy(
-            &out.join("truth.npy"),
+            &dir.join("truth.npy"),
             &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
         )?;
         let labels: Vec<i64> = clustering.labels.iter().map(|&l| l as i64).collect();
-        write_npy(&out.join("labels.npy"), &column(&labels))?;
+        write_npy(&dir.join("labels.npy"), &column(&labels))?;
         let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
-        write_npy(&out.join("order.npy"), &column(&order_column))?;
+        write_npy(&dir.join("order.npy"), &column(&order_column))?;
         draw(
-            &out.join("figures"),
+            &dir.join("figures"),
             &agent,
             &Panels {
                 history: &history,
@@ -299,7 +390,8 @@ fn run_in<const D: usize>(
                 k: clustering.k,
                 scale: config.world.scale,
             },
-        )?;
+        )
+        .at_run_time()?;
         Ok(())
     })?;
     let mut summary = Summary {
@@ -328,15 +420,18 @@ fn run_in<const D: usize>(
         let json = serde_json::to_string(&summary)?;
         let stats = summary
             .timing
-            .time(Stage::Record, || recorder.finish(counts, &json))?;
+            .time(Stage::Record, || recorder.finish(counts, &json))
+            .at_run_time()?;
         summary.record = Some(stats);
     }
     summary.peak_rss_bytes = peak_rss_bytes();
     summary.timing.total = start.elapsed().as_secs_f64();
-    // The summary is written last: its presence marks a complete output. Its
-    // own writing is the one step its timing leaves out.
+    // The summary is written last, and the directory swapped in: its
+    // presence marks a complete output. Its own writing is the one step its
+    // timing leaves out.
     let _span = Stage::Output.span().entered();
-    write_json(&summary.out.join("summary.json"), &summary)?;
+    write_json(&dir.join("summary.json"), &summary)?;
+    staged.commit()?;
     Ok(summary)
 }
 

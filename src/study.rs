@@ -40,8 +40,10 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 use umwelt_explore::{Agent, Algorithm};
 use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
-use crate::config::{Config, set};
-use crate::output::{write_json, write_text};
+use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes, world_bytes};
+use crate::config::{Config, ForDimension, set};
+use crate::error::AtRunTime;
+use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
 use crate::profile::{Stage, Timing, peak_rss_bytes};
 use crate::run::{Clustered, RunOptions, cluster, resolve};
 
@@ -69,6 +71,8 @@ pub struct StudyOptions {
     pub resume: bool,
     /// Show a progress bar (only ever drawn on a terminal).
     pub progress: bool,
+    /// The memory the study may use (default: what the system has available).
+    pub max_memory: Option<u64>,
 }
 
 /// One swept key and its values (TOML texts).
@@ -158,7 +162,7 @@ impl Manifest {
             set(&mut table, &format!("{}={}", sweep.key, sweep.values[v]))?;
         }
         let config = Config::from_table(table)?;
-        config.dimension()?;
+        config.validate()?;
         Ok(config)
     }
 }
@@ -233,8 +237,27 @@ impl Row {
     }
 }
 
+/// Agent `agent` of sweep point `point`, with the memory it may use.
+struct Analysis {
+    point: usize,
+    agent: usize,
+    budget: Budget,
+}
+
+impl ForDimension for Analysis {
+    type Output = Result<Row>;
+    fn call<const D: usize>(self, config: &Config) -> Result<Row> {
+        analyse::<D>(config, self)
+    }
+}
+
 /// Runs agent `agent` of sweep point `point`.
-fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Result<Row> {
+fn analyse<const D: usize>(config: &Config, analysis: Analysis) -> Result<Row> {
+    let Analysis {
+        point,
+        agent,
+        budget,
+    } = analysis;
     let start = Instant::now();
     let mut timing = Timing::default();
     let id = ((point as u64) << 32) | agent as u64;
@@ -242,6 +265,11 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
         let explorer = Agent::new(config.world_spec::<D>()?, config.seed, id)?;
         let truth = explorer.truth();
         Ok((explorer, truth))
+    })?;
+    let n = explorer.memory.len();
+    let threads = rayon::current_num_threads();
+    budget.check(memory_bytes(n, STUDY_PAIR_BYTES, threads), || {
+        format!("agent {agent} of point {point}: {threads} agents at once with {n} memory entries")
     })?;
     let counts = timing.time_exploration(1, || {
         let scenes = explorer.plan.len();
@@ -274,15 +302,6 @@ fn analyse<const D: usize>(config: &Config, point: usize, agent: usize) -> Resul
         timing,
         peak_rss_bytes: peak_rss_bytes(),
     })
-}
-
-fn analyse_in(config: &Config, point: usize, agent: usize) -> Result<Row> {
-    match config.dimension()? {
-        1 => analyse::<1>(config, point, agent),
-        2 => analyse::<2>(config, point, agent),
-        3 => analyse::<3>(config, point, agent),
-        _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
-    }
 }
 
 fn cell(v: Option<f64>) -> String {
@@ -426,7 +445,38 @@ pub struct Done {
     pub out: PathBuf,
 }
 
-fn manifest_of(options: &StudyOptions) -> Result<Manifest> {
+/// Most agents a study may hold (sweep points × `--agents`): its rows are
+/// merged in memory.
+pub const MAX_AGENTS: usize = 10_000_000;
+
+/// Checks a world's size against the budget, for a study.
+struct WorldCheck(Budget);
+
+impl ForDimension for WorldCheck {
+    type Output = Result<()>;
+    fn call<const D: usize>(self, config: &Config) -> Result<()> {
+        let threads = rayon::current_num_threads();
+        let scenes = config.scenes.changes as u64 + 1;
+        self.0.check(
+            world_bytes(
+                &config.world.shape,
+                &config.sensor.shape,
+                config.objects.count,
+                scenes,
+                threads,
+            ),
+            || {
+                format!(
+                    "world.shape {:?} with sensor.shape {:?} over {scenes} scenes on {threads} threads",
+                    config.world.shape, config.sensor.shape
+                )
+            },
+        )?;
+        config.world_spec::<D>().map(drop)
+    }
+}
+
+fn manifest_of(options: &StudyOptions) -> Result<(Manifest, Budget)> {
     if options.agents == 0 {
         bail!("--agents must be at least 1");
     }
@@ -441,6 +491,25 @@ fn manifest_of(options: &StudyOptions) -> Result<Manifest> {
         .iter()
         .map(|s| Sweep::parse(s))
         .collect::<Result<Vec<_>>>()?;
+    for (i, sweep) in sweeps.iter().enumerate() {
+        if sweeps[..i].iter().any(|s| s.key == sweep.key) {
+            bail!(
+                "--sweep {}: the key is swept twice (give all its values in one --sweep)",
+                sweep.key
+            );
+        }
+    }
+    sweeps
+        .iter()
+        .try_fold(options.agents, |n, s| n.checked_mul(s.values.len()))
+        .filter(|&n| n <= MAX_AGENTS)
+        .ok_or_else(|| {
+            anyhow!(
+                "--agents {} over {} sweep points: a study holds at most {MAX_AGENTS} agents (split it into studies)",
+                options.agents,
+                sweeps.iter().map(|s| s.values.len() as f64).product::<f64>()
+            )
+        })?;
     let manifest = Manifest {
         version: env!("CARGO_PKG_VERSION").into(),
         source: source.name(),
@@ -449,22 +518,19 @@ fn manifest_of(options: &StudyOptions) -> Result<Manifest> {
         agents: options.agents,
         block: BLOCK,
     };
-    // Every point must be a valid config before any agent runs.
+    // Every point must be a valid config, within the budget, before any agent runs.
+    let budget = Budget::new(options.max_memory);
     for point in manifest.points() {
-        let config = manifest.point_config(&point)?;
-        match config.dimension()? {
-            1 => drop(config.world_spec::<1>()?),
-            2 => drop(config.world_spec::<2>()?),
-            3 => drop(config.world_spec::<3>()?),
-            _ => unreachable!("Config::dimension admits 1, 2 or 3 axes"),
-        }
+        manifest
+            .point_config(&point)?
+            .dispatch(WorldCheck(budget))?;
     }
-    Ok(manifest)
+    Ok((manifest, budget))
 }
 
 /// Runs (or resumes) a study and writes its outputs.
 pub fn study(options: &StudyOptions) -> Result<Done> {
-    let manifest = manifest_of(options)?;
+    let (manifest, budget) = manifest_of(options)?;
     let out = options
         .out
         .clone()
@@ -473,28 +539,23 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
     if shards == 0 || shard >= shards {
         bail!("--shard {shard}/{shards}: expected I/N with I < N");
     }
+    let _lock = lock(&out)?;
     let manifest_path = out.join("study.json");
-    if manifest_path.exists() {
-        if !options.resume {
-            bail!(
-                "{} holds a study already: pass --resume to continue it, or another --out",
-                out.display()
-            );
-        }
-        let on_disk: Manifest = serde_json::from_str(&std::fs::read_to_string(&manifest_path)?)
-            .with_context(|| format!("{} is not a study manifest", manifest_path.display()))?;
-        if on_disk != manifest {
-            bail!(
-                "--resume: {} was started with other options (config, sweeps or agents differ)",
-                out.display()
-            );
-        }
-    } else {
-        std::fs::create_dir_all(out.join("parts"))
-            .with_context(|| format!("cannot create {}", out.display()))?;
-        write_json(&manifest_path, &manifest)?;
+    match read_manifest(&out)? {
+        Some(_) if !options.resume => bail!(
+            "{} holds a study already: pass --resume to continue it, or another --out",
+            out.display()
+        ),
+        Some(on_disk) if on_disk != manifest => bail!(
+            "--resume: {} was started with other options (config, sweeps or agents differ)",
+            out.display()
+        ),
+        Some(_) => {}
+        None => write_json(&manifest_path, &manifest)?,
     }
-    std::fs::create_dir_all(out.join("parts"))?;
+    std::fs::create_dir_all(out.join("parts"))
+        .with_context(|| format!("cannot create {}", out.join("parts").display()))
+        .at_run_time()?;
 
     let points = manifest.points();
     let configs = points
@@ -526,7 +587,11 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
             .map(|item| {
                 let (point, agent) = (item / manifest.agents, item % manifest.agents);
                 let _span = tracing::info_span!("agent", point, agent).entered();
-                analyse_in(&configs[point], point, agent)
+                configs[point].dispatch(Analysis {
+                    point,
+                    agent,
+                    budget,
+                })
             })
             .collect::<Result<Vec<Row>>>()?;
         let mut text = header(&manifest);
@@ -541,7 +606,7 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
     })?;
     bar.finish_and_clear();
     let rows = if shards == 1 {
-        finish(std::slice::from_ref(&out), &out)?
+        finish(std::slice::from_ref(&out), &manifest, &out)?
     } else {
         0
     };
@@ -554,24 +619,87 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
 
 /// Combines the parts of the study directories `dirs` (shards of one study)
 /// into `runs.csv`, `summary.csv` and `figures/` in `out`; returns the rows.
+/// `out` may be one of `dirs`, a new directory, or one that holds the same
+/// study; anything else is refused.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
-    finish(dirs, out)
-}
-
-fn finish(dirs: &[PathBuf], out: &Path) -> Result<usize> {
     let first = dirs
         .first()
         .ok_or_else(|| anyhow!("merge: no study directory given"))?;
-    let read_manifest = |dir: &Path| -> Result<Manifest> {
-        let path = dir.join("study.json");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a study manifest", path.display()))
+    let manifest = read_manifest(first)?
+        .ok_or_else(|| anyhow!("merge: {} holds no study (no study.json)", first.display()))?;
+    let same = |dir: &Path| {
+        dir == out || std::fs::canonicalize(dir).ok() == std::fs::canonicalize(out).ok()
     };
-    let manifest = read_manifest(first)?;
+    if !dirs.iter().any(|d| same(d)) {
+        match read_manifest(out)? {
+            Some(other) if other != manifest => bail!(
+                "merge: {} holds another study than {}: choose another --out",
+                out.display(),
+                first.display()
+            ),
+            Some(_) => {}
+            None => check_replaceable(out, |name| {
+                matches!(name, "runs.csv" | "summary.csv" | "figures" | LOCK)
+            })?,
+        }
+    }
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create {}", out.display()))
+        .at_run_time()?;
+    let _lock = lock(out)?;
+    finish(dirs, &manifest, out)
+}
+
+/// The lock file of a study directory: held while a study or merge writes there.
+const LOCK: &str = ".lock";
+
+/// Takes the study directory's lock (creating the directory), or says who holds it.
+fn lock(dir: &Path) -> Result<std::fs::File> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create {}", dir.display()))
+        .at_run_time()?;
+    let path = dir.join(LOCK);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .with_context(|| format!("cannot open the lock {}", path.display()))
+        .at_run_time()?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => bail!(
+            "another umwelt study or merge is writing to {} (it holds {}): wait for it to end, or choose another --out",
+            dir.display(),
+            path.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => Err(e)
+            .with_context(|| format!("cannot lock {}", path.display()))
+            .at_run_time(),
+    }
+}
+
+/// The study manifest in `dir`, if it has one.
+fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
+    let path = dir.join("study.json");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .with_context(|| format!("{} is not a study manifest", path.display()))
+}
+
+/// Writes `runs.csv`, `summary.csv` and `figures/` of the shards `dirs` into
+/// `out`. They are drawn in a staging directory first; `runs.csv` is removed,
+/// the others moved in, and `runs.csv` moved in last, so that a directory
+/// with `runs.csv` holds the summary and figures of exactly those rows.
+fn finish(dirs: &[PathBuf], manifest: &Manifest, out: &Path) -> Result<usize> {
+    let first = &dirs[0];
     for dir in &dirs[1..] {
-        if read_manifest(dir)? != manifest {
+        if read_manifest(dir)?.as_ref() != Some(manifest) {
             bail!(
                 "merge: {} holds another study than {}",
                 dir.display(),
@@ -579,6 +707,7 @@ fn finish(dirs: &[PathBuf], out: &Path) -> Result<usize> {
             );
         }
     }
+    let manifest = manifest.clone();
     let mut rows = Vec::new();
     for block in 0..manifest.blocks() {
         let found = dirs
@@ -592,24 +721,44 @@ fn finish(dirs: &[PathBuf], out: &Path) -> Result<usize> {
             })?;
         rows.extend(read_block(found, &manifest, block)?);
     }
-    std::fs::create_dir_all(out.join("figures"))
-        .with_context(|| format!("cannot create {}", out.display()))?;
-    if out != first.as_path() {
+    if read_manifest(out)?.is_none() {
         write_json(&out.join("study.json"), &manifest)?;
     }
+    let staging = tempfile::Builder::new()
+        .prefix(".finish-")
+        .tempdir_in(out)
+        .with_context(|| format!("cannot create a directory in {}", out.display()))
+        .at_run_time()?;
+    let dir = staging.path();
+    std::fs::create_dir_all(dir.join("figures"))
+        .with_context(|| format!("cannot create {}", dir.display()))
+        .at_run_time()?;
     let points = manifest.points();
     let mut runs = header(&manifest);
     for row in &rows {
         write!(runs, "\n{}", line(&manifest, &points, row))?;
     }
     runs.push('\n');
-    write_text(&out.join("runs.csv"), &runs)?;
+    write_text(&dir.join("runs.csv"), &runs)?;
     let stats = statistics(&manifest, &rows);
     write_text(
-        &out.join("summary.csv"),
+        &dir.join("summary.csv"),
         &summary_csv(&manifest, &points, &stats),
     )?;
-    plots(&out.join("figures"), &manifest, &points, &rows, &stats)?;
+    plots(&dir.join("figures"), &manifest, &points, &rows, &stats).at_run_time()?;
+    let swap = || -> std::io::Result<()> {
+        match std::fs::remove_file(out.join("runs.csv")) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => sync_dir(out)?,
+        }
+        std::fs::rename(dir.join("summary.csv"), out.join("summary.csv"))?;
+        replace_dir(&dir.join("figures"), &out.join("figures"))?;
+        std::fs::rename(dir.join("runs.csv"), out.join("runs.csv"))?;
+        sync_dir(out)
+    };
+    swap()
+        .with_context(|| format!("cannot move the study's outputs into {}", out.display()))
+        .at_run_time()?;
     Ok(rows.len())
 }
 
