@@ -73,6 +73,13 @@ fn with_mode<'a, 'b>(
     }
 }
 
+/// The file that a temporary name `.NAME.XXXXXX.tmp` of [`write_text`] and
+/// the other writers stands for (left behind by a killed process).
+fn temporary_of(name: &str) -> Option<&str> {
+    let inner = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    Some(inner.rsplit_once('.')?.0)
+}
+
 /// The directory `path` lies in (`.` for a bare name).
 fn parent(path: &Path) -> &Path {
     match path.parent() {
@@ -120,7 +127,7 @@ pub fn check_replaceable(target: &Path, owns: impl Fn(&str) -> bool) -> Result<(
     for entry in entries {
         let entry = entry.with_context(|| format!("cannot read {}", target.display()))?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        if !owns(&name) {
+        if !owns(&name) && !temporary_of(&name).is_some_and(&owns) {
             bail!(
                 "{} holds {name}, which is not an output of this command: the outputs replace the directory whole, so choose another --out or move {name}",
                 target.display()

@@ -639,7 +639,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
             ),
             Some(_) => {}
             None => check_replaceable(out, |name| {
-                matches!(name, "runs.csv" | "summary.csv" | "figures" | LOCK)
+                matches!(
+                    name,
+                    "runs.csv" | "summary.csv" | "figures" | "study.json" | LOCK
+                ) || name.starts_with(FINISH)
             })?,
         }
     }
@@ -652,6 +655,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
 
 /// The lock file of a study directory: held while a study or merge writes there.
 const LOCK: &str = ".lock";
+
+/// The prefix of the directory in which a study's outputs are drawn.
+const FINISH: &str = ".finish-";
 
 /// Takes the study directory's lock (creating the directory), or says who holds it.
 fn lock(dir: &Path) -> Result<std::fs::File> {
@@ -708,6 +714,22 @@ fn finish(dirs: &[PathBuf], manifest: &Manifest, out: &Path) -> Result<usize> {
         }
     }
     let manifest = manifest.clone();
+    // What the outputs will replace must be of their kind, or the swap below
+    // could stop half-way.
+    for (name, dir) in [
+        ("runs.csv", false),
+        ("summary.csv", false),
+        ("figures", true),
+    ] {
+        let path = out.join(name);
+        if path.exists() && path.is_dir() != dir {
+            bail!(
+                "{} is a {}: move it away so the study's {name} can be written",
+                path.display(),
+                if dir { "file" } else { "directory" }
+            );
+        }
+    }
     let mut rows = Vec::new();
     for block in 0..manifest.blocks() {
         let found = dirs
@@ -724,8 +746,15 @@ fn finish(dirs: &[PathBuf], manifest: &Manifest, out: &Path) -> Result<usize> {
     if read_manifest(out)?.is_none() {
         write_json(&out.join("study.json"), &manifest)?;
     }
+    // The lock is held: a staging directory already there was left by a
+    // killed process.
+    for entry in std::fs::read_dir(out).into_iter().flatten().flatten() {
+        if entry.file_name().to_string_lossy().starts_with(FINISH) {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
     let staging = tempfile::Builder::new()
-        .prefix(".finish-")
+        .prefix(FINISH)
         .tempdir_in(out)
         .with_context(|| format!("cannot create a directory in {}", out.display()))
         .at_run_time()?;
