@@ -102,7 +102,12 @@ fn end_to_end(c: &mut Criterion) {
         ..umwelt::run::RunOptions::default()
     };
     group.bench_function("sim2", |b| {
-        b.iter(|| umwelt::run::run(&options).expect("sim2 runs").memory_size)
+        b.iter(|| {
+            umwelt::run::run(&options)
+                .expect("sim2 runs")
+                .findings
+                .memory_size
+        })
     });
     group.finish();
     let _ = std::fs::remove_dir_all(out);

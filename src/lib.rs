@@ -20,10 +20,11 @@
 //!     ..RunOptions::default()
 //! })
 //! .unwrap();
-//! assert!(summary.memory_size > 0);
+//! assert!(summary.findings.memory_size > 0);
 //! assert!(dir.join("summary.json").exists());
 //! ```
 
+pub mod agent;
 pub mod budget;
 pub mod config;
 pub mod error;

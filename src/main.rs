@@ -175,15 +175,15 @@ fn threads(n: Option<usize>) -> anyhow::Result<()> {
 
 /// A few lines for a person: what was found and where the files are.
 fn report(summary: &Summary) {
-    let m = &summary.metrics;
+    let m = &summary.findings.metrics;
     let fmt = |b: Option<f64>| b.map_or("-".into(), |b| format!("{b:.3}"));
     let objects: Vec<String> = m.blocks.object_blocks.iter().map(|&b| fmt(b)).collect();
     println!(
         "{}: {} memory entries over {} scenes, k = {} clusters, ARI {:.3}, objects recovered {}/{}",
         summary.source,
-        summary.memory_size,
-        summary.scenes,
-        summary.k,
+        summary.findings.memory_size,
+        summary.findings.scenes,
+        summary.findings.k,
         m.ari,
         m.objects_recovered,
         objects.len()
@@ -341,8 +341,8 @@ fn main() -> ExitCode {
                 })?;
                 report(&summary);
                 if profile {
-                    let transitions = summary.memory_size * summary.memory_size;
-                    println!("{}", summary.timing.table(summary.scenes, transitions));
+                    let transitions = summary.findings.memory_size * summary.findings.memory_size;
+                    println!("{}", summary.timing.table(summary.findings.scenes, transitions));
                 }
             }
             Ok(())

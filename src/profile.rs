@@ -285,6 +285,20 @@ pub fn trace(path: &Path) -> Result<FlushGuard> {
     Ok(guard)
 }
 
+/// A progress bar over `len` items named `unit` (hidden unless `enabled`;
+/// indicatif draws on stderr only when it is a terminal).
+pub fn progress_bar(len: u64, unit: &str, enabled: bool) -> indicatif::ProgressBar {
+    if !enabled {
+        return indicatif::ProgressBar::hidden();
+    }
+    indicatif::ProgressBar::new(len).with_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {unit}  {{per_sec}}  eta {{eta}}"
+        ))
+        .expect("valid template"),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

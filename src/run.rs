@@ -14,8 +14,8 @@
 //! };
 //! let summary = run(&options).unwrap();
 //! let c: ndarray::Array2<f64> = ndarray_npy::read_npy(dir.join("C.npy")).unwrap();
-//! assert_eq!(c.nrows(), summary.memory_size);
-//! assert_eq!(summary.scenes, 4);
+//! assert_eq!(c.nrows(), summary.findings.memory_size);
+//! assert_eq!(summary.findings.scenes, 4);
 //! ```
 
 use std::ops::Range;
@@ -23,25 +23,20 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
-use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
-use umwelt_cluster::{
-    Clustering, K, SpectralOptions, adjusted_rand_index, objects_recovered, order_by_cluster,
-    spectral_affinity,
-};
-use umwelt_explore::{Agent, Algorithm, snapshots, split};
+use umwelt_cluster::affinity::sparse_from_dense;
+use umwelt_cluster::order_by_cluster;
+use umwelt_explore::{Algorithm, split};
 use umwelt_record::{RecordStats, Recorder};
-use umwelt_world::MIXED;
 
+use crate::agent::{AgentRun, Findings};
 use crate::budget::{Budget, memory_bytes, run_pair_bytes, world_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
 use crate::error::AtRunTime;
 use crate::figures::{Panels, draw};
-use crate::metrics::{Blocks, blocks, group_mean};
 use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
-use crate::profile::{Stage, Timing, peak_rss_bytes};
+use crate::profile::{Stage, Timing, peak_rss_bytes, progress_bar};
 
 /// What `umwelt run` was asked to do.
 #[derive(Clone, Debug, Default)]
@@ -64,21 +59,6 @@ pub struct RunOptions {
     pub max_memory: Option<u64>,
 }
 
-/// Metrics of C and of its clustering against the ground truth.
-#[derive(Clone, Debug, Serialize)]
-pub struct Metrics {
-    /// Block means of C over the true objects and the background.
-    #[serde(flatten)]
-    pub blocks: Blocks,
-    /// Adjusted Rand index of the clusters against the truth, over non-mixed entries.
-    pub ari: f64,
-    /// True objects recovered: among non-mixed entries, one cluster holds ≥ 90 %
-    /// of the object's entries, and they make ≥ 90 % of that cluster.
-    pub objects_recovered: usize,
-    /// Mean of C within each cluster (off-diagonal), in cluster order.
-    pub cluster_means: Vec<f64>,
-}
-
 /// `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -92,20 +72,9 @@ pub struct Summary {
     pub algorithm: &'static str,
     /// The resolved configuration.
     pub config: Config,
-    /// Number of memory entries (salient positions of the first scene).
-    pub memory_size: usize,
-    /// Number of scenes explored (the first one and one per change).
-    pub scenes: usize,
-    /// Number of clusters.
-    pub k: usize,
-    /// The leading eigenvalues of the normalised affinity, descending.
-    pub eigenvalues: Vec<f64>,
-    /// The cluster of each memory entry.
-    pub labels: Vec<usize>,
-    /// The ground truth of each entry: object index, −1 background, −2 mixed.
-    pub truth: Vec<i16>,
-    /// Metrics against the ground truth.
-    pub metrics: Metrics,
+    /// What the agent found.
+    #[serde(flatten)]
+    pub findings: Findings,
     /// Wall seconds per stage (see [`crate::profile`]).
     pub timing: Timing,
     /// Worker threads.
@@ -233,17 +202,6 @@ pub fn batches(scenes: usize, ends: &[usize]) -> Vec<Range<usize>> {
     split(scenes, ends, scenes.div_ceil(4 * threads).max(8))
 }
 
-fn progress_bar(scenes: usize, enabled: bool) -> ProgressBar {
-    if !enabled {
-        return ProgressBar::hidden();
-    }
-    // indicatif draws on stderr only when it is a terminal.
-    ProgressBar::new(scenes as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scenes  {per_sec}  eta {eta}")
-            .expect("valid template"),
-    )
-}
-
 fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summary> {
     let Pipeline {
         options,
@@ -252,18 +210,13 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         budget,
     } = pipeline;
     let start = Instant::now();
-    let mut timing = Timing::default();
-    let (agent, first, truth) = timing.time(Stage::World, || -> Result<_> {
-        let agent = Agent::new(config.world_spec::<D>()?, config.seed, 0)?;
-        let (first, truth) = (agent.first_scene(), agent.truth());
-        Ok((agent, first, truth))
-    })?;
-    let scenes = agent.plan.len();
+    let mut run = AgentRun::<D>::new(&config, 0)?;
+    let scenes = run.agent.plan.len();
     let ends = snapshot_ends(scenes);
     let threads = rayon::current_num_threads();
     let batches = batches(scenes, &ends);
     // Everything that can be checked is checked before any output is opened.
-    let n = agent.memory.len();
+    let n = run.agent.memory.len();
     if let ClusterCount::Fixed(k) = config.cluster.k
         && k > n
     {
@@ -278,66 +231,53 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         },
     )?;
     let recorder = match &options.record {
-        Some(path) => Some(timing.time(Stage::Record, || {
-            Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)
-                .at_run_time()
+        Some(path) => Some(run.timing.time(Stage::Record, || {
+            Recorder::create(
+                path,
+                &serde_json::to_string(&config)?,
+                config.seed,
+                &run.agent,
+            )
+            .at_run_time()
         })?),
         None => None,
     };
 
-    let explored = timing.time_exploration(threads, || {
-        let bar = progress_bar(scenes, options.progress);
-        let progress = |done: usize| bar.inc(done as u64);
-        let explorer = agent.explorer(options.algorithm);
-        let explored = match &recorder {
-            Some(recorder) => {
-                explorer.explore_with(&batches, &progress, |range| recorder.observer(range))
-            }
-            None => explorer.explore(&batches, &progress),
-        };
-        bar.finish_and_clear();
-        // Without a recorder the observer's slot is the loop's bookkeeping.
-        let stages = if recorder.is_some() {
-            explored.stages
-        } else {
-            explored.stages.without_observer()
-        };
-        (explored.counts, stages)
-    });
-
-    let (history, c) = timing.time(Stage::Merge, || {
-        let history: Vec<_> = ends
-            .iter()
-            .copied()
-            .zip(snapshots(&batches, &explored, &ends))
-            .collect();
-        let c = history.last().expect("at least one scene").1.probability();
-        (history, c)
-    });
+    let bar = progress_bar(scenes as u64, "scenes", options.progress);
+    let progress = |done: usize| bar.inc(done as u64);
+    let history = run.explore(
+        &batches,
+        &ends,
+        options.algorithm,
+        &progress,
+        recorder.as_ref(),
+    );
+    bar.finish_and_clear();
+    let c = run.merged(&history);
     let counts = &history.last().expect("at least one scene").1;
-
-    let objects = agent.world.objects().len();
-    let (clustered, order) = timing.time(Stage::Cluster, || -> Result<_> {
-        let clustered = cluster(&config, &c, &truth, objects)?;
-        // C is symmetric by construction: `(i, j)` and `(j, i)` hold in the
-        // same scenes (their offset sets meet).
-        let order = order_by_cluster(&sparse_from_dense(c.view()), &clustered.clustering.labels);
-        Ok((clustered, order))
-    })?;
-    let Clustered {
-        clustering,
-        metrics,
-    } = clustered;
+    let findings = run.cluster(&config, &c)?;
+    let labels = &findings.labels;
+    // C is symmetric by construction: `(i, j)` and `(j, i)` hold in the same
+    // scenes (their offset sets meet).
+    let order = run.timing.time(Stage::Cluster, || {
+        order_by_cluster(&sparse_from_dense(c.view()), labels)
+    });
 
     let staged = StagedDir::new(&out, run_output)?;
     let dir = staged.path();
+    let AgentRun {
+        agent,
+        truth,
+        mut timing,
+    } = run;
     timing.time(Stage::Output, || -> Result<()> {
         let boundaries: Vec<usize> = (1..order.len())
-            .filter(|&i| clustering.labels[order[i]] != clustering.labels[order[i - 1]])
+            .filter(|&i| labels[order[i]] != labels[order[i - 1]])
             .collect();
         std::fs::create_dir_all(dir.join("figures"))
             .with_context(|| format!("cannot create {}", dir.join("figures").display()))
             .at_run_time()?;
+        let first = agent.first_scene();
         let world = &agent.world;
         let memory = &agent.memory;
         write_npy(
@@ -376,8 +316,8 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             &dir.join("truth.npy"),
             &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
         )?;
-        let labels: Vec<i64> = clustering.labels.iter().map(|&l| l as i64).collect();
-        write_npy(&dir.join("labels.npy"), &column(&labels))?;
+        let label_column: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
+        write_npy(&dir.join("labels.npy"), &column(&label_column))?;
         let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
         write_npy(&dir.join("order.npy"), &column(&order_column))?;
         draw(
@@ -387,7 +327,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
                 history: &history,
                 order: &order,
                 boundaries: &boundaries,
-                k: clustering.k,
+                k: findings.k,
                 scale: config.world.scale,
             },
         )
@@ -403,13 +343,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             Algorithm::Literal => "literal",
         },
         config,
-        memory_size: n,
-        scenes,
-        k: clustering.k,
-        eigenvalues: clustering.eigenvalues,
-        labels: clustering.labels,
-        truth,
-        metrics,
+        findings,
         timing,
         threads,
         peak_rss_bytes: None,
@@ -433,57 +367,4 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
     write_json(&dir.join("summary.json"), &summary)?;
     staged.commit()?;
     Ok(summary)
-}
-
-/// C clustered and measured against the truth.
-#[derive(Clone, Debug)]
-pub struct Clustered {
-    /// The spectral clustering.
-    pub clustering: Clustering,
-    /// Its metrics against the truth.
-    pub metrics: Metrics,
-}
-
-/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
-/// clustering against the truth (object index, −1 background, −2 mixed).
-pub fn cluster(
-    config: &Config,
-    c: &Array2<f64>,
-    truth: &[i16],
-    objects: usize,
-) -> Result<Clustered> {
-    let options = SpectralOptions {
-        k: match config.cluster.k {
-            ClusterCount::Fixed(k) => K::Fixed(k),
-            ClusterCount::Auto => K::Auto,
-        },
-        seed: config.seed,
-        restarts: config.cluster.restarts,
-        max_k: config.cluster.max_k,
-        solver: None,
-    };
-    let clustering = NormalisedAffinity::from_dense(c.view())
-        .and_then(|affinity| spectral_affinity(&affinity, &options))
-        .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
-    // The ARI and recovery are judged over non-mixed entries.
-    let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
-    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
-    let class = |t: i16| if t < 0 { objects } else { t as usize };
-    let scored_truth: Vec<usize> = scored.iter().map(|&i| class(truth[i])).collect();
-    let object_truth: Vec<Option<usize>> = scored
-        .iter()
-        .map(|&i| usize::try_from(truth[i]).ok())
-        .collect();
-    let metrics = Metrics {
-        blocks: blocks(c, truth, objects),
-        ari: adjusted_rand_index(&scored_truth, &scored_labels),
-        objects_recovered: objects_recovered(&object_truth, &scored_labels),
-        cluster_means: (0..clustering.k)
-            .map(|k| group_mean(c, &clustering.labels, &k).unwrap_or(0.0))
-            .collect(),
-    };
-    Ok(Clustered {
-        clustering,
-        metrics,
-    })
 }

@@ -29,13 +29,9 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     assert_eq!(c, c.t(), "C is symmetric by construction");
     let mut config = config.clone();
     config.seed = seed;
-    let clustered = umwelt::run::cluster(&config, &c, &agent.truth(), objects).unwrap();
-    let metrics = clustered.metrics;
-    (
-        clustered.clustering.k,
-        metrics.ari,
-        metrics.objects_recovered,
-    )
+    let (clustering, metrics) =
+        umwelt::agent::cluster(&config, &c, &agent.truth(), objects).unwrap();
+    (clustering.k, metrics.ari, metrics.objects_recovered)
 }
 
 fn config(preset: &str, sets: &[&str]) -> Config {

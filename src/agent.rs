@@ -1,0 +1,208 @@
+//! One agent's pipeline, written once for `run` and `study`: build its world
+//! and first-scene memory, explore its scenes in batches and merge their
+//! counts into C, cluster C and measure the clusters against the truth. Each
+//! step is timed in the agent's [`Timing`].
+//!
+//! ```
+//! use umwelt::agent::AgentRun;
+//! use umwelt::config::{Config, Source};
+//! use umwelt::explore::Algorithm;
+//! let mut table = Source::Preset("sim1".into()).load().unwrap();
+//! umwelt::config::set(&mut table, "scenes.changes=20").unwrap();
+//! let config = Config::from_table(table).unwrap();
+//! let mut run = AgentRun::<1>::new(&config, 0).unwrap();
+//! let scenes = run.agent.plan.len();
+//! let history = run.explore(&[0..scenes], &[scenes], Algorithm::Fast, &|_| {}, None);
+//! let c = run.merged(&history);
+//! let found = run.cluster(&config, &c).unwrap();
+//! assert_eq!(found.memory_size, run.agent.memory.len());
+//! assert_eq!(found.scenes, 21);
+//! ```
+
+use std::ops::Range;
+
+use anyhow::Result;
+use ndarray::Array2;
+use serde::Serialize;
+use umwelt_cluster::affinity::NormalisedAffinity;
+use umwelt_cluster::{
+    K, SpectralOptions, adjusted_rand_index, objects_recovered, spectral_affinity,
+};
+use umwelt_explore::{Agent, Algorithm, Counts, snapshots};
+use umwelt_record::Recorder;
+use umwelt_world::MIXED;
+
+use crate::config::{ClusterCount, Config};
+use crate::metrics::{Blocks, blocks, group_mean};
+use crate::profile::{Stage, Timing};
+
+/// An agent and the time its pipeline has taken so far.
+pub struct AgentRun<const D: usize> {
+    /// The agent: its world, scene plan and memory.
+    pub agent: Agent<D>,
+    /// The ground truth of each memory entry: object index, −1 background, −2 mixed.
+    pub truth: Vec<i16>,
+    /// Wall seconds per stage.
+    pub timing: Timing,
+}
+
+/// What an agent found: the part of `summary.json` and of a `runs.csv` row
+/// that is its result (the rest says how it was run).
+#[derive(Clone, Debug, Serialize)]
+pub struct Findings {
+    /// Number of memory entries (salient positions of the first scene).
+    pub memory_size: usize,
+    /// Number of scenes explored (the first one and one per change).
+    pub scenes: usize,
+    /// Number of clusters.
+    pub k: usize,
+    /// The leading eigenvalues of the normalised affinity, descending.
+    pub eigenvalues: Vec<f64>,
+    /// The cluster of each memory entry.
+    pub labels: Vec<usize>,
+    /// The ground truth of each entry: object index, −1 background, −2 mixed.
+    pub truth: Vec<i16>,
+    /// Metrics against the ground truth.
+    pub metrics: Metrics,
+}
+
+/// Metrics of C and of its clustering against the ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct Metrics {
+    /// Block means of C over the true objects and the background.
+    #[serde(flatten)]
+    pub blocks: Blocks,
+    /// Adjusted Rand index of the clusters against the truth, over non-mixed entries.
+    pub ari: f64,
+    /// True objects recovered: among non-mixed entries, one cluster holds ≥ 90 %
+    /// of the object's entries, and they make ≥ 90 % of that cluster.
+    pub objects_recovered: usize,
+    /// Mean of C within each cluster (off-diagonal), in cluster order.
+    pub cluster_means: Vec<f64>,
+}
+
+impl<const D: usize> AgentRun<D> {
+    /// Builds agent `id`'s world, plan and first-scene memory (stage `world`).
+    pub fn new(config: &Config, id: u64) -> Result<Self> {
+        let mut timing = Timing::default();
+        let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
+            let agent = Agent::new(config.world_spec::<D>()?, config.seed, id)?;
+            let truth = agent.truth();
+            Ok((agent, truth))
+        })?;
+        Ok(Self {
+            agent,
+            truth,
+            timing,
+        })
+    }
+
+    /// Explores `batches` (in parallel) and returns the counts after each of
+    /// `ends` (the last is every scene), with their exploration and merge
+    /// times; a recorder, if any, sees every scene on its batch's thread.
+    pub fn explore(
+        &mut self,
+        batches: &[Range<usize>],
+        ends: &[usize],
+        algorithm: Algorithm,
+        progress: &(dyn Fn(usize) + Sync),
+        recorder: Option<&Recorder<D>>,
+    ) -> Vec<(usize, Counts)> {
+        let agent = &self.agent;
+        let threads = rayon::current_num_threads().min(batches.len());
+        let explored = self.timing.time_exploration(threads, || {
+            let explorer = agent.explorer(algorithm);
+            match recorder {
+                Some(recorder) => {
+                    let explored =
+                        explorer.explore_with(batches, progress, |range| recorder.observer(range));
+                    (explored.counts, explored.stages)
+                }
+                // Without a recorder the observer's slot is the loop's bookkeeping.
+                None => {
+                    let explored = explorer.explore(batches, progress);
+                    (explored.counts, explored.stages.without_observer())
+                }
+            }
+        });
+        self.timing.time(Stage::Merge, || {
+            let mut counts = explored;
+            if counts.len() == 1 && ends.len() == 1 {
+                // One batch is its own total: nothing to add up.
+                vec![(ends[0], counts.pop().expect("one batch"))]
+            } else {
+                ends.iter()
+                    .copied()
+                    .zip(snapshots(batches, &counts, ends))
+                    .collect()
+            }
+        })
+    }
+
+    /// C after the last end of `history` (stage `merge`).
+    pub fn merged(&mut self, history: &[(usize, Counts)]) -> Array2<f64> {
+        let last = &history.last().expect("at least one scene").1;
+        self.timing.time(Stage::Merge, || last.probability())
+    }
+
+    /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
+    /// clusters against the truth (stage `cluster`).
+    pub fn cluster(&mut self, config: &Config, c: &Array2<f64>) -> Result<Findings> {
+        let (truth, objects) = (&self.truth, self.agent.world.objects().len());
+        let scenes = self.agent.plan.len();
+        self.timing.time(Stage::Cluster, || {
+            let (clustering, metrics) = cluster(config, c, truth, objects)?;
+            Ok(Findings {
+                memory_size: truth.len(),
+                scenes,
+                k: clustering.k,
+                eigenvalues: clustering.eigenvalues,
+                labels: clustering.labels,
+                truth: truth.clone(),
+                metrics,
+            })
+        })
+    }
+}
+
+/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
+/// clustering against the truth (object index, −1 background, −2 mixed) of
+/// a world with `objects` objects.
+pub fn cluster(
+    config: &Config,
+    c: &Array2<f64>,
+    truth: &[i16],
+    objects: usize,
+) -> Result<(umwelt_cluster::Clustering, Metrics)> {
+    let options = SpectralOptions {
+        k: match config.cluster.k {
+            ClusterCount::Fixed(k) => K::Fixed(k),
+            ClusterCount::Auto => K::Auto,
+        },
+        seed: config.seed,
+        restarts: config.cluster.restarts,
+        max_k: config.cluster.max_k,
+        solver: None,
+    };
+    let clustering = NormalisedAffinity::from_dense(c.view())
+        .and_then(|affinity| spectral_affinity(&affinity, &options))
+        .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+    // The ARI and recovery are judged over non-mixed entries.
+    let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
+    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
+    let class = |t: i16| if t < 0 { objects } else { t as usize };
+    let scored_truth: Vec<usize> = scored.iter().map(|&i| class(truth[i])).collect();
+    let object_truth: Vec<Option<usize>> = scored
+        .iter()
+        .map(|&i| usize::try_from(truth[i]).ok())
+        .collect();
+    let metrics = Metrics {
+        blocks: blocks(c, truth, objects),
+        ari: adjusted_rand_index(&scored_truth, &scored_labels),
+        objects_recovered: objects_recovered(&object_truth, &scored_labels),
+        cluster_means: (0..clustering.k)
+            .map(|k| group_mean(c, &clustering.labels, &k).unwrap_or(0.0))
+            .collect(),
+    };
+    Ok((clustering, metrics))
+}
