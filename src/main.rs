@@ -9,7 +9,7 @@ use umwelt::error::{AtRunTime, exit_code, one_line};
 use umwelt::explore::Algorithm;
 use umwelt::output::{StagedDir, check_replaceable, write_npy};
 use umwelt::run::{RunOptions, Summary, run};
-use umwelt::study::{StudyOptions, merge, study};
+use umwelt::study::{RecordAgents, StudyOptions, merge, study};
 
 /// mimalloc keeps freed pages for reuse: every agent allocates and frees
 /// matrices of about a megabyte, which glibc's allocator returns to the system
@@ -114,6 +114,14 @@ enum Command {
         /// Continues the study in DIR from the blocks already on disk.
         #[arg(long)]
         resume: bool,
+        /// Records the selected agents' runs as MCAP logs in DIR, one per agent:
+        /// point-PPPP-agent-AAAAAA.mcap (replay each with `umwelt replay`).
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
+        /// Which agents of each sweep point --record logs: all, the first N, or a list
+        /// such as 0,5,7.
+        #[arg(long, value_name = "all|N|LIST", default_value = "all", value_parser = parse_record_agents, requires = "record")]
+        record_agents: RecordAgents,
     },
     /// Combines the shards of a study (their output directories) into the files one run writes.
     Merge {
@@ -151,6 +159,10 @@ fn parse_threads(text: &str) -> Result<usize, String> {
             "expected 1 to {max} threads (four per core of this machine)"
         )),
     }
+}
+
+fn parse_record_agents(text: &str) -> Result<RecordAgents, String> {
+    RecordAgents::parse(text).map_err(|e| e.to_string())
 }
 
 fn parse_memory(text: &str) -> Result<u64, String> {
@@ -356,6 +368,8 @@ fn main() -> ExitCode {
             common,
             shard,
             resume,
+            record,
+            record_agents,
         } => threads(common.threads).and_then(|()| {
             let _trace = common
                 .trace
@@ -372,6 +386,8 @@ fn main() -> ExitCode {
                 shard,
                 resume,
                 progress: true,
+                record,
+                record_agents,
                 max_memory: common.max_memory,
             })?;
             match shard {

@@ -257,3 +257,56 @@ fn a_damaged_block_is_named_by_merge_and_recomputed_by_resume() {
     assert_eq!(deterministic_runs(&whole), deterministic_runs(&damaged));
     assert_eq!(summary(&whole), summary(&damaged));
 }
+
+#[test]
+fn a_recorded_study_logs_the_selected_agents_and_changes_no_result() {
+    let (plain, recorded, logs) = (tmp("unrecorded"), tmp("recorded"), tmp("logs"));
+    ok(study(&plain, &[]));
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| tmp(&format!("recorded-shard-{i}")))
+        .collect();
+    for (i, dir) in shards.iter().enumerate() {
+        ok(study(
+            dir,
+            &[
+                "--shard",
+                &format!("{i}/2"),
+                "--record",
+                logs.to_str().unwrap(),
+                "--record-agents",
+                "0,17",
+            ],
+        ));
+    }
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(|d| d.to_str().unwrap()));
+    args.extend(["--out", recorded.to_str().unwrap()]);
+    ok(umwelt(&args));
+    assert_eq!(deterministic_runs(&plain), deterministic_runs(&recorded));
+    assert_eq!(summary(&plain), summary(&recorded));
+    // Agents 0 and 17 of both sweep points, from both shards; each replays.
+    let mut names: Vec<String> = std::fs::read_dir(&logs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "point-0000-agent-000000.mcap",
+            "point-0000-agent-000017.mcap",
+            "point-0001-agent-000000.mcap",
+            "point-0001-agent-000017.mcap"
+        ]
+    );
+    for name in &names {
+        let replayed = tmp(&format!("replayed-{name}"));
+        let path = logs.join(name);
+        ok(umwelt(&[
+            "replay",
+            path.to_str().unwrap(),
+            "--out",
+            replayed.to_str().unwrap(),
+        ]));
+    }
+}

@@ -39,6 +39,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use umwelt_explore::Algorithm;
+use umwelt_record::Recorder;
 
 pub use rows::{METRICS, Row, measured_columns};
 pub use stats::{Stat, stat};
@@ -49,7 +50,7 @@ use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes, world_bytes};
 use crate::config::{Config, ForDimension};
 use crate::error::AtRunTime;
 use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
-use crate::profile::{peak_rss_bytes, progress_bar};
+use crate::profile::{Stage, peak_rss_bytes, progress_bar};
 use crate::run::{RunOptions, resolve};
 use rows::{block_items, block_path, read_block, to_csv};
 use stats::{statistics, summary_csv};
@@ -78,24 +79,80 @@ pub struct StudyOptions {
     pub resume: bool,
     /// Show a progress bar (only ever drawn on a terminal).
     pub progress: bool,
+    /// Record the selected agents' runs as MCAP logs in this directory.
+    pub record: Option<PathBuf>,
+    /// Which agents of each sweep point to record.
+    pub record_agents: RecordAgents,
     /// The memory the study may use (default: what the system has available).
     pub max_memory: Option<u64>,
 }
 
-/// Agent `agent` of sweep point `point`, with the memory it may use.
-struct Analysis {
+/// Which agents of each sweep point a recorded study logs.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum RecordAgents {
+    /// Every agent.
+    #[default]
+    All,
+    /// Agents `0..N` of each point.
+    First(usize),
+    /// These agents of each point.
+    List(Vec<usize>),
+}
+
+impl RecordAgents {
+    /// Parses `all`, `N` or a list `A,B,C` (agent indices within a point).
+    pub fn parse(text: &str) -> Result<Self> {
+        let text = text.trim();
+        if text == "all" {
+            return Ok(Self::All);
+        }
+        let numbers = text
+            .split(',')
+            .map(|a| a.trim().parse::<usize>())
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|_| {
+                anyhow!(
+                    "--record-agents `{text}`: expected all, a number N or a list such as 0,5,7"
+                )
+            })?;
+        Ok(match numbers[..] {
+            [n] if !text.contains(',') => Self::First(n),
+            _ => Self::List(numbers),
+        })
+    }
+
+    /// Whether agent `agent` (of any point) is recorded.
+    pub fn includes(&self, agent: usize) -> bool {
+        match self {
+            Self::All => true,
+            Self::First(n) => agent < *n,
+            Self::List(list) => list.contains(&agent),
+        }
+    }
+}
+
+/// The log of agent `agent` of point `point` in `dir`.
+pub fn log_path(dir: &Path, point: usize, agent: usize) -> PathBuf {
+    dir.join(format!("point-{point:04}-agent-{agent:06}.mcap"))
+}
+
+/// Agent `agent` of sweep point `point`, with the memory it may use, and
+/// the log it writes, if any.
+struct Analysis<'a> {
     point: usize,
     agent: usize,
     budget: Budget,
+    log: Option<&'a Path>,
 }
 
-impl ForDimension for Analysis {
+impl ForDimension for Analysis<'_> {
     type Output = Result<Row>;
     fn call<const D: usize>(self, config: &Config) -> Result<Row> {
         let Analysis {
             point,
             agent,
             budget,
+            log,
         } = self;
         let start = Instant::now();
         let mut run = AgentRun::<D>::new(config, ((point as u64) << 32) | agent as u64)?;
@@ -106,6 +163,16 @@ impl ForDimension for Analysis {
                 "agent {agent} of point {point}: {threads} agents at once with {n} memory entries"
             )
         })?;
+        let recorder = match log {
+            Some(path) => Some(run.timing.time(Stage::Record, || {
+                let config_json = serde_json::to_string(config)?;
+                let id = ((point as u64) << 32) | agent as u64;
+                Recorder::create(path, &config_json, config.seed, &run.agent)
+                    .with_context(|| format!("agent {id:#x}"))
+                    .at_run_time()
+            })?),
+            None => None,
+        };
         let scenes = run.agent.plan.len();
         let whole = 0..scenes;
         let history = run.explore(
@@ -113,10 +180,17 @@ impl ForDimension for Analysis {
             &[scenes],
             Algorithm::Fast,
             &|_| {},
-            None,
+            recorder.as_ref(),
         );
         let c = run.merged(&history);
         let findings = run.cluster(config, &c)?;
+        if let Some(recorder) = recorder {
+            let counts = &history.last().expect("every scene").1;
+            let json = serde_json::to_string(&findings)?;
+            run.timing
+                .time(Stage::Record, || recorder.finish(counts, &json))
+                .at_run_time()?;
+        }
         run.timing.total = start.elapsed().as_secs_f64();
         Ok(Row::new(
             point,
@@ -234,6 +308,10 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
     if shards == 0 || shard >= shards {
         bail!("--shard {shard}/{shards}: expected I/N with I < N");
     }
+    if let Some(dir) = &options.record {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--record: cannot create {}", dir.display()))?;
+    }
     let _lock = lock(&out)?;
     let manifest_path = out.join("study.json");
     match read_manifest(&out)? {
@@ -275,10 +353,16 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
             .map(|item| {
                 let (point, agent) = (item / manifest.agents, item % manifest.agents);
                 let _span = tracing::info_span!("agent", point, agent).entered();
+                let log = options
+                    .record
+                    .as_deref()
+                    .filter(|_| options.record_agents.includes(agent))
+                    .map(|dir| log_path(dir, point, agent));
                 configs[point].dispatch(Analysis {
                     point,
                     agent,
                     budget,
+                    log: log.as_deref(),
                 })
             })
             .collect::<Result<Vec<Row>>>()?;
