@@ -5,10 +5,13 @@
 //! first scene, re-checks them in every later scene and discovers objects as
 //! networks of transitions that stay valid.
 //!
-//! This crate is the command line and its facade: configuration and presets
-//! ([`config`]), the `run` pipeline ([`run`]), block metrics ([`metrics`]) and
-//! the output writers ([`output`]), and where the time goes ([`profile`]). The worlds live in [`umwelt_world`], the
-//! agent's exploration in [`umwelt_explore`].
+//! This crate is the command line and its facade: configuration, presets and
+//! the dispatch on the world's dimension ([`config`]), one agent's pipeline
+//! ([`agent`]), `run` and its outputs ([`run`], [`panels`], [`output`]),
+//! Monte Carlo studies ([`study`]), block metrics ([`metrics`]), memory
+//! estimates ([`budget`]), exit codes ([`error`]) and where the time goes
+//! ([`profile`]). The worlds live in [`umwelt_world`], the agent's
+//! exploration in [`umwelt_explore`].
 //!
 //! ```
 //! use umwelt::run::{RunOptions, run};
@@ -28,9 +31,9 @@ pub mod agent;
 pub mod budget;
 pub mod config;
 pub mod error;
-pub mod figures;
 pub mod metrics;
 pub mod output;
+pub mod panels;
 pub mod profile;
 pub mod run;
 pub mod study;

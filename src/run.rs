@@ -34,8 +34,8 @@ use crate::agent::{AgentRun, Findings};
 use crate::budget::{Budget, memory_bytes, run_pair_bytes, world_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
 use crate::error::AtRunTime;
-use crate::figures::{Panels, draw};
 use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
+use crate::panels::{Panels, draw};
 use crate::profile::{Stage, Timing, peak_rss_bytes, progress_bar};
 
 /// What `umwelt run` was asked to do.
