@@ -28,11 +28,11 @@ use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
     K, SpectralOptions, adjusted_rand_index, objects_recovered, spectral_affinity,
 };
-use umwelt_explore::{Agent, Algorithm, Counts, snapshots};
+use umwelt_explore::{Agent, Algorithm, Counts, ExploreError, snapshots};
 use umwelt_record::Recorder;
 use umwelt_world::MIXED;
 
-use crate::config::{ClusterCount, Config};
+use crate::config::{ClusterCount, Config, key_error, world_error};
 use crate::metrics::{Blocks, blocks, group_mean};
 use crate::profile::{Stage, Timing};
 
@@ -86,7 +86,11 @@ impl<const D: usize> AgentRun<D> {
     pub fn new(config: &Config, id: u64) -> Result<Self> {
         let mut timing = Timing::default();
         let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
-            let agent = Agent::new(config.world_spec::<D>()?, config.seed, id)?;
+            let agent =
+                Agent::new(config.world_spec::<D>()?, config.seed, id).map_err(|e| match e {
+                    ExploreError::World(e) => world_error(e),
+                    ExploreError::EmptyMemory => key_error("saliency.threshold", e),
+                })?;
             let truth = agent.truth();
             Ok((agent, truth))
         })?;

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use umwelt_world::{Filter, Rational, Saliency, Scale, WorldError, WorldSpec};
+use umwelt_world::{Filter, Rational, Saliency, Scale, Sensor, WorldError, WorldSpec};
 
 /// The built-in presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -332,8 +332,26 @@ pub fn set(table: &mut toml::Table, assignment: &str) -> Result<()> {
     Ok(())
 }
 
-fn key_error(key: &str, message: impl std::fmt::Display) -> anyhow::Error {
+/// An error about configuration key `key`.
+pub fn key_error(key: &str, message: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("{key}: {message}")
+}
+
+/// An error of the world crate, named by the config key that sets what it is
+/// about.
+pub fn world_error(error: WorldError) -> anyhow::Error {
+    let key = match &error {
+        WorldError::EmptyWorld(_) | WorldError::TooManyPositions(_) => "world.shape",
+        WorldError::TooFewValues(_) => "world.values",
+        WorldError::SensorTooLarge { .. } | WorldError::StateTooLarge { .. } => "sensor.shape",
+        WorldError::ObjectTooLarge { .. } => "objects.shape",
+        WorldError::Placement { .. } => "objects.placement_tries",
+        WorldError::FilterShape { .. } => "saliency.filter",
+        WorldError::InexactSaliency => "saliency",
+        WorldError::NoSalientState { .. } => "saliency.threshold",
+        WorldError::Probability(_) => "scenes.p_env",
+    };
+    key_error(key, error)
 }
 
 /// `value` as the exact fraction it was written as.
@@ -461,32 +479,22 @@ impl Config {
     }
 
     /// The typed world spec of dimension `D` (call after [`Config::dimension`]).
+    /// The world's own invariants (the sensor fits, probabilities, values) are
+    /// checked by the world crate when the world is built; [`world_error`]
+    /// names their keys.
     pub fn world_spec<const D: usize>(&self) -> Result<WorldSpec<D>> {
         let array = |key: &str, v: &[usize]| -> Result<[usize; D]> {
             <[usize; D]>::try_from(v).map_err(|_| key_error(key, format!("expected {D} axes")))
         };
         let shape = array("world.shape", &self.world.shape)?;
         let sensor = array("sensor.shape", &self.sensor.shape)?;
-        if (0..D).any(|k| sensor[k] == 0 || sensor[k] > shape[k]) {
-            bail!(WorldError::SensorTooLarge {
-                sensor: sensor.to_vec(),
-                world: shape.to_vec(),
-            });
-        }
-        let p_env = self.scenes.p_env;
-        if !(0.0..=1.0).contains(&p_env) {
-            bail!(WorldError::Probability {
-                key: "scenes.p_env",
-                value: p_env
-            });
-        }
         let threshold = exact("saliency.threshold", self.saliency.threshold)?;
         let (scale, values) = (self.world.scale, self.world.values);
-        if values < 2 {
-            bail!(WorldError::TooFewValues(values));
-        }
-        let coefficients = self.filter()?.coefficients(sensor)?;
-        let saliency = Saliency::new(&coefficients, threshold, scale, values)?;
+        // The sensor must fit before its filter can be read for its shape.
+        Sensor::new(shape, sensor, values).map_err(world_error)?;
+        let coefficients = self.filter()?.coefficients(sensor).map_err(world_error)?;
+        let saliency =
+            Saliency::new(&coefficients, threshold, scale, values).map_err(world_error)?;
         Ok(WorldSpec {
             shape,
             values,
@@ -494,7 +502,7 @@ impl Config {
             sensor,
             saliency,
             changes: self.scenes.changes,
-            p_env,
+            p_env: self.scenes.p_env,
             placement_tries: self.objects.placement_tries,
         })
     }

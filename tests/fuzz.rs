@@ -131,7 +131,6 @@ struct Build;
 impl ForDimension for Build {
     type Output = anyhow::Result<()>;
     fn call<const D: usize>(self, config: &Config) -> anyhow::Result<()> {
-        let spec = config.world_spec::<D>()?;
         let budget = umwelt::budget::Budget::new(Some(64 << 20));
         budget.check(
             umwelt::budget::world_bytes(
@@ -143,7 +142,7 @@ impl ForDimension for Build {
             ),
             || "the world".into(),
         )?;
-        umwelt::world::World::new(spec, config.seed, 0)?;
+        umwelt::world::World::new(config.world_spec::<D>()?, config.seed, 0)?;
         Ok(())
     }
 }

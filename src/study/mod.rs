@@ -47,7 +47,7 @@ pub use sweep::{Manifest, Sweep};
 
 use crate::agent::AgentRun;
 use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes, world_bytes};
-use crate::config::{Config, ForDimension};
+use crate::config::{Config, ForDimension, world_error};
 use crate::error::AtRunTime;
 use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
 use crate::profile::{Stage, peak_rss_bytes, progress_bar};
@@ -241,7 +241,9 @@ impl ForDimension for WorldCheck {
                 )
             },
         )?;
-        config.world_spec::<D>().map(drop)
+        umwelt_world::World::new(config.world_spec::<D>()?, config.seed, 0)
+            .map(drop)
+            .map_err(world_error)
     }
 }
 

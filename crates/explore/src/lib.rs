@@ -51,8 +51,6 @@ pub enum ExploreError {
     #[error(transparent)]
     World(#[from] WorldError),
     /// The first scene has no salient position.
-    #[error(
-        "the first scene has no salient position: lower saliency.threshold or change the filter"
-    )]
+    #[error("the first scene has no salient position: lower the threshold or change the filter")]
     EmptyMemory,
 }

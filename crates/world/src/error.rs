@@ -1,4 +1,6 @@
-//! Errors of world construction, each naming the configuration key at fault.
+//! Errors of world construction. They name the world's parts (the sensor, the
+//! objects, the filter), not how a caller configures them: the command line
+//! maps each to its configuration key.
 
 use thiserror::Error;
 
@@ -6,13 +8,13 @@ use thiserror::Error;
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum WorldError {
     /// An axis of the world has no element.
-    #[error("world.shape {0:?} has an empty axis")]
+    #[error("the world's shape {0:?} has an empty axis")]
     EmptyWorld(Vec<usize>),
     /// Fewer than two element values.
-    #[error("world.values = {0}: at least 2 values are needed")]
+    #[error("{0} element values: at least 2 are needed")]
     TooFewValues(u8),
     /// The sensor does not fit in the world.
-    #[error("sensor.shape {sensor:?} does not fit in world.shape {world:?}")]
+    #[error("the sensor {sensor:?} does not fit in the world {world:?}")]
     SensorTooLarge {
         /// Sensor extent.
         sensor: Vec<usize>,
@@ -20,12 +22,10 @@ pub enum WorldError {
         world: Vec<usize>,
     },
     /// More sensor positions than scans can index.
-    #[error("world.shape {0:?} has more than 2^31 sensor positions")]
+    #[error("the world {0:?} has more than 2^31 sensor positions")]
     TooManyPositions(Vec<usize>),
     /// The packed state key would need more than 128 bits.
-    #[error(
-        "sensor.shape: {cells} cells with values 1..={values} exceed the 128-bit sensory state key"
-    )]
+    #[error("{cells} sensor cells with values 1..={values} exceed the 128-bit sensory state key")]
     StateTooLarge {
         /// Number of sensor cells.
         cells: usize,
@@ -33,7 +33,7 @@ pub enum WorldError {
         values: u8,
     },
     /// An object does not fit in the world.
-    #[error("objects.shape {object:?} does not fit in world.shape {world:?}")]
+    #[error("an object of shape {object:?} does not fit in the world {world:?}")]
     ObjectTooLarge {
         /// Object extent.
         object: Vec<usize>,
@@ -42,8 +42,8 @@ pub enum WorldError {
     },
     /// The objects could not be placed without overlap in the first scene.
     #[error(
-        "objects: {count} objects of shape {shape:?} could not be placed without overlap in \
-         world.shape {world:?} within {tries} tries (objects.placement_tries)"
+        "{count} objects of shape {shape:?} could not be placed without overlap in the world \
+         {world:?} within {tries} tries"
     )]
     Placement {
         /// Number of objects.
@@ -56,7 +56,7 @@ pub enum WorldError {
         tries: u32,
     },
     /// The filter does not match the sensor.
-    #[error("saliency.filter {filter} needs a sensor of {needs}, but sensor.shape is {sensor:?}")]
+    #[error("the filter {filter} needs a sensor of {needs}, but the sensor is {sensor:?}")]
     FilterShape {
         /// The filter given.
         filter: String,
@@ -66,13 +66,11 @@ pub enum WorldError {
         sensor: Vec<usize>,
     },
     /// The filter or threshold cannot be evaluated exactly in 64-bit integers.
-    #[error(
-        "saliency: filter and threshold are too fine to be evaluated exactly in 32-bit integers"
-    )]
+    #[error("the filter and threshold are too fine to be evaluated exactly in 32-bit integers")]
     InexactSaliency,
     /// No state can exceed the threshold.
     #[error(
-        "saliency.threshold = {threshold} leaves no salient state: the filter's largest response is {max}"
+        "the threshold {threshold} leaves no salient state: the filter's largest response is {max}"
     )]
     NoSalientState {
         /// The threshold.
@@ -80,12 +78,7 @@ pub enum WorldError {
         /// The largest response, in intensity units.
         max: f64,
     },
-    /// A probability outside `[0, 1]`.
-    #[error("{key} = {value} is not a probability in [0, 1]")]
-    Probability {
-        /// The key.
-        key: &'static str,
-        /// The value given.
-        value: f64,
-    },
+    /// The probability that the environment changes is outside `[0, 1]`.
+    #[error("the probability that the environment changes, {0}, is not in [0, 1]")]
+    Probability(f64),
 }

@@ -234,6 +234,9 @@ impl Saliency {
         scale: Scale,
         values: u8,
     ) -> Result<Self, WorldError> {
+        if values < 2 {
+            return Err(WorldError::TooFewValues(values));
+        }
         let overflow = WorldError::InexactSaliency;
         let lcm = filter.iter().try_fold(1i64, |l, f| {
             (l / gcd(l, f.den))

@@ -107,10 +107,7 @@ impl<const D: usize> World<D> {
             return Err(WorldError::TooFewValues(spec.values));
         }
         if !(0.0..=1.0).contains(&spec.p_env) {
-            return Err(WorldError::Probability {
-                key: "scenes.p_env",
-                value: spec.p_env,
-            });
+            return Err(WorldError::Probability(spec.p_env));
         }
         let sensor = Sensor::new(spec.shape, spec.sensor, spec.values)?;
         if let Some(object) = spec
@@ -446,7 +443,7 @@ mod tests {
             s.p_env = p;
             assert!(matches!(
                 World::new(s, 0, 0),
-                Err(WorldError::Probability { .. })
+                Err(WorldError::Probability(_))
             ));
         }
     }
