@@ -3,10 +3,13 @@
 //! 0.4 minmax, V = 10, 350 changes, p_env 0.05) explored in the batches `umwelt run` uses, without
 //! and with an MCAP recorder; and the log's size per scene and per triplet.
 //!
-//! Before criterion's measurements it prints the ratio with/without of the
-//! median wall time and of the process's CPU time (all threads, from
-//! `/proc/self/stat`; the wall ratio depends on what else the machine runs),
-//! first of the exploration alone (the recorder's own cost), then of the whole
+//! Before criterion's measurements it prints, on a pool of 2 threads, the
+//! ratio with/without of the median wall time and of the process's CPU time
+//! (all threads, from `/proc/self/stat`; the wall ratio depends on what else
+//! the machine runs) of the exploration alone: the recorder's own cost, from
+//! creating the log to its fsync and rename, against the same exploration
+//! without a recorder. It does so for each lever: zstd worker threads beside
+//! the writer thread, and smaller chunks. Then it compares the whole
 //! `umwelt run sim2` (world, exploration, clustering, figures and outputs)
 //! with and without `--record`.
 //!
@@ -20,7 +23,7 @@ use criterion::{BatchSize, Criterion, Throughput};
 use umwelt::config::{Config, Source};
 use umwelt::run::{self, RunOptions};
 use umwelt_explore::{Agent, Algorithm, Counts};
-use umwelt_record::{RecordStats, Recorder};
+use umwelt_record::{RecordOptions, RecordStats, Recorder};
 use umwelt_world::WorldSpec;
 
 fn sim2() -> WorldSpec<2> {
@@ -45,8 +48,9 @@ fn explore(agent: &Agent<2>) -> Counts {
     counts
 }
 
-fn explore_and_record(agent: &Agent<2>, path: &Path) -> RecordStats {
-    let recorder = Recorder::create(path, r#"{"preset": "sim2"}"#, 1, agent).unwrap();
+fn explore_and_record(agent: &Agent<2>, path: &Path, options: RecordOptions) -> RecordStats {
+    let recorder =
+        Recorder::with_options(path, r#"{"preset": "sim2"}"#, 1, agent, options).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let mut counts = Counts::zeros(agent.memory.len());
     let explored = explorer.explore_with(&batches(agent.plan.len()), &|_| {}, |r| {
@@ -78,9 +82,9 @@ fn median(mut times: Vec<Duration>) -> Duration {
     times[times.len() / 2]
 }
 
-/// Interleaved runs without and with recording: ratios of wall and CPU time,
-/// and the log's size.
-fn report(agent: &Agent<2>, path: &Path) {
+/// Interleaved runs without and with recording under `options`: ratios of
+/// wall and CPU time, and the log's size.
+fn report(agent: &Agent<2>, path: &Path, lever: &str, options: RecordOptions) {
     const RUNS: usize = 40;
     let (mut plain, mut recorded) = (Vec::new(), Vec::new());
     let (mut plain_cpu, mut recorded_cpu) = (Duration::ZERO, Duration::ZERO);
@@ -92,31 +96,24 @@ fn report(agent: &Agent<2>, path: &Path) {
         plain_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
         fresh(path);
         let (cpu, start) = (cpu_time(), Instant::now());
-        stats = Some(explore_and_record(agent, path));
+        stats = Some(explore_and_record(agent, path, options));
         recorded.push(start.elapsed());
         recorded_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
     }
     let (plain, recorded) = (median(plain), median(recorded));
     let stats = stats.unwrap();
     println!(
-        "record/sim2: {} scenes, {} entries, {} threads: explore {plain:.2?}, explore+record \
-         {recorded:.2?} (medians of {RUNS}): wall ratio {:.2}×",
+        "record/sim2 [{lever}]: {} scenes, {} entries, {} threads: explore {plain:.2?}, \
+         explore+record {recorded:.2?} (medians of {RUNS}): wall ratio {:.2}×, CPU ratio {:.2}×",
         stats.scenes,
         stats.entries,
         rayon::current_num_threads(),
-        recorded.as_secs_f64() / plain.as_secs_f64()
+        recorded.as_secs_f64() / plain.as_secs_f64(),
+        recorded_cpu.as_secs_f64() / plain_cpu.as_secs_f64().max(1e-9)
     );
-    if !plain_cpu.is_zero() {
-        println!(
-            "record/sim2: CPU time {:.1?} vs {:.1?} per run: CPU ratio {:.2}×",
-            plain_cpu / RUNS as u32,
-            recorded_cpu / RUNS as u32,
-            recorded_cpu.as_secs_f64() / plain_cpu.as_secs_f64()
-        );
-    }
     println!(
-        "record/sim2: log {} bytes in {} chunks (zstd): {:.0} bytes per scene, {:.4} bytes per \
-         triplet",
+        "record/sim2 [{lever}]: log {} bytes in {} chunks (zstd): {:.0} bytes per scene, {:.4} \
+         bytes per triplet",
         stats.bytes,
         stats.chunks,
         stats.bytes_per_scene(),
@@ -157,7 +154,39 @@ fn main() {
     let agent = Agent::new(sim2(), 1, 0).unwrap();
     let path: PathBuf =
         std::env::temp_dir().join(format!("umwelt-bench-record-{}.mcap", std::process::id()));
-    report(&agent, &path);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let levers = [
+        ("default", RecordOptions::default()),
+        (
+            "1 zstd worker",
+            RecordOptions {
+                compression_threads: 1,
+                ..RecordOptions::default()
+            },
+        ),
+        (
+            "2 zstd workers",
+            RecordOptions {
+                compression_threads: 2,
+                ..RecordOptions::default()
+            },
+        ),
+        (
+            "256 KiB chunks",
+            RecordOptions {
+                chunk_size: 256 << 10,
+                ..RecordOptions::default()
+            },
+        ),
+    ];
+    pool.install(|| {
+        for (lever, options) in levers {
+            report(&agent, &path, lever, options);
+        }
+    });
     report_run(&path);
 
     let mut c = Criterion::default()
@@ -167,11 +196,17 @@ fn main() {
         .configure_from_args();
     let mut group = c.benchmark_group("record/sim2");
     group.throughput(Throughput::Elements(agent.plan.len() as u64));
-    group.bench_function("explore", |b| b.iter(|| black_box(explore(&agent))));
+    group.bench_function("explore", |b| {
+        b.iter(|| black_box(pool.install(|| explore(&agent))))
+    });
     group.bench_function("explore+record", |b| {
         b.iter_batched(
             || fresh(&path),
-            |()| black_box(explore_and_record(&agent, &path)),
+            |()| {
+                black_box(
+                    pool.install(|| explore_and_record(&agent, &path, RecordOptions::default())),
+                )
+            },
             BatchSize::PerIteration,
         )
     });

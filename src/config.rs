@@ -49,6 +49,42 @@ pub struct Config {
     /// The spectral clustering of C.
     #[serde(default)]
     pub cluster: ClusterConfig,
+    /// The `--record` log.
+    #[serde(default)]
+    pub record: RecordConfig,
+}
+
+/// `[record]`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordConfig {
+    /// Seconds of log time between two scenes: scene `k` is logged at `k × scene_period`.
+    #[serde(default = "default_scene_period")]
+    pub scene_period: f64,
+}
+
+impl Default for RecordConfig {
+    fn default() -> Self {
+        Self {
+            scene_period: default_scene_period(),
+        }
+    }
+}
+
+fn default_scene_period() -> f64 {
+    umwelt_record::DEFAULT_SCENE_PERIOD.as_secs_f64()
+}
+
+impl RecordConfig {
+    /// The recorder's options: `scene_period` as a duration.
+    pub fn options(&self) -> Result<umwelt_record::RecordOptions> {
+        let scene_period = std::time::Duration::try_from_secs_f64(self.scene_period)
+            .map_err(|e| key_error("record.scene_period", e))?;
+        Ok(umwelt_record::RecordOptions {
+            scene_period,
+            ..umwelt_record::RecordOptions::default()
+        })
+    }
 }
 
 /// `[world]`

@@ -186,7 +186,9 @@ fn run_in<const D: usize>(
     })?;
     let recorder = match &options.record {
         Some(path) => Some(timing.time(Stage::Record, || {
-            Recorder::create(path, &serde_json::to_string(&config)?, config.seed, &agent)
+            let options = config.record.options()?;
+            let json = serde_json::to_string(&config)?;
+            Recorder::with_options(path, &json, config.seed, &agent, options)
                 .map_err(anyhow::Error::from)
         })?),
         None => None,

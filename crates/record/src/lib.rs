@@ -3,22 +3,29 @@
 //! MCAP logs of every sensorimotor triplet `(s_i, Δm_ij, s_j)` an umwelt agent
 //! checks, and their replay. A log holds the run's configuration and seed, the
 //! world (geometry, values, the exact saliency test, the objects), the memory
-//! of the first scene, every scene (element values, object placements, paste
-//! order, environment id) with every triplet's outcome in it, and the final
-//! counts: enough to rebuild `C` without the configuration or the code that
-//! drew the scenes.
+//! of the first scene, every environment once, every scene (object placements,
+//! paste order, environment id: its element values are its environment's with
+//! the objects pasted) with every triplet's outcome in it and its counts, and
+//! the final counts: enough to rebuild `C` without the configuration or the
+//! code that drew the scenes. For viewers, each scene is also a Foxglove
+//! image with its salient positions and object boxes drawn over it
+//! ([`foxglove`]), scene `k` at log time `k ×` [`RecordOptions::scene_period`].
 //!
 //! - [`Recorder`] writes a log while the explorer runs: each batch's observer
 //!   encodes its scenes on the batch's thread, one writer thread compresses
-//!   (zstd) and writes. Recording changes no result. Since validity is
-//!   symmetric, a scene's outcomes are stored as the upper triangle of its bit
-//!   matrix, diagonal included, and only its non-zero 64-bit words.
+//!   (zstd) and writes, to a temporary name renamed to the log's path when
+//!   the recording is finished. Recording changes no result. Since validity
+//!   is symmetric, a scene's outcomes are stored as the upper triangle of its
+//!   bit matrix, diagonal included, and only its non-zero 64-bit words.
 //! - [`replay`] reads a log and rebuilds the counts three ways (from the logged
-//!   outcomes, by re-checking the logged scenes, and as logged); a cut or
-//!   corrupt log is an error naming the damage and the scenes recoverable.
-//! - [`schema`] declares the messages: protobuf, each MCAP schema carrying its
+//!   outcomes, by re-checking the logged scenes, and as logged); a cut,
+//!   corrupt, inconsistent or foreign log is an error naming the damage and
+//!   the scenes recoverable ([`ReplayError::is_bad_input`] tells it from a
+//!   file that cannot be read).
+//! - [`schema`] declares umwelt's messages: protobuf, each MCAP schema carrying its
 //!   `FileDescriptorSet`, so standard MCAP readers (Foxglove, the `mcap` Python
-//!   package) decode every message. The workspace README ("Replayable MCAP logs") describes the layout.
+//!   package) decode every message; [`foxglove`] holds the published Foxglove
+//!   schemas of the image topics. The workspace README ("Replayable MCAP logs") describes the layout.
 //!
 //! ```
 //! use umwelt_explore::{Agent, Algorithm, Counts, split};
@@ -56,11 +63,15 @@
 //! assert_eq!((replayed.dimension, replayed.scenes), (1, 31));
 //! ```
 
+pub mod foxglove;
 mod read;
 mod recorder;
 mod replay;
 pub mod schema;
 
 pub use read::Damage;
-pub use recorder::{RecordError, RecordOptions, RecordStats, Recorder, SCENES_PER_SEND};
+pub use recorder::{
+    DEFAULT_SCENE_PERIOD, RecordError, RecordOptions, RecordStats, Recorder, SCENES_PER_SEND,
+    partial_path,
+};
 pub use replay::{Replay, ReplayError, replay};

@@ -18,8 +18,11 @@ use mcap::{MAGIC, parse_record};
 
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
-/// A chunk claiming more than this uncompressed is taken as corrupt, not read.
-const MAX_CHUNK: u64 = 1 << 30;
+/// A chunk claiming more than this uncompressed is taken as corrupt, not read:
+/// a damaged chunk header must not make replay allocate gigabytes. (The
+/// recorder's chunks are 1 MiB, or one message when a message is larger: the
+/// `/counts` of 8 000 entries is 256 MB.)
+const MAX_CHUNK: u64 = 1 << 28;
 
 /// What is wrong with a log.
 ///
@@ -53,6 +56,11 @@ pub enum Damage {
     },
     /// A complete log lacks a message replay needs.
     Missing(&'static str),
+    /// A valid MCAP file that has none of an umwelt log's channels.
+    Foreign {
+        /// The topics it has, in file order.
+        topics: Vec<String>,
+    },
     /// The messages contradict each other.
     Invalid(String),
 }
@@ -87,6 +95,14 @@ impl fmt::Display for Damage {
                 f,
                 "log has no {topic} message: the recording was not finished"
             ),
+            Damage::Foreign { topics } if topics.is_empty() => {
+                write!(f, "not an umwelt log: a valid MCAP file with no channels")
+            }
+            Damage::Foreign { topics } => write!(
+                f,
+                "not an umwelt log: a valid MCAP file whose topics ({}) are none of an umwelt log's",
+                topics.join(", ")
+            ),
             Damage::Invalid(what) => write!(f, "log inconsistent: {what}"),
         }
     }
@@ -98,8 +114,13 @@ pub(crate) struct Contents {
     pub config: Option<schema::Config>,
     pub world: Option<schema::World>,
     pub memory: Option<schema::Memory>,
+    pub environments: BTreeMap<u32, schema::Environment>,
     pub scenes: BTreeMap<u32, schema::Scene>,
+    pub stats: BTreeMap<u32, schema::SceneStats>,
     pub outcomes: BTreeMap<u32, schema::Outcomes>,
+    /// Every per-scene message's topic, scene index and log time, checked
+    /// against the scene period of `/config` once the walk is done.
+    pub times: Vec<(&'static str, u32, u64)>,
     pub counts: Option<schema::Counts>,
     pub summary: Option<schema::Summary>,
 }
@@ -143,6 +164,8 @@ struct Walk {
     contents: Contents,
     schemas: HashMap<u16, (String, String)>,
     channels: HashMap<u16, &'static schema::MessageSchema>,
+    /// The topics of the channels that are not umwelt's, in file order.
+    foreign: Vec<String>,
     /// The first damage met; the walk may go on past a corrupt chunk.
     damage: Option<Damage>,
 }
@@ -162,6 +185,7 @@ impl Walk {
             Record::Channel(channel) => {
                 let Some(message) = schema::MESSAGES.iter().find(|m| m.topic == channel.topic)
                 else {
+                    self.foreign.push(channel.topic);
                     return Ok(());
                 };
                 let found = self.schemas.get(&channel.schema_id);
@@ -188,15 +212,18 @@ impl Walk {
         let Some(message) = self.channels.get(&header.channel_id) else {
             return Ok(());
         };
-        let (topic, time, c) = (message.topic, header.log_time, &mut self.contents);
+        let (topic, c) = (message.topic, &mut self.contents);
+        let at = (topic, header.log_time, &mut c.times);
         match message.name {
             "Config" => once(&mut c.config, data, topic),
             "World" => once(&mut c.world, data, topic),
             "Memory" => once(&mut c.memory, data, topic),
             "Counts" => once(&mut c.counts, data, topic),
             "Summary" => once(&mut c.summary, data, topic),
-            "Scene" => per_scene(&mut c.scenes, data, topic, time, |s| s.index),
-            "Outcomes" => per_scene(&mut c.outcomes, data, topic, time, |o| o.index),
+            "Environment" => per_scene(&mut c.environments, data, at, |e| e.id),
+            "Scene" => per_scene(&mut c.scenes, data, at, |s| s.index),
+            "SceneStats" => per_scene(&mut c.stats, data, at, |s| s.index),
+            "Outcomes" => per_scene(&mut c.outcomes, data, at, |o| o.index),
             _ => Ok(()),
         }
     }
@@ -238,19 +265,16 @@ fn once<T: prost::Message + Default>(
     }
 }
 
-/// Decodes a message of `topic`, logged once per scene at the scene's index.
+/// Decodes a message of `topic`, logged once per scene, and notes its log time.
 fn per_scene<T: prost::Message + Default>(
     scenes: &mut BTreeMap<u32, T>,
     data: &[u8],
-    topic: &str,
-    time: u64,
+    (topic, time, times): (&'static str, u64, &mut Vec<(&'static str, u32, u64)>),
     index: impl Fn(&T) -> u32,
 ) -> Result<(), String> {
     let message: T = decode(data, topic)?;
     let index = index(&message);
-    if u64::from(index) != time {
-        return Err(format!("{topic} of scene {index} is logged at time {time}"));
-    }
+    times.push((topic, index, time));
     match scenes.insert(index, message) {
         Some(_) => Err(format!("{topic} of scene {index} is logged twice")),
         None => Ok(()),
@@ -287,6 +311,11 @@ fn chunk_records(mut record: &[u8], limit: usize) -> mcap::McapResult<Vec<Record
 pub(crate) fn walk(bytes: &[u8]) -> (Contents, Option<Damage>) {
     let mut walk = Walk::default();
     walk_records(bytes, &mut walk);
+    if walk.damage.is_none() && walk.channels.is_empty() {
+        walk.damage = Some(Damage::Foreign {
+            topics: walk.foreign,
+        });
+    }
     (walk.contents, walk.damage)
 }
 

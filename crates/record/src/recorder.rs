@@ -9,13 +9,15 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Mutex, PoisonError};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
 use umwelt_explore::{Agent, Counts, Validity};
-use umwelt_world::{Grid, Layout};
+use umwelt_world::{Grid, Layout, World};
 
+use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 /// The zstd level of the log's chunks: level 1 compresses the outcome bit
@@ -35,6 +37,9 @@ const ZSTD_LEVEL: u32 = 1;
 /// go (and at the end of its batch): one wake-up of the writer per group
 /// rather than per scene.
 pub const SCENES_PER_SEND: usize = 8;
+
+/// The default target size of a chunk, before compression.
+const DEFAULT_CHUNK_SIZE: u64 = mcap::WriteOptions::DEFAULT_CHUNK_SIZE;
 
 /// Why a log could not be recorded.
 #[derive(Debug, Error)]
@@ -75,6 +80,48 @@ pub enum RecordError {
     /// What the recorder was given does not match the agent it records.
     #[error("recording does not match the agent: {0}")]
     Mismatch(String),
+    /// The scene period is zero, or too long for the run's last scene to have a log time.
+    #[error(
+        "record.scene_period = {period:?} cannot time {scenes} scenes: it must be at least 1 ns \
+         and the last scene's time must fit in 64-bit nanoseconds"
+    )]
+    ScenePeriod {
+        /// The period asked for.
+        period: Duration,
+        /// Scenes planned.
+        scenes: usize,
+    },
+    /// The finished log could not be moved from its temporary name to its path.
+    #[error("cannot move the finished log {} to {}: {source}", from.display(), to.display())]
+    Rename {
+        /// The temporary name.
+        from: PathBuf,
+        /// The log's path.
+        to: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+}
+
+impl RecordError {
+    /// Whether the error lies in what the caller gave the recorder (JSON that
+    /// is not JSON, a scene period that cannot time the run, counts or scenes
+    /// of another agent), rather than in the machine (I/O, threads): a command
+    /// line reports the first kind as bad input (exit code 2), the second as a
+    /// failure at run time (exit code 1).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            RecordError::Json { .. }
+            | RecordError::ScenePeriod { .. }
+            | RecordError::Mismatch(_) => true,
+            RecordError::Create { .. }
+            | RecordError::Write { .. }
+            | RecordError::Thread(_)
+            | RecordError::WriterStopped
+            | RecordError::WriterPanicked
+            | RecordError::Rename { .. } => false,
+        }
+    }
 }
 
 /// Tuning of a recording (the defaults suit every run).
@@ -87,13 +134,24 @@ pub struct RecordOptions {
     /// recorder's memory is bounded by this times the group's encoded size,
     /// plus one group per batch being explored, plus one chunk.
     pub capacity: usize,
+    /// Log time between two scenes: scene `k` is logged at `k × scene_period`
+    /// (the config's `record.scene_period`).
+    pub scene_period: Duration,
+    /// zstd worker threads that compress chunks beside the writer thread
+    /// (0: the writer thread compresses them itself).
+    pub compression_threads: u32,
 }
+
+/// The default log time between two scenes: 100 ms.
+pub const DEFAULT_SCENE_PERIOD: Duration = Duration::from_millis(100);
 
 impl Default for RecordOptions {
     fn default() -> Self {
         Self {
-            chunk_size: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+            chunk_size: DEFAULT_CHUNK_SIZE,
             capacity: 8,
+            scene_period: DEFAULT_SCENE_PERIOD,
+            compression_threads: 0,
         }
     }
 }
@@ -131,26 +189,18 @@ impl RecordStats {
 #[derive(Debug)]
 struct Encoded {
     channel: u16,
-    /// Log time, publish time and sequence number.
+    /// Log time and publish time.
     time: u64,
+    /// Sequence number: the scene's index.
+    sequence: u32,
     data: Vec<u8>,
 }
 
 #[derive(Debug)]
 enum Command {
-    /// Messages to write in order (a group of scenes' pairs, or the final two).
+    /// Messages to write in order (a group of scenes' messages, or the final two).
     Write(Vec<Encoded>),
     Finish,
-}
-
-/// Both messages of one time.
-fn pair(time: usize, (first, second): ((u16, Vec<u8>), (u16, Vec<u8>))) -> [Encoded; 2] {
-    let encoded = |(channel, data)| Encoded {
-        channel,
-        time: time as u64,
-        data,
-    };
-    [encoded(first), encoded(second)]
 }
 
 /// What the writer thread wrote when told to finish.
@@ -163,46 +213,75 @@ struct Written {
 /// Channels written after [`Recorder::create`].
 #[derive(Clone, Copy, Debug)]
 struct Channels {
+    environment: u16,
     scene: u16,
+    stats: u16,
     outcomes: u16,
+    image: u16,
+    annotations: u16,
     counts: u16,
     summary: u16,
+}
+
+/// Where the log is written until [`Recorder::finish`] moves it to its path:
+/// `<path>.partial`, beside it (so that the move is a rename in one directory).
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// The file a log is written to, and what finishing it takes.
+trait Sink: Write + Seek + Send + 'static {
+    /// Makes what was written durable (called once the footer is written).
+    fn commit(&mut self) -> io::Result<()>;
+}
+
+impl Sink for BufWriter<File> {
+    fn commit(&mut self) -> io::Result<()> {
+        self.flush()?;
+        self.get_ref().sync_all()
+    }
 }
 
 /// An MCAP recorder of one agent's run, written while it explores.
 ///
 /// [`Recorder::create`] writes `/config`, `/world` and `/memory` at once; the
-/// per-batch [`Recorder::observer`] encodes each scene's `/scene` and
-/// `/outcomes` messages on the batch's own thread and hands the bytes to a
+/// per-batch [`Recorder::observer`] encodes each scene's messages (`/scene`,
+/// `/scene/stats`, `/outcomes`, the Foxglove image `/scene/image` and its
+/// annotations `/scene/annotations`, and `/environment` at the scene where an
+/// environment is drawn) on the batch's own thread and hands the bytes to a
 /// single writer thread through a bounded channel; [`Recorder::finish`] adds
 /// `/counts` and `/summary`, writes the MCAP summary and footer, and reports
 /// every error met on the way.
 ///
 /// Nothing is serialised behind a lock: the batch threads only encode and send
-/// (blocking only when the channel is full), and the writer thread alone
-/// compresses (zstd, no extra compression threads) and writes. Each observer
-/// hands over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes
-/// once per group. Memory stays bounded by the channel's capacity and one
-/// group per batch, plus one chunk.
+/// (blocking only when the channel is full), and the writer thread writes,
+/// compressing each chunk with zstd itself, or handing it to
+/// [`RecordOptions::compression_threads`] zstd workers. Each observer hands
+/// over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes once per
+/// group. Memory stays bounded by the channel's capacity and one group per
+/// batch, plus one chunk.
 ///
-/// The writer thread's compression is what bounds a recorded exploration: with
-/// the explorer on every core, scenes cannot be compressed faster than that
-/// one thread gets through them (`mcap`'s writer compresses each chunk on the
-/// thread that writes it). So the batch threads hand it as few bytes as the
-/// log's layout allows: each scene's outcomes are only the non-zero words of
-/// the upper triangle of its symmetric validity matrix ([`schema::Outcomes::of`]),
-/// about 1.4 kB in sim2 where the whole triangle is 6.7 kB. What is left to
-/// compress is mostly the scene's element values (2 500 bytes in sim2, about
-/// 300 once compressed), which the log keeps one byte per element.
+/// The batch threads hand the writer as few bytes as the log's layout allows:
+/// each scene's outcomes are only the non-zero words of the upper triangle of
+/// its symmetric validity matrix ([`schema::Outcomes::of`]), and its element
+/// values are not logged as such: a scene is its environment (logged once, on
+/// `/environment`) with the objects of `/world` pasted at its placements. The
+/// scene's image carries its values once more, for viewers.
 ///
 /// Batches run in parallel, so scenes reach the writer out of order. They are
 /// written as they arrive: MCAP allows it, and readers that sort by log time
-/// (the log time of a scene's messages is its index) use the chunk and message
-/// indexes of the summary. Reordering in the recorder would need an unbounded
-/// buffer, or could stall the explorer.
+/// (scene `k` is logged at `k ×` [`RecordOptions::scene_period`]) use the chunk
+/// and message indexes of the summary. Reordering in the recorder would need
+/// an unbounded buffer, or could stall the explorer.
 ///
-/// A recorder dropped without [`Recorder::finish`] closes its log without a
-/// summary: replay then reports it as cut, like the log of a killed run.
+/// The log is written to [`partial_path`] and renamed to its path only by
+/// [`Recorder::finish`], after an fsync: a run that fails never destroys a log
+/// already at that path. A recorder dropped without [`Recorder::finish`]
+/// leaves its scenes in the partial file, which replay reports as cut, like
+/// the log of a killed run. (A path that exists and is not a regular file,
+/// such as a device, is written in place.)
 ///
 /// ```
 /// use umwelt_explore::{Agent, Algorithm, Counts, split};
@@ -224,13 +303,18 @@ struct Channels {
 /// for c in &explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)).counts {
 ///     counts.merge(c);
 /// }
+/// assert!(!path.exists(), "the log is written under a temporary name");
 /// let stats = recorder.finish(&counts, "{}").unwrap();
+/// assert!(path.exists());
 /// assert_eq!(stats.scenes, 11);
-/// assert_eq!(stats.messages, 3 + 2 * 11 + 2);
+/// // Config, world, memory; five messages per scene; one environment (p_env = 0); counts, summary.
+/// assert_eq!(stats.messages, 3 + 5 * 11 + 1 + 2);
 /// ```
 #[derive(Debug)]
 pub struct Recorder<const D: usize> {
     path: PathBuf,
+    /// Where the log is written until it is finished, if not at `path`.
+    partial: Option<PathBuf>,
     sender: Option<SyncSender<Command>>,
     writer: Option<JoinHandle<Result<Option<Written>, RecordError>>>,
     /// The first error met by an observer.
@@ -238,8 +322,10 @@ pub struct Recorder<const D: usize> {
     failed: AtomicBool,
     recorded: AtomicUsize,
     plan: Vec<Layout<D>>,
-    shape: [usize; D],
+    world: World<D>,
     entries: usize,
+    /// Scene period in nanoseconds.
+    period: u64,
     channels: Channels,
 }
 
@@ -255,12 +341,17 @@ fn numbers(values: impl IntoIterator<Item = usize>) -> Vec<u32> {
 
 fn add_channel<W: Write + Seek>(
     writer: &mut mcap::Writer<W>,
-    name: &str,
+    (schema_name, topic): (&str, &str),
     descriptor: &[u8],
 ) -> mcap::McapResult<u16> {
+    let schema = writer.add_schema(schema_name, SCHEMA_ENCODING, descriptor)?;
+    writer.add_channel(schema, topic, MESSAGE_ENCODING, &BTreeMap::new())
+}
+
+/// The schema name and topic of umwelt message `name`.
+fn umwelt(name: &str) -> (String, &'static str) {
     let message = schema::message(name).expect("every topic has a schema");
-    let schema = writer.add_schema(&message.full_name(), SCHEMA_ENCODING, descriptor)?;
-    writer.add_channel(schema, message.topic, MESSAGE_ENCODING, &BTreeMap::new())
+    (message.full_name(), message.topic)
 }
 
 fn write_message<W: Write + Seek>(
@@ -269,7 +360,7 @@ fn write_message<W: Write + Seek>(
 ) -> mcap::McapResult<()> {
     let header = MessageHeader {
         channel_id: message.channel,
-        sequence: message.time as u32,
+        sequence: message.sequence,
         log_time: message.time,
         publish_time: message.time,
     };
@@ -312,10 +403,22 @@ fn memory_message<const D: usize>(agent: &Agent<D>) -> schema::Memory {
     }
 }
 
+/// Objects of `layout` placed elsewhere than in `before`.
+fn moved<const D: usize>(layout: &Layout<D>, before: Option<&Layout<D>>) -> usize {
+    before.map_or(0, |b| {
+        layout
+            .placements
+            .iter()
+            .zip(&b.placements)
+            .filter(|(now, then)| now != then)
+            .count()
+    })
+}
+
 /// Writes what the writer thread receives until told to finish; returns
 /// `None` if the channel closed first (the recorder was dropped), leaving the
 /// data section without a summary.
-fn write_all<W: Write + Seek>(
+fn write_all<W: Sink>(
     mut writer: mcap::Writer<W>,
     commands: Receiver<Command>,
     path: &Path,
@@ -334,7 +437,7 @@ fn write_all<W: Write + Seek>(
             Command::Finish => {
                 let stats = writer.finish().map_err(failed)?.stats.unwrap_or_default();
                 let mut sink = writer.into_inner();
-                sink.flush().map_err(|e| failed(e.into()))?;
+                sink.commit().map_err(|e| failed(e.into()))?;
                 return Ok(Some(Written {
                     bytes: sink.stream_position().map_err(|e| failed(e.into()))?,
                     messages: stats.message_count,
@@ -369,22 +472,33 @@ impl<const D: usize> Recorder<D> {
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
         check_json("config", config_json)?;
-        let file = File::create(path).map_err(|source| RecordError::Create {
+        // A device (or any path that is not a regular file) cannot be replaced by a rename.
+        let in_place = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
+        let partial = (!in_place).then(|| partial_path(path));
+        let target = partial.as_deref().unwrap_or(path);
+        let file = File::create(target).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::start(
+        let mut recorder = Self::start(
             BufWriter::new(file),
             path,
             config_json,
             seed,
             agent,
             options,
-        )
+        );
+        if let Ok(recorder) = &mut recorder {
+            recorder.partial = partial;
+        } else if let Some(partial) = &partial {
+            // Nothing of this run is worth keeping yet.
+            let _ = std::fs::remove_file(partial);
+        }
+        recorder
     }
 
     /// Starts recording into `sink`, which `path` names in errors.
-    fn start<W: Write + Seek + Send + 'static>(
+    fn start<W: Sink>(
         sink: W,
         path: &Path,
         config_json: &str,
@@ -396,10 +510,18 @@ impl<const D: usize> Recorder<D> {
             path: path.to_path_buf(),
             source,
         };
+        let scenes = agent.plan.len();
+        let period = u64::try_from(options.scene_period.as_nanos())
+            .ok()
+            .filter(|&p| p > 0 && p.checked_mul(scenes as u64).is_some())
+            .ok_or(RecordError::ScenePeriod {
+                period: options.scene_period,
+                scenes,
+            })?;
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
-            .compression_threads(0)
+            .compression_threads(options.compression_threads)
             .chunk_size(Some(options.chunk_size))
             .library(format!(
                 "umwelt-record/{} ({})",
@@ -409,18 +531,43 @@ impl<const D: usize> Recorder<D> {
             .create(sink)
             .map_err(failed)?;
         let descriptor = schema::descriptor_set();
-        let mut channel = |name| add_channel(&mut writer, name, &descriptor).map_err(failed);
+        let mut channel = |name| {
+            let (schema_name, topic) = umwelt(name);
+            add_channel(&mut writer, (&schema_name, topic), &descriptor).map_err(failed)
+        };
         let (config, world, memory) = (channel("Config")?, channel("World")?, channel("Memory")?);
+        let (environment, scene, stats) = (
+            channel("Environment")?,
+            channel("Scene")?,
+            channel("SceneStats")?,
+        );
+        let outcomes = channel("Outcomes")?;
+        let (counts, summary) = (channel("Counts")?, channel("Summary")?);
         let channels = Channels {
-            scene: channel("Scene")?,
-            outcomes: channel("Outcomes")?,
-            counts: channel("Counts")?,
-            summary: channel("Summary")?,
+            environment,
+            scene,
+            stats,
+            outcomes,
+            image: add_channel(
+                &mut writer,
+                ("foxglove.RawImage", foxglove::IMAGE_TOPIC),
+                foxglove::RAW_IMAGE_DESCRIPTOR,
+            )
+            .map_err(failed)?,
+            annotations: add_channel(
+                &mut writer,
+                ("foxglove.ImageAnnotations", foxglove::ANNOTATIONS_TOPIC),
+                foxglove::IMAGE_ANNOTATIONS_DESCRIPTOR,
+            )
+            .map_err(failed)?,
+            counts,
+            summary,
         };
         let config_message = schema::Config {
             config_json: config_json.to_string(),
             seed,
             version: env!("CARGO_PKG_VERSION").to_string(),
+            scene_period_ns: period,
         };
         for (channel, data) in [
             (config, config_message.encode_to_vec()),
@@ -430,6 +577,7 @@ impl<const D: usize> Recorder<D> {
             let message = Encoded {
                 channel,
                 time: 0,
+                sequence: 0,
                 data,
             };
             write_message(&mut writer, &message).map_err(failed)?;
@@ -442,14 +590,16 @@ impl<const D: usize> Recorder<D> {
             .map_err(RecordError::Thread)?;
         Ok(Self {
             path: path.to_path_buf(),
+            partial: None,
             sender: Some(sender),
             writer: Some(writer),
             failure: Mutex::new(None),
             failed: AtomicBool::new(false),
             recorded: AtomicUsize::new(0),
             plan: agent.plan.clone(),
-            shape: agent.world.spec().shape,
+            world: agent.world.clone(),
             entries: agent.memory.len(),
+            period,
             channels,
         })
     }
@@ -464,23 +614,24 @@ impl<const D: usize> Recorder<D> {
         range: &Range<usize>,
     ) -> impl FnMut(usize, &Grid<D>, &Validity) + use<'a, D> {
         let range = range.clone();
-        let mut group = Vec::with_capacity(2 * SCENES_PER_SEND);
+        let mut group = Vec::new();
+        let mut scenes = 0;
         move |index, scene, validity| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
             let recorded = self
-                .encode(&range, index, scene, validity)
-                .and_then(|pair| {
-                    group.extend(pair);
-                    if group.len() < 2 * SCENES_PER_SEND && index + 1 < range.end {
+                .encode(&range, index, scene, validity, &mut group)
+                .and_then(|()| {
+                    scenes += 1;
+                    if scenes < SCENES_PER_SEND && index + 1 < range.end {
                         return Ok(());
                     }
-                    let scenes = group.len() / 2;
-                    let full =
-                        std::mem::replace(&mut group, Vec::with_capacity(2 * SCENES_PER_SEND));
+                    let capacity = group.len();
+                    let full = std::mem::replace(&mut group, Vec::with_capacity(capacity));
                     self.send(Command::Write(full))?;
-                    self.recorded.fetch_add(scenes, Ordering::Relaxed);
+                    self.recorded
+                        .fetch_add(std::mem::take(&mut scenes), Ordering::Relaxed);
                     Ok(())
                 });
             if let Err(error) = recorded {
@@ -503,14 +654,15 @@ impl<const D: usize> Recorder<D> {
             .map_err(|_| RecordError::WriterStopped)
     }
 
-    /// The `/scene` and `/outcomes` messages of scene `index` of batch `range`.
+    /// Appends to `out` the messages of scene `index` of batch `range`.
     fn encode(
         &self,
         range: &Range<usize>,
         index: usize,
         scene: &Grid<D>,
         validity: &Validity,
-    ) -> Result<[Encoded; 2], RecordError> {
+        out: &mut Vec<Encoded>,
+    ) -> Result<(), RecordError> {
         let layout = self
             .plan
             .get(index)
@@ -521,38 +673,70 @@ impl<const D: usize> Recorder<D> {
                     self.plan.len()
                 ))
             })?;
-        if scene.shape() != self.shape || validity.len() != self.entries {
+        let shape = self.world.spec().shape;
+        if scene.shape() != shape || validity.len() != self.entries {
             return Err(RecordError::Mismatch(format!(
-                "scene {index} has shape {:?} and {} entries, the agent {:?} and {}",
+                "scene {index} has shape {:?} and {} entries, the agent {shape:?} and {}",
                 scene.shape(),
                 validity.len(),
-                self.shape,
                 self.entries
             )));
         }
-        let scene = schema::Scene {
+        let (time, channels) = (index as u64 * self.period, self.channels);
+        let mut push = |channel, data| {
+            out.push(Encoded {
+                channel,
+                time,
+                sequence: index as u32,
+                data,
+            })
+        };
+        if layout.environment == index {
+            let environment = schema::Environment {
+                id: index as u32,
+                values: self.world.environment(index).values().to_vec(),
+            };
+            push(channels.environment, environment.encode_to_vec());
+        }
+        let (sensor, spec) = (self.world.sensor(), self.world.spec());
+        let salient: Vec<usize> = sensor
+            .salient_map(scene, self.world.saliency())
+            .iter()
+            .enumerate()
+            .filter_map(|(p, &s)| s.then_some(p))
+            .collect();
+        let outcomes = schema::Outcomes::of(index, validity);
+        let stats = schema::SceneStats {
+            index: index as u32,
+            valid_triplets: outcomes.valid_count,
+            salient_readings: salient.len() as u32,
+            objects_moved: moved(layout, index.checked_sub(1).map(|i| &self.plan[i])) as u32,
+        };
+        let layout_message = schema::Scene {
             index: index as u32,
             environment: layout.environment as u32,
             placements: numbers(layout.placements.iter().flatten().copied()),
             paste_order: numbers(layout.paste_order.iter().copied()),
-            values: scene.values().to_vec(),
-        }
-        .encode_to_vec();
-        let outcomes = schema::Outcomes::of(index, validity).encode_to_vec();
-        let channels = self.channels;
-        Ok(pair(
-            index,
-            ((channels.scene, scene), (channels.outcomes, outcomes)),
-        ))
+        };
+        push(channels.scene, layout_message.encode_to_vec());
+        push(channels.stats, stats.encode_to_vec());
+        push(channels.outcomes, outcomes.encode_to_vec());
+        let image = foxglove::raw_image(scene, spec.values, time);
+        push(channels.image, image.encode_to_vec());
+        let annotations = foxglove::annotations(sensor, &salient, layout, &spec.objects, time);
+        push(channels.annotations, annotations.encode_to_vec());
+        Ok(())
     }
 
     /// Writes the final `/counts` and the caller's `/summary` (a JSON
-    /// document), closes the log and reports what was written, or the first
-    /// error met since [`Recorder::create`].
+    /// document), closes the log, moves it from its temporary name to its
+    /// path, and reports what was written, or the first error met since
+    /// [`Recorder::create`].
     ///
-    /// `/counts` and `/summary` are logged at time `counts.scenes()`, after
-    /// the last scene. `counts` must cover exactly the scenes recorded:
-    /// otherwise the log is left without a summary and an error returned.
+    /// `/counts` and `/summary` are logged after the last scene, at the time a
+    /// scene `counts.scenes()` would have. `counts` must cover exactly the
+    /// scenes recorded: otherwise the log is left without a summary under its
+    /// temporary name, and an error returned.
     pub fn finish(
         mut self,
         counts: &Counts,
@@ -566,19 +750,26 @@ impl<const D: usize> Recorder<D> {
             None => Err(RecordError::WriterStopped),
         };
         // The writer's own error is the cause of any failure to send to it.
-        match (sent, written) {
-            (_, Err(error)) => Err(error),
-            (Err(error), Ok(_)) => Err(error),
-            (Ok(()), Ok(None)) => Err(RecordError::WriterStopped),
-            (Ok(()), Ok(Some(written))) => Ok(RecordStats {
-                path: self.path.clone(),
-                bytes: written.bytes,
-                messages: written.messages,
-                chunks: written.chunks,
-                scenes: counts.scenes() as usize,
-                entries: self.entries,
-            }),
+        let written = match (sent, written) {
+            (_, Err(error)) | (Err(error), Ok(_)) => return Err(error),
+            (Ok(()), Ok(None)) => return Err(RecordError::WriterStopped),
+            (Ok(()), Ok(Some(written))) => written,
+        };
+        if let Some(partial) = self.partial.take() {
+            std::fs::rename(&partial, &self.path).map_err(|source| RecordError::Rename {
+                from: partial,
+                to: self.path.clone(),
+                source,
+            })?;
         }
+        Ok(RecordStats {
+            path: self.path.clone(),
+            bytes: written.bytes,
+            messages: written.messages,
+            chunks: written.chunks,
+            scenes: counts.scenes() as usize,
+            entries: self.entries,
+        })
     }
 
     fn send_final(&self, counts: &Counts, summary_json: &str) -> Result<(), RecordError> {
@@ -609,23 +800,25 @@ impl<const D: usize> Recorder<D> {
         let summary = schema::Summary {
             summary_json: summary_json.to_string(),
         };
-        let (channels, time) = (self.channels, recorded);
-        self.send(Command::Write(
-            pair(
-                time,
-                (
-                    (channels.counts, counts.encode_to_vec()),
-                    (channels.summary, summary.encode_to_vec()),
-                ),
-            )
-            .into(),
-        ))?;
+        // The period times every planned scene, and no more scenes than planned were recorded.
+        let time = recorded as u64 * self.period;
+        let encoded = |channel, data| Encoded {
+            channel,
+            time,
+            sequence: recorded as u32,
+            data,
+        };
+        self.send(Command::Write(vec![
+            encoded(self.channels.counts, counts.encode_to_vec()),
+            encoded(self.channels.summary, summary.encode_to_vec()),
+        ]))?;
         self.send(Command::Finish)
     }
 }
 
 impl<const D: usize> Drop for Recorder<D> {
-    /// Closes the log without a summary if [`Recorder::finish`] was not called.
+    /// Closes the log without a summary, under its temporary name, if
+    /// [`Recorder::finish`] was not called.
     fn drop(&mut self) {
         self.sender = None;
         if let Some(writer) = self.writer.take() {
@@ -669,6 +862,12 @@ mod tests {
         }
     }
 
+    impl Sink for Full {
+        fn commit(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
     fn agent() -> Agent<2> {
         let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
         let spec = WorldSpec {
@@ -694,6 +893,7 @@ mod tests {
         let options = RecordOptions {
             chunk_size: 1024,
             capacity: 2,
+            ..RecordOptions::default()
         };
         let path = Path::new("full.mcap");
         let recorder = Recorder::start(sink, path, "{}", 1, &agent, options).unwrap();

@@ -1,7 +1,9 @@
 //! Replay: rebuild a run's counts from its log alone, three ways.
 
+use std::collections::BTreeMap;
 use std::io;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use ndarray::Array2;
 use thiserror::Error;
@@ -38,6 +40,13 @@ pub enum ReplayError {
 }
 
 impl ReplayError {
+    /// Whether the log itself is at fault (cut, corrupt, inconsistent, or not
+    /// an umwelt log): bad input, exit code 2 on a command line. A log that
+    /// cannot be read at all is a failure at run time (exit code 1).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, ReplayError::Damaged { .. })
+    }
+
     /// How many complete scenes (`/scene` and `/outcomes`) a damaged log still holds.
     pub fn recovered(&self) -> Option<usize> {
         match self {
@@ -72,6 +81,8 @@ pub struct Replay {
     pub logged: Counts,
     /// The run's configuration as logged.
     pub config_json: String,
+    /// Log time between two scenes.
+    pub scene_period: Duration,
     /// The run's seed.
     pub seed: u64,
     /// The run's summary as logged.
@@ -260,13 +271,14 @@ fn memory<const D: usize>(
     Ok(Memory::from_entries(entries))
 }
 
-/// Checks that `scene` shows `objects` at its logged placements, in its logged paste order.
-fn check_layout<const D: usize>(
+/// Scene `index`: its environment with `objects` pasted at its logged
+/// placements, in its logged paste order.
+fn compose<const D: usize>(
     index: u32,
     scene: &schema::Scene,
-    grid: &Grid<D>,
+    environment: &Grid<D>,
     objects: &[Grid<D>],
-) -> Result<(), Damage> {
+) -> Result<Grid<D>, Damage> {
     let bad = |what: &str| invalid(format!("scene {index}: {what}"));
     if scene.placements.len() != objects.len() * D {
         return Err(bad("its placements do not match the objects"));
@@ -276,21 +288,83 @@ fn check_layout<const D: usize>(
     if !order.iter().copied().eq(0..objects.len() as u32) {
         return Err(bad("its paste order is not a permutation of the objects"));
     }
-    let mut pasted = grid.clone();
+    let mut grid = environment.clone();
     for &k in &scene.paste_order {
         let object = &objects[k as usize];
         let origin = axes::<D>("a placement", &scene.placements[k as usize * D..][..D])?;
-        if (0..D).any(|a| origin[a] + object.shape()[a] > grid.shape()[a]) {
+        if (0..D).any(|a| origin[a].saturating_add(object.shape()[a]) > grid.shape()[a]) {
             return Err(bad("an object lies outside the world"));
         }
-        pasted.paste(object, origin);
+        grid.paste(object, origin);
     }
-    if &pasted != grid {
-        return Err(bad(
-            "its values do not show the objects at their placements",
-        ));
+    Ok(grid)
+}
+
+/// Every logged environment as a grid of `shape`, checked to be the one
+/// drawn at the scene of its id.
+fn environments<const D: usize>(
+    contents: &Contents,
+    shape: [usize; D],
+    values: u8,
+) -> Result<BTreeMap<u32, Grid<D>>, Damage> {
+    let size = volume(shape);
+    contents
+        .environments
+        .iter()
+        .map(|(&id, environment)| {
+            if contents.scenes.get(&id).map(|s| s.environment) != Some(id) {
+                return Err(invalid(format!(
+                    "environment {id} is logged, but scene {id} does not draw it"
+                )));
+            }
+            if environment.values.len() != size
+                || environment.values.iter().any(|&v| v == 0 || v > values)
+            {
+                return Err(invalid(format!(
+                    "environment {id} does not have {size} values in 1..={values} for the world \
+                     shape {shape:?}"
+                )));
+            }
+            Ok((id, Grid::from_values(shape, environment.values.clone())))
+        })
+        .collect()
+}
+
+/// Checks that every size the log states agrees: scenes planned, logged and
+/// counted, and every scene's messages.
+fn check_sizes(
+    contents: &Contents,
+    world: &schema::World,
+    counts: &schema::Counts,
+) -> Result<usize, Damage> {
+    let scenes = counts.scenes as usize;
+    if world.scenes != counts.scenes {
+        return Err(invalid(format!(
+            "/world plans {} scenes, /counts counts {scenes}",
+            world.scenes
+        )));
     }
-    Ok(())
+    for (topic, logged) in [
+        ("/scene", contents.scenes.len()),
+        ("/scene/stats", contents.stats.len()),
+        ("/outcomes", contents.outcomes.len()),
+    ] {
+        if logged != scenes {
+            return Err(invalid(format!(
+                "{logged} scenes logged on {topic}, {scenes} counted"
+            )));
+        }
+    }
+    if let Some(k) = (0..counts.scenes).find(|k| {
+        !contents.scenes.contains_key(k)
+            || !contents.outcomes.contains_key(k)
+            || !contents.stats.contains_key(k)
+    }) {
+        return Err(invalid(format!(
+            "scene {k} of the {scenes} counted lacks its /scene, /scene/stats or /outcomes"
+        )));
+    }
+    Ok(scenes)
 }
 
 fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
@@ -302,39 +376,45 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         .summary
         .as_ref()
         .ok_or(Damage::Missing("/summary"))?;
-
-    let scenes = counts.scenes as usize;
-    let logged = contents.scenes.len().max(contents.outcomes.len());
-    if let Some(k) = (0..scenes as u32)
-        .find(|k| !contents.scenes.contains_key(k) || !contents.outcomes.contains_key(k))
+    if config.scene_period_ns == 0 {
+        return Err(invalid("/config has a scene period of 0 ns"));
+    }
+    let period = config.scene_period_ns;
+    if let Some((topic, index, time)) = contents
+        .times
+        .iter()
+        .filter(|&&(_, index, time)| u64::from(index).checked_mul(period) != Some(time))
+        .min_by_key(|&&(topic, index, _)| (index, topic))
     {
         return Err(invalid(format!(
-            "scene {k} of the {scenes} counted lacks its /scene or /outcomes"
+            "{topic} of scene {index} is logged at {time} ns, not {index} × {period} ns"
         )));
     }
-    if logged != scenes {
-        return Err(invalid(format!("{logged} scenes logged, {scenes} counted")));
-    }
+    let scenes = check_sizes(contents, world, counts)?;
     let first = contents
         .scenes
         .get(&0)
         .ok_or_else(|| invalid("scene 0, whose salient positions are the memory, is missing"))?;
 
     let shape = axes::<D>("/world shape", &world.shape)?;
-    if shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s)) != Some(first.values.len()) {
+    let values = u8::try_from(world.values)
+        .map_err(|_| invalid(format!("/world values = {} exceeds 255", world.values)))?;
+    // The shape must be that of a logged grid before anything is sized by it.
+    let first_environment = contents.environments.get(&first.environment);
+    let size = shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s));
+    if first.environment != 0 || size != first_environment.map(|e| e.values.len()) {
         return Err(invalid(format!(
-            "scene 0 has {} values for the world shape {shape:?}",
-            first.values.len()
+            "scene 0's environment {} is not logged with {} values for the world shape {shape:?}",
+            first.environment,
+            size.map_or("that many".into(), |s| s.to_string())
         )));
     }
     let sensor_shape = axes::<D>("/world sensor", &world.sensor)?;
-    let values = u8::try_from(world.values)
-        .map_err(|_| invalid(format!("/world values = {} exceeds 255", world.values)))?;
     let sensor =
         Sensor::new(shape, sensor_shape, values).map_err(|e| invalid(format!("/world: {e}")))?;
     if axes::<D>("/world motor shape", &world.motor_shape)? != sensor.motor_shape() {
         return Err(invalid(
-            "/world motor shape does not match its world and sensor",
+            "/world motor shape does not match its world and sensor (shape - sensor + 1)",
         ));
     }
     if world.weights.len() != sensor.cell_count() {
@@ -344,36 +424,44 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
     }
     let saliency = saliency(&world.weights, world.bound, values)?;
     let objects = objects(world, shape)?;
-    let grids = contents
-        .scenes
-        .iter()
-        .map(|(&index, scene)| {
-            if scene.values.len() != first.values.len()
-                || scene.values.iter().any(|&v| v == 0 || v > values)
-            {
-                return Err(invalid(format!(
-                    "scene {index} does not have {} values in 1..={values}",
-                    first.values.len()
-                )));
-            }
-            let grid = Grid::from_values(shape, scene.values.clone());
-            check_layout(index, scene, &grid, &objects)?;
-            Ok(grid)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let memory = memory(logged_memory, &sensor, &grids[0])?;
-    let salient = Memory::from_scene(&sensor, &saliency, &grids[0])
+    let environments = environments(contents, shape, values)?;
+    let grid = |index: u32, scene: &schema::Scene| -> Result<Grid<D>, Damage> {
+        let environment = environments
+            .get(&scene.environment)
+            .filter(|_| scene.environment <= index)
+            .ok_or_else(|| {
+                invalid(format!(
+                    "scene {index}: its environment {} is not logged",
+                    scene.environment
+                ))
+            })?;
+        compose(index, scene, environment, &objects)
+    };
+    let memory = memory(logged_memory, &sensor, &grid(0, first)?)?;
+    let salient = Memory::from_scene(&sensor, &saliency, &grid(0, first)?)
         .map_err(|e| invalid(format!("scene 0: {e}")))?;
     if salient.entries() != memory.entries() {
         return Err(invalid("/memory is not the salient positions of scene 0"));
     }
     let n = memory.len();
+    if counts.entries as usize != n
+        || counts.valid.len() != n * n
+        || counts.valid.iter().any(|&c| c > counts.scenes)
+    {
+        return Err(invalid(format!(
+            "/counts is not a {n} × {n} matrix of counts up to {}",
+            counts.scenes
+        )));
+    }
 
     let mut from_outcomes = Tally::new(n, scenes as u32);
     let mut rederived = Tally::new(n, scenes as u32);
     let mut matcher = Matcher::new(&memory, &sensor);
     let mut validity = Validity::new(n);
-    for ((&index, outcomes), grid) in contents.outcomes.iter().zip(&grids) {
+    let mut before: Option<&schema::Scene> = None;
+    for (&index, scene) in &contents.scenes {
+        let (outcomes, stats) = (&contents.outcomes[&index], &contents.stats[&index]);
+        let grid = grid(index, scene)?;
         let logged = (outcomes.entries as usize == n)
             .then(|| outcomes.validity())
             .flatten()
@@ -385,19 +473,33 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
                 ))
             })?;
         from_outcomes.add(&logged);
-        matcher.validity(&memory, &sensor, &saliency, grid, &mut validity);
+        matcher.validity(&memory, &sensor, &saliency, &grid, &mut validity);
         rederived.add(&validity);
+        let salient = sensor
+            .salient_map(&grid, &saliency)
+            .iter()
+            .filter(|&&s| s)
+            .count();
+        let moved = before.map_or(0, |b| {
+            let (now, then) = (scene.placements.chunks(D), b.placements.chunks(D));
+            now.zip(then).filter(|(a, b)| a != b).count()
+        });
+        // What the scene shows, whatever its logged outcomes say.
+        let expected = (validity.count() as u32, salient as u32, moved as u32);
+        let stated = (
+            stats.valid_triplets,
+            stats.salient_readings,
+            stats.objects_moved,
+        );
+        if stated != expected {
+            return Err(invalid(format!(
+                "/scene/stats of scene {index} states (valid triplets, salient readings, objects \
+                 moved) = {stated:?}, the scene shows {expected:?}"
+            )));
+        }
+        before = Some(scene);
     }
 
-    if counts.entries as usize != n
-        || counts.valid.len() != n * n
-        || counts.valid.iter().any(|&c| c > counts.scenes)
-    {
-        return Err(invalid(format!(
-            "/counts is not a {n} × {n} matrix of counts up to {}",
-            counts.scenes
-        )));
-    }
     let valid = Array2::from_shape_vec((n, n), counts.valid.clone()).expect("n × n values");
     Ok(Replay {
         dimension: D,
@@ -407,6 +509,7 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         rederived: rederived.counts(),
         logged: Counts::from_parts(counts.scenes, valid),
         config_json: config.config_json.clone(),
+        scene_period: Duration::from_nanos(config.scene_period_ns),
         seed: config.seed,
         summary_json: summary.summary_json.clone(),
     })

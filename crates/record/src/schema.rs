@@ -13,8 +13,7 @@
 //! ```
 //! use prost::Message;
 //! use umwelt_record::schema::{self, Scene};
-//! let scene = Scene { index: 3, environment: 1, placements: vec![4, 7], paste_order: vec![0],
-//!     values: vec![1, 2, 3] };
+//! let scene = Scene { index: 3, environment: 1, placements: vec![4, 7], paste_order: vec![0] };
 //! let decoded = Scene::decode(scene.encode_to_vec().as_slice()).unwrap();
 //! assert_eq!(decoded, scene);
 //! assert_eq!(schema::message("Scene").unwrap().topic, "/scene");
@@ -229,6 +228,8 @@ messages! {
         seed: single uint64 = 2,
         /// The version of umwelt-record that wrote the log.
         version: single string = 3,
+        /// Log time between two scenes, in nanoseconds: scene k is logged at k × scene_period_ns.
+        scene_period_ns: single uint64 = 4,
     }
 
     /// What replay needs to re-run the explorer: the world's geometry, values and saliency test.
@@ -269,9 +270,19 @@ messages! {
         states: single bytes = 5,
     }
 
-    /// One scene: its layout and the value of every element.
+    /// One environment: the element values of a scene before its objects are pasted, logged once,
+    /// by the batch that explores the scene at which it was drawn.
+    Environment on "/environment" {
+        /// Environment id: the index of the scene at which it was drawn, and logged.
+        id: single uint32 = 1,
+        /// Every element's value, row-major over the world shape.
+        values: single bytes = 2,
+    }
+
+    /// One scene's layout: its values are its environment's with the objects pasted over them at
+    /// their placements, in paste order.
     Scene on "/scene" {
-        /// Scene index (also the log time).
+        /// Scene index.
         index: single uint32 = 1,
         /// Environment id: the index of the scene at which the environment was drawn.
         environment: single uint32 = 2,
@@ -279,14 +290,24 @@ messages! {
         placements: repeated uint32 = 3,
         /// Object indices in paste order (later ones cover earlier ones).
         paste_order: repeated uint32 = 4,
-        /// Every element's value, row-major over the world shape.
-        values: single bytes = 5,
+    }
+
+    /// One scene's counts, for plotting.
+    SceneStats on "/scene/stats" {
+        /// Scene index.
+        index: single uint32 = 1,
+        /// Valid triplets (i, j) of the whole n x n matrix.
+        valid_triplets: single uint32 = 2,
+        /// Sensor positions whose reading is salient.
+        salient_readings: single uint32 = 3,
+        /// Objects placed elsewhere than in the scene before (0 in scene 0).
+        objects_moved: single uint32 = 4,
     }
 
     /// Every triplet's outcome in one scene: the upper triangle (j >= i) of the symmetric validity
     /// bit matrix, as its non-zero 64-bit words; every triplet not set in them is invalid.
     Outcomes on "/outcomes" {
-        /// Scene index (also the log time).
+        /// Scene index.
         index: single uint32 = 1,
         /// Number of memory entries n.
         entries: single uint32 = 2,

@@ -7,7 +7,9 @@ use std::sync::OnceLock;
 
 use proptest::prelude::*;
 use umwelt_explore::{Agent, Algorithm, Counts};
-use umwelt_record::{Damage, RecordError, RecordOptions, Recorder, ReplayError, replay};
+use umwelt_record::{
+    Damage, RecordError, RecordOptions, Recorder, ReplayError, partial_path, replay,
+};
 
 use crate::common::{record, world_1d, world_2d};
 
@@ -195,13 +197,14 @@ fn observe(recorder: &Recorder<1>, agent: &Agent<1>, range: Range<usize>) -> Cou
 }
 
 #[test]
-fn a_recorder_dropped_unfinished_leaves_a_cut_log_of_its_scenes() {
+fn a_recorder_dropped_unfinished_leaves_a_cut_log_of_its_scenes_under_the_partial_name() {
     let agent = tiny_agent();
     let (_dir, path) = temp_log();
     let recorder = Recorder::create(&path, "{}", 4, &agent).unwrap();
     observe(&recorder, &agent, 0..12);
     drop(recorder);
-    let error = replay(&path).unwrap_err();
+    assert!(!path.exists());
+    let error = replay(&partial_path(&path)).unwrap_err();
     assert!(
         matches!(error.damage(), Some(Damage::Cut { inside: None, .. })),
         "{error}"
@@ -225,8 +228,9 @@ fn finishing_with_counts_of_other_scenes_is_an_error_and_leaves_no_summary() {
     let error = recorder.finish(&counts, "{}").unwrap_err();
     assert!(matches!(error, RecordError::Mismatch(_)), "{error}");
     assert!(error.to_string().contains("cover 5 scenes"), "{error}");
+    assert!(!path.exists());
     assert!(matches!(
-        replay(&path).unwrap_err().damage(),
+        replay(&partial_path(&path)).unwrap_err().damage(),
         Some(Damage::Cut { .. })
     ));
 }
@@ -370,4 +374,238 @@ fn a_memory_that_scene_0_does_not_show_is_inconsistent() {
         "{error}"
     );
     assert_eq!(error.recovered(), Some(*scenes));
+}
+
+#[test]
+fn a_run_that_fails_leaves_the_log_already_at_its_path_intact() {
+    let agent = tiny_agent();
+    let (_dir, path) = temp_log();
+    let recorder = Recorder::create(&path, "{}", 4, &agent).unwrap();
+    let scenes = agent.plan.len();
+    let counts = observe(&recorder, &agent, 0..scenes);
+    recorder.finish(&counts, "{}").unwrap();
+    let kept = std::fs::read(&path).unwrap();
+    // A second run at the same path that is dropped, then one whose finish fails.
+    let recorder = Recorder::create(&path, "{}", 4, &agent).unwrap();
+    observe(&recorder, &agent, 0..3);
+    drop(recorder);
+    assert_eq!(std::fs::read(&path).unwrap(), kept);
+    let recorder = Recorder::create(&path, "{}", 4, &agent).unwrap();
+    let counts = observe(&recorder, &agent, 0..3);
+    recorder.finish(&counts, "not json").unwrap_err();
+    assert_eq!(std::fs::read(&path).unwrap(), kept);
+    assert!(replay(&path).unwrap().agrees());
+    // The failed runs' scenes are left under the partial name; a run that
+    // fails as it starts leaves no partial file.
+    assert!(replay(&partial_path(&path)).unwrap_err().is_bad_input());
+    std::fs::remove_file(partial_path(&path)).unwrap();
+    let options = RecordOptions {
+        scene_period: std::time::Duration::ZERO,
+        ..RecordOptions::default()
+    };
+    Recorder::with_options(&path, "{}", 4, &agent, options).unwrap_err();
+    assert!(!partial_path(&path).exists());
+    // A finished run replaces the log, and leaves no partial file.
+    let recorder = Recorder::create(&path, r#"{"second": 1}"#, 4, &agent).unwrap();
+    let counts = observe(&recorder, &agent, 0..scenes);
+    recorder.finish(&counts, "{}").unwrap();
+    assert!(!partial_path(&path).exists());
+    assert_eq!(replay(&path).unwrap().config_json, r#"{"second": 1}"#);
+}
+
+#[test]
+fn errors_tell_bad_input_from_failures_at_run_time() {
+    let agent = tiny_agent();
+    let (_dir, path) = temp_log();
+    assert!(
+        Recorder::create(&path, "{", 4, &agent)
+            .unwrap_err()
+            .is_bad_input()
+    );
+    let options = RecordOptions {
+        scene_period: std::time::Duration::ZERO,
+        ..RecordOptions::default()
+    };
+    let error = Recorder::with_options(&path, "{}", 4, &agent, options).unwrap_err();
+    assert!(error.is_bad_input(), "{error}");
+    assert!(
+        error.to_string().starts_with("record.scene_period = 0ns"),
+        "{error}"
+    );
+    let missing = Path::new("/nonexistent-umwelt-dir/log.mcap");
+    assert!(
+        !Recorder::create(missing, "{}", 4, &agent)
+            .unwrap_err()
+            .is_bad_input()
+    );
+    assert!(!replay(missing).unwrap_err().is_bad_input());
+    let Log { bytes, .. } = log();
+    assert!(
+        replay_bytes(&bytes[..bytes.len() / 2])
+            .unwrap_err()
+            .is_bad_input()
+    );
+}
+
+#[test]
+fn a_valid_mcap_file_of_other_topics_is_not_an_umwelt_log() {
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::Writer::new(&mut out).unwrap();
+    let schema = writer
+        .add_schema("other.Pose", "jsonschema", b"{}")
+        .unwrap();
+    let channel = writer
+        .add_channel(schema, "/pose", "json", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    writer
+        .write_to_known_channel(&header, br#"{"x": 1}"#)
+        .unwrap();
+    writer.finish().unwrap();
+    drop(writer);
+    let error = replay_bytes(&out.into_inner()).unwrap_err();
+    assert!(error.is_bad_input());
+    assert_eq!(
+        error.to_string(),
+        "not an umwelt log: a valid MCAP file whose topics (/pose) are none of an umwelt log's; \
+         0 complete scenes recoverable"
+    );
+    let mut empty = std::io::Cursor::new(Vec::new());
+    mcap::Writer::new(&mut empty).unwrap().finish().unwrap();
+    let error = replay_bytes(&empty.into_inner()).unwrap_err();
+    assert!(
+        error
+            .to_string()
+            .starts_with("not an umwelt log: a valid MCAP file with no channels"),
+        "{error}"
+    );
+}
+
+/// The intact log with one message of `topic` re-encoded after `edit`.
+fn edited<T: prost::Message + Default>(topic: &str, edit: impl Fn(&mut T)) -> Vec<u8> {
+    rewrite(&log().bytes, |t, data| {
+        if t == topic {
+            let mut message = T::decode(data.as_slice()).unwrap();
+            edit(&mut message);
+            *data = message.encode_to_vec();
+        }
+    })
+}
+
+#[test]
+fn every_size_a_log_states_must_agree_and_is_checked_before_it_sizes_anything() {
+    use umwelt_record::schema::{Config, Counts, Environment, Memory, Outcomes, SceneStats, World};
+    let scenes = log().scenes;
+    let cases: Vec<(Vec<u8>, String)> = vec![
+        (
+            edited("/world", |w: &mut World| w.scenes = u32::MAX),
+            format!("/world plans 4294967295 scenes, /counts counts {scenes}"),
+        ),
+        (
+            edited("/counts", |c: &mut Counts| c.scenes = u32::MAX),
+            format!("/world plans {scenes} scenes, /counts counts 4294967295"),
+        ),
+        (
+            edited("/world", |w: &mut World| w.shape = vec![u32::MAX, u32::MAX]),
+            "scene 0's environment 0 is not logged with 18446744065119617025 values".into(),
+        ),
+        (
+            edited("/world", |w: &mut World| {
+                w.shape = vec![1 << 31, 1 << 31, 1 << 31]
+            }),
+            "/world shape has 3 numbers, not 2".into(),
+        ),
+        (
+            edited("/world", |w: &mut World| w.motor_shape = vec![u32::MAX, 18]),
+            "/world motor shape does not match its world and sensor (shape - sensor + 1)".into(),
+        ),
+        (
+            edited("/world", |w: &mut World| w.sensor = vec![u32::MAX, 3]),
+            "/world: ".into(),
+        ),
+        (
+            edited("/world", |w: &mut World| w.object_shapes[0] = u32::MAX),
+            "object shape".into(),
+        ),
+        (
+            edited("/memory", |m: &mut Memory| m.entries = u32::MAX),
+            "/memory of 4294967295 entries".into(),
+        ),
+        (
+            edited("/memory", |m: &mut Memory| m.cells = u32::MAX),
+            "/memory of".into(),
+        ),
+        (
+            edited("/counts", |c: &mut Counts| c.entries = u32::MAX),
+            "/counts is not a".into(),
+        ),
+        (
+            edited("/outcomes", |o: &mut Outcomes| o.entries = u32::MAX),
+            "/outcomes of scene".into(),
+        ),
+        (
+            edited("/environment", |e: &mut Environment| e.values.truncate(399)),
+            "scene 0's environment 0 is not logged with 400 values".into(),
+        ),
+        (
+            edited("/environment", |e: &mut Environment| {
+                if e.id > 0 {
+                    e.values.push(1)
+                }
+            }),
+            "environment ".into(),
+        ),
+        (
+            edited("/scene/stats", |s: &mut SceneStats| {
+                if s.index == 5 {
+                    s.salient_readings += 1
+                }
+            }),
+            "/scene/stats of scene 5 states".into(),
+        ),
+        (
+            edited("/config", |c: &mut Config| c.scene_period_ns = 7),
+            "/environment of scene 1 is logged at 100000000 ns, not 1 × 7 ns".into(),
+        ),
+        (
+            edited("/config", |c: &mut Config| c.scene_period_ns = 0),
+            "/config has a scene period of 0 ns".into(),
+        ),
+    ];
+    for (bytes, expected) in cases {
+        let error = replay_bytes(&bytes).unwrap_err();
+        let line = error.to_string();
+        assert!(error.is_bad_input(), "{line}");
+        assert!(!line.contains('\n'), "{line}");
+        assert!(
+            line.starts_with(&format!("log inconsistent: {expected}")),
+            "expected {expected:?}, got {line}"
+        );
+    }
+}
+
+#[test]
+fn a_log_without_the_environment_of_a_scene_is_inconsistent() {
+    let Log { bytes, .. } = log();
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::Writer::new(&mut out).unwrap();
+    for message in mcap::MessageStream::new(bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic != "/environment" || message.sequence == 0 {
+            writer.write(&message).unwrap();
+        }
+    }
+    writer.finish().unwrap();
+    drop(writer);
+    let error = replay_bytes(&out.into_inner()).unwrap_err();
+    assert!(
+        error.to_string().contains("its environment")
+            && error.to_string().contains("is not logged"),
+        "{error}"
+    );
 }

@@ -3,5 +3,6 @@
 
 mod common;
 mod damage;
+mod foxglove;
 mod readers;
 mod round_trip;

@@ -6,22 +6,30 @@ use std::collections::BTreeMap;
 use prost::Message as _;
 use prost_reflect::{DescriptorPool, DynamicMessage, Value};
 use umwelt_explore::Agent;
-use umwelt_record::RecordOptions;
 use umwelt_record::schema::{self, MESSAGES};
+use umwelt_record::{DEFAULT_SCENE_PERIOD, RecordOptions};
 
 use crate::common::{record, world_2d};
 
-fn recorded_log() -> (Vec<u8>, usize) {
+fn recorded_log() -> (Vec<u8>, Agent<2>) {
     let agent = Agent::new(world_2d(), 5, 0).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("generic.mcap");
     record(&agent, &path, 8, 2, RecordOptions::default());
-    (std::fs::read(&path).unwrap(), agent.plan.len())
+    (std::fs::read(&path).unwrap(), agent)
 }
 
 #[test]
 fn every_channel_has_a_protobuf_schema_and_every_message_is_indexed() {
-    let (bytes, scenes) = recorded_log();
+    let (bytes, agent) = recorded_log();
+    let scenes = agent.plan.len();
+    let environments = agent
+        .plan
+        .iter()
+        .enumerate()
+        .filter(|(k, l)| l.environment == *k)
+        .count();
+    assert!(environments > 1 && environments < scenes, "{environments}");
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let topics: BTreeMap<&str, &str> = summary
         .channels
@@ -33,34 +41,40 @@ fn every_channel_has_a_protobuf_schema_and_every_message_is_indexed() {
             (c.topic.as_str(), schema.name.as_str())
         })
         .collect();
-    let expected: BTreeMap<&str, String> =
+    let mut expected: BTreeMap<&str, String> =
         MESSAGES.iter().map(|m| (m.topic, m.full_name())).collect();
+    expected.insert("/scene/image", "foxglove.RawImage".into());
+    expected.insert("/scene/annotations", "foxglove.ImageAnnotations".into());
     assert_eq!(topics.len(), expected.len());
     for (topic, name) in &expected {
         assert_eq!(topics[topic], name);
     }
+    let period = DEFAULT_SCENE_PERIOD.as_nanos() as u64;
     let stats = summary.stats.unwrap();
-    assert_eq!(stats.message_count as usize, 3 + 2 * scenes + 2);
+    assert_eq!(
+        stats.message_count as usize,
+        3 + 5 * scenes + environments + 2
+    );
     assert_eq!(stats.message_start_time, 0);
-    assert_eq!(stats.message_end_time, scenes as u64);
+    assert_eq!(stats.message_end_time, scenes as u64 * period);
 
     let mut per_topic: BTreeMap<String, usize> = BTreeMap::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
-        *per_topic
-            .entry(message.unwrap().channel.topic.clone())
-            .or_default() += 1;
+        let message = message.unwrap();
+        assert_eq!(message.log_time, u64::from(message.sequence) * period);
+        *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
     }
-    let expected: BTreeMap<String, usize> = MESSAGES
-        .iter()
-        .map(|m| {
-            (
-                m.topic.to_string(),
-                if matches!(m.topic, "/scene" | "/outcomes") {
+    let expected: BTreeMap<String, usize> = expected
+        .keys()
+        .map(|&topic| {
+            let count = match topic {
+                "/environment" => environments,
+                "/scene" | "/scene/stats" | "/outcomes" | "/scene/image" | "/scene/annotations" => {
                     scenes
-                } else {
-                    1
-                },
-            )
+                }
+                _ => 1,
+            };
+            (topic.to_string(), count)
         })
         .collect();
     assert_eq!(per_topic, expected);
@@ -153,7 +167,8 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                 Config {
                     config_json,
                     seed,
-                    version
+                    version,
+                    scene_period_ns
                 }
             ),
             "umwelt.record.World" => compare!(
@@ -190,10 +205,22 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     index,
                     environment,
                     placements,
-                    paste_order,
-                    values
+                    paste_order
                 }
             ),
+            "umwelt.record.Environment" => compare!(pool, data, Environment { id, values }),
+            "umwelt.record.SceneStats" => compare!(
+                pool,
+                data,
+                SceneStats {
+                    index,
+                    valid_triplets,
+                    salient_readings,
+                    objects_moved
+                }
+            ),
+            // Decoded by their published descriptors in the foxglove tests.
+            "foxglove.RawImage" | "foxglove.ImageAnnotations" => {}
             "umwelt.record.Outcomes" => compare!(
                 pool,
                 data,
@@ -219,7 +246,7 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
         }
         *seen.entry(schema.name.clone()).or_insert(0) += 1;
     }
-    assert_eq!(seen.len(), MESSAGES.len());
+    assert_eq!(seen.len(), MESSAGES.len() + 2);
     // The weights of the paper's 2D filter are negative around the centre.
     let world = schema::World::decode(
         mcap::MessageStream::new(&bytes)
@@ -235,12 +262,16 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
 }
 
 #[test]
-fn log_md_shows_the_schemas_as_the_recorder_writes_them() {
-    let log_md =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+fn the_proto_file_shows_the_schemas_as_the_recorder_writes_them() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/proto/umwelt/record.proto");
+    // `UMWELT_BLESS=1 cargo test` rewrites the file after a schema change.
+    if std::env::var_os("UMWELT_BLESS").is_some() {
+        std::fs::write(path, schema::proto_source()).unwrap();
+    }
+    let proto = std::fs::read_to_string(path).unwrap();
     assert!(
-        log_md.contains(&format!("```proto\n{}```", schema::proto_source())),
-        "README.md's proto block differs from schema::proto_source():\n{}",
+        proto == schema::proto_source(),
+        "{path} differs from schema::proto_source():\n{}",
         schema::proto_source()
     );
 }

@@ -19,7 +19,13 @@ fn a_1d_run_replays_to_the_explorers_counts() {
             .batch(0..scenes, |_, _, _| {})
     );
     assert_eq!((stats.scenes, stats.entries), (31, agent.memory.len()));
-    assert_eq!(stats.messages as usize, 3 + 2 * scenes + 2);
+    let environments = agent
+        .plan
+        .iter()
+        .enumerate()
+        .filter(|(k, l)| l.environment == *k)
+        .count();
+    assert_eq!(stats.messages as usize, 3 + 5 * scenes + environments + 2);
     assert_eq!(stats.bytes, std::fs::metadata(&path).unwrap().len());
 
     let replayed = replay(&path).unwrap();
