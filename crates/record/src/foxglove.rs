@@ -171,7 +171,11 @@ pub fn raw_image<const D: usize>(scene: &Grid<D>, values: u8, time: u64) -> RawI
         height: height as u32,
         encoding: "mono8".into(),
         step: width as u32,
-        data: scene.values().iter().map(|&v| pixel(v, values)).collect(),
+        data: {
+            // One division per value rather than per element.
+            let table: [u8; 256] = std::array::from_fn(|v| pixel(v as u8, values));
+            scene.values().iter().map(|&v| table[v as usize]).collect()
+        },
         frame_id: FRAME.into(),
     }
 }

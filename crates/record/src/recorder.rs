@@ -15,7 +15,7 @@ use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
 use umwelt_explore::{Agent, Counts, Validity};
-use umwelt_world::{Grid, Layout, World};
+use umwelt_world::{Grid, Layout, ScanBuffer, World};
 
 use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
@@ -221,6 +221,14 @@ struct Channels {
     annotations: u16,
     counts: u16,
     summary: u16,
+}
+
+/// An observer's scratch space, reused from scene to scene.
+#[derive(Default)]
+struct Scratch {
+    scan: ScanBuffer,
+    /// The salient positions of the scene.
+    salient: Vec<usize>,
 }
 
 /// Where the log is written until [`Recorder::finish`] moves it to its path:
@@ -616,12 +624,13 @@ impl<const D: usize> Recorder<D> {
         let range = range.clone();
         let mut group = Vec::new();
         let mut scenes = 0;
+        let mut scratch = Scratch::default();
         move |index, scene, validity| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
             let recorded = self
-                .encode(&range, index, scene, validity, &mut group)
+                .encode(&range, index, scene, validity, &mut group, &mut scratch)
                 .and_then(|()| {
                     scenes += 1;
                     if scenes < SCENES_PER_SEND && index + 1 < range.end {
@@ -662,6 +671,7 @@ impl<const D: usize> Recorder<D> {
         scene: &Grid<D>,
         validity: &Validity,
         out: &mut Vec<Encoded>,
+        scratch: &mut Scratch,
     ) -> Result<(), RecordError> {
         let layout = self
             .plan
@@ -699,12 +709,9 @@ impl<const D: usize> Recorder<D> {
             push(channels.environment, environment.encode_to_vec());
         }
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
-        let salient: Vec<usize> = sensor
-            .salient_map(scene, self.world.saliency())
-            .iter()
-            .enumerate()
-            .filter_map(|(p, &s)| s.then_some(p))
-            .collect();
+        let Scratch { scan, salient } = scratch;
+        salient.clear();
+        sensor.scan(scene, self.world.saliency(), scan, |p, _| salient.push(p));
         let outcomes = schema::Outcomes::of(index, validity);
         let stats = schema::SceneStats {
             index: index as u32,
@@ -723,7 +730,7 @@ impl<const D: usize> Recorder<D> {
         push(channels.outcomes, outcomes.encode_to_vec());
         let image = foxglove::raw_image(scene, spec.values, time);
         push(channels.image, image.encode_to_vec());
-        let annotations = foxglove::annotations(sensor, &salient, layout, &spec.objects, time);
+        let annotations = foxglove::annotations(sensor, salient, layout, &spec.objects, time);
         push(channels.annotations, annotations.encode_to_vec());
         Ok(())
     }
