@@ -4,5 +4,6 @@
 mod common;
 mod damage;
 mod foxglove;
+mod python;
 mod readers;
 mod round_trip;
