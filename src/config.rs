@@ -49,8 +49,10 @@ pub struct Config {
     /// The spectral clustering of C.
     #[serde(default)]
     pub cluster: ClusterConfig,
-    /// The `--record` log.
-    #[serde(default)]
+    /// The `--record` log (left out of the resolved config while it is the
+    /// default, so that a preset's outputs do not change; `/config` logs the
+    /// scene period in its own field).
+    #[serde(default, skip_serializing_if = "RecordConfig::is_default")]
     pub record: RecordConfig,
 }
 
@@ -76,6 +78,10 @@ fn default_scene_period() -> f64 {
 }
 
 impl RecordConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
     /// The recorder's options: `scene_period` as a duration.
     pub fn options(&self) -> Result<umwelt_record::RecordOptions> {
         let scene_period = std::time::Duration::try_from_secs_f64(self.scene_period)
