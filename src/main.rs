@@ -224,8 +224,13 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("replay-{stem}")));
     let owns = |name: &str| matches!(name, "counts.npy" | "C.npy");
     check_replaceable(&out, owns)?;
-    let replayed =
-        umwelt_record::replay(log).map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
+    let replayed = match umwelt_record::replay(log) {
+        Ok(replayed) => replayed,
+        Err(e) if e.is_bad_input() => anyhow::bail!("{}: {e}", log.display()),
+        Err(e) => {
+            return Err(anyhow::anyhow!("{}: {e}", log.display())).at_run_time();
+        }
+    };
     let staged = StagedDir::new(&out, owns)?;
     write_npy(
         &staged.path().join("counts.npy"),

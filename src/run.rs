@@ -232,13 +232,9 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
     )?;
     let recorder = match &options.record {
         Some(path) => Some(run.timing.time(Stage::Record, || {
-            Recorder::create(
-                path,
-                &serde_json::to_string(&config)?,
-                config.seed,
-                &run.agent,
-            )
-            .at_run_time()
+            let record = config.record.options()?;
+            let json = serde_json::to_string(&config)?;
+            Recorder::with_options(path, &json, config.seed, &run.agent, record).at_run_time()
         })?),
         None => None,
     };

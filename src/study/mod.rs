@@ -165,9 +165,10 @@ impl ForDimension for Analysis<'_> {
         })?;
         let recorder = match log {
             Some(path) => Some(run.timing.time(Stage::Record, || {
+                let record = config.record.options()?;
                 let config_json = serde_json::to_string(config)?;
                 let id = ((point as u64) << 32) | agent as u64;
-                Recorder::create(path, &config_json, config.seed, &run.agent)
+                Recorder::with_options(path, &config_json, config.seed, &run.agent, record)
                     .with_context(|| format!("agent {id:#x}"))
                     .at_run_time()
             })?),

@@ -3,5 +3,7 @@
 
 mod common;
 mod damage;
+mod foxglove;
+mod python;
 mod readers;
 mod round_trip;
