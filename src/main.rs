@@ -224,6 +224,9 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("replay-{stem}")));
     let owns = |name: &str| matches!(name, "counts.npy" | "C.npy");
     check_replaceable(&out, owns)?;
+    if !log.is_file() {
+        anyhow::bail!("cannot read the log {}: no such file", log.display());
+    }
     let replayed = match umwelt_record::replay(log) {
         Ok(replayed) => replayed,
         Err(e) if e.is_bad_input() => anyhow::bail!("{}: {e}", log.display()),
