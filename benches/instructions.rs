@@ -16,7 +16,9 @@
 //!   outcomes) and for scene 200 (a typical one).
 //!
 //! Each setup runs outside the measurement and warms the scratch buffers on an
-//! earlier scene, so the counts are those of the steady state.
+//! earlier scene, so the counts are those of the steady state; a benchmark
+//! hands its inputs back, so that freeing them (the agent's plan and memory)
+//! is not counted either.
 //!
 //! `cargo bench --bench instructions` (needs valgrind and `gungraun-runner`
 //! of the same version as the `gungraun` crate).
@@ -69,11 +71,11 @@ fn scan_setup() -> Scan {
 
 #[library_benchmark]
 #[bench::sim2_scene(setup = scan_setup)]
-fn scan(mut s: Scan) -> u128 {
+fn scan(mut s: Scan) -> (u128, Scan) {
     let (sensor, saliency) = (s.agent.world.sensor(), s.agent.world.saliency());
     let mut acc = 0;
     sensor.scan(&s.scene, saliency, &mut s.buffer, |_, state| acc ^= state.0);
-    black_box(acc)
+    black_box((acc, s))
 }
 
 struct Check {
@@ -105,11 +107,11 @@ fn validity_setup() -> Check {
 
 #[library_benchmark]
 #[bench::sim2_scene(setup = validity_setup)]
-fn validity(mut s: Check) -> usize {
+fn validity(mut s: Check) -> (usize, Check) {
     let (sensor, saliency) = (s.agent.world.sensor(), s.agent.world.saliency());
     s.matcher
         .validity(&s.agent.memory, sensor, saliency, &s.scene, &mut s.validity);
-    black_box(s.validity.count())
+    black_box((s.validity.count(), s))
 }
 
 fn merge_setup() -> (Counts, Counts) {

@@ -6,6 +6,13 @@
 //! state at a position is the values of its cells, packed into a [`State`] key
 //! so that two states compare equal iff all their cells are equal.
 //!
+//! [`Sensor::scan`] reads a whole scene: the filter response at every position,
+//! 16 positions at a time in SIMD registers (compiled for several instruction
+//! sets, chosen at run time), compacted without a branch per position, and the
+//! state of each salient position from the scene's row words (one load per
+//! sensor row). Its results are those of [`Saliency::is_salient`] and
+//! [`Sensor::state`] at every position (property tests in `tests/scan.rs`).
+//!
 //! ```
 //! use umwelt_world::{Grid, Sensor};
 //! let world = Grid::from_values([6], vec![1, 2, 3, 4, 5, 6]);
@@ -14,6 +21,8 @@
 //! assert_eq!(sensor.cells(sensor.state(&world, 2)), vec![3, 4, 5]);
 //! assert_eq!(sensor.motor(2), [2]);
 //! ```
+
+use multiversion::multiversion;
 
 use crate::grid::{strides, unravel, volume};
 use crate::{Grid, Saliency, WorldError};
@@ -26,17 +35,25 @@ pub type Motor<const D: usize> = [i32; D];
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct State(pub u128);
 
-/// Scratch space of [`Sensor::scan`]: filter responses and salient positions.
+/// Scratch space of [`Sensor::scan`]: the salient positions of the scene and
+/// its row words.
 #[derive(Clone, Debug, Default)]
 pub struct ScanBuffer {
-    narrow: Vec<i16>,
-    wide: Vec<i32>,
+    /// Room for every position; the first `count` are the salient ones.
     salient: Vec<u32>,
+    count: usize,
+    words: Vec<u32>,
 }
 
 /// An integer lane for filter responses.
 trait Lane:
-    Copy + Default + PartialOrd + std::ops::AddAssign + std::ops::Mul<Output = Self> + From<u8>
+    Copy
+    + Default
+    + PartialOrd
+    + std::ops::Add<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::Mul<Output = Self>
+    + From<u8>
 {
     /// `bound` clamped into the lane's range.
     fn clamp(bound: i64) -> Self;
@@ -54,6 +71,93 @@ impl Lane for i32 {
     }
 }
 
+/// Positions whose responses are computed together: one vector register of
+/// 16-bit lanes with AVX2, two with SSE2 or NEON.
+const LANES: usize = 16;
+
+/// Writes to the front of `salient` (grown to room for every position) the
+/// index of every position whose response `Σ_k w_k x_k` exceeds `bound`, in
+/// index order, and returns how many there are.
+///
+/// Positions come in rows of `row` (the last axis), contiguous in the world;
+/// `rows` holds the flat world index of each row's first position. A row is
+/// read in chunks of [`LANES`] positions, each a sum of shifted, weighted
+/// slices of the world kept in registers; the last `row % LANES` positions
+/// of a row are summed one at a time. Every position is written at the end of
+/// the list, which grows by one if it is salient: no branch per position.
+///
+/// Compiled for several instruction sets, the best one the CPU has chosen
+/// at run time.
+#[multiversion(targets = "simd")]
+fn salient_positions<L: Lane>(
+    values: &[u8],
+    weights: &[L],
+    offsets: &[usize],
+    rows: &[usize],
+    row: usize,
+    bound: L,
+    salient: &mut Vec<u32>,
+) -> usize {
+    if salient.len() < rows.len() * row {
+        salient.resize(rows.len() * row, 0);
+    }
+    let mut count = 0;
+    let full = row - row % LANES;
+    for (r, &base) in rows.iter().enumerate() {
+        let first = r * row;
+        for start in (0..full).step_by(LANES) {
+            let mut acc = [L::default(); LANES];
+            for (&w, &o) in weights.iter().zip(offsets) {
+                let x: &[u8; LANES] = values[base + o + start..][..LANES]
+                    .try_into()
+                    .expect("a chunk of LANES cells");
+                for (a, &x) in acc.iter_mut().zip(x) {
+                    *a += w * L::from(x);
+                }
+            }
+            for (j, &response) in acc.iter().enumerate() {
+                salient[count] = (first + start + j) as u32;
+                count += usize::from(response > bound);
+            }
+        }
+        for p in full..row {
+            let response = weights
+                .iter()
+                .zip(offsets)
+                .fold(L::default(), |s, (&w, &o)| {
+                    s + w * L::from(values[base + o + p])
+                });
+            salient[count] = (first + p) as u32;
+            count += usize::from(response > bound);
+        }
+    }
+    count
+}
+
+/// The row words of a world: `words[e] = Σ_{c < width} x_{e+c} << (c · bits)`
+/// for every element `e` that `width` cells fit after, into `words` (resized).
+///
+/// A sensor row (its cells along the last axis) lies on consecutive elements of
+/// the world and on consecutive fields of a [`State`], so a state is its rows'
+/// words side by side: one load per row instead of one per cell.
+///
+/// Compiled for several instruction sets, the best one the CPU has chosen at
+/// run time.
+#[multiversion(targets = "simd")]
+fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
+    // Resized without clearing: the first cell's pass overwrites every word.
+    words.resize(values.len() + 1 - width, 0);
+    for (word, &x) in words.iter_mut().zip(values) {
+        *word = u32::from(x);
+    }
+    for c in 1..width {
+        let shift = c as u32 * bits;
+        for (word, &x) in words.iter_mut().zip(&values[c..]) {
+            *word |= u32::from(x) << shift;
+        }
+    }
+}
+
 /// A box-shaped sensor in a world of a given shape.
 #[derive(Clone, Debug)]
 pub struct Sensor<const D: usize> {
@@ -63,8 +167,14 @@ pub struct Sensor<const D: usize> {
     offsets: Vec<usize>,
     /// Flat world index of the origin of each position.
     bases: Vec<usize>,
+    /// Flat world index of the first position of each row of positions (along the last axis).
+    rows: Vec<usize>,
     /// Bits per cell in a [`State`].
     bits: u32,
+    /// Flat world offsets of the first cell of each sensor row (along the last axis).
+    row_offsets: Vec<usize>,
+    /// Bits of a sensor row in a [`State`], when a `u32` row word holds them.
+    row_bits: Option<u32>,
     /// `(offset, shift)` of the cells packed into the low and high 64-bit halves.
     low: Vec<(usize, u32)>,
     high: Vec<(usize, u32)>,
@@ -91,6 +201,9 @@ impl<const D: usize> Sensor<D> {
             return Err(WorldError::TooManyPositions(world.to_vec()));
         }
         let offsets: Vec<usize> = (0..cells).map(|c| flat(unravel(shape, c))).collect();
+        let bases: Vec<usize> = (0..volume(motor_shape))
+            .map(|p| flat(unravel(motor_shape, p)))
+            .collect();
         let fields = |half: u32| {
             (0..cells)
                 .map(|k| (offsets[k], k as u32 * bits))
@@ -103,9 +216,10 @@ impl<const D: usize> Sensor<D> {
             motor_shape,
             low: fields(0),
             high: fields(1),
-            bases: (0..volume(motor_shape))
-                .map(|p| flat(unravel(motor_shape, p)))
-                .collect(),
+            rows: bases.iter().step_by(motor_shape[D - 1]).copied().collect(),
+            row_offsets: offsets.iter().step_by(shape[D - 1]).copied().collect(),
+            row_bits: Some(shape[D - 1] as u32 * bits).filter(|&b| b <= u32::BITS),
+            bases,
             offsets,
             bits,
         })
@@ -185,49 +299,6 @@ impl<const D: usize> Sensor<D> {
             .collect()
     }
 
-    /// The integer filter response at every position, into `out` (resized).
-    ///
-    /// Positions along the last axis are contiguous in the world, so each row of
-    /// positions is a sum of shifted, weighted slices of the world: one
-    /// vectorisable pass per sensor cell.
-    fn responses<L: Lane>(&self, values: &[u8], weights: &[L], out: &mut Vec<L>) {
-        let row = self.motor_shape[D - 1];
-        out.resize(self.len(), L::default());
-        for (r, acc) in out.chunks_exact_mut(row).enumerate() {
-            let base = self.bases[r * row];
-            acc.fill(L::default());
-            for (&w, &o) in weights.iter().zip(&self.offsets) {
-                for (a, &x) in acc.iter_mut().zip(&values[base + o..base + o + row]) {
-                    *a += w * L::from(x);
-                }
-            }
-        }
-    }
-
-    /// The indices of the positions whose response exceeds `bound`, compacted
-    /// without a branch per position.
-    fn salient<L: Lane>(
-        &self,
-        values: &[u8],
-        weights: &[L],
-        bound: i64,
-        buffer: &mut ScanBuffer,
-        responses: impl Fn(&mut ScanBuffer) -> &mut Vec<L>,
-    ) {
-        self.responses(values, weights, responses(buffer));
-        // Responses fit L (see `Saliency`), so clamping keeps `r > bound` exact.
-        let bound = L::clamp(bound);
-        let mut salient = std::mem::take(&mut buffer.salient);
-        salient.resize(self.len(), 0);
-        let mut count = 0;
-        for (index, &response) in responses(buffer).iter().enumerate() {
-            salient[count] = index as u32;
-            count += usize::from(response > bound);
-        }
-        salient.truncate(count);
-        buffer.salient = salient;
-    }
-
     /// Calls `visit(index, state)` for every salient position, in index order;
     /// `buffer` is scratch space reused across calls.
     pub fn scan(
@@ -238,15 +309,54 @@ impl<const D: usize> Sensor<D> {
         mut visit: impl FnMut(usize, State),
     ) {
         let values = grid.values();
-        match saliency.narrow_weights() {
-            Some(w) => self.salient(values, w, saliency.bound(), buffer, |b| &mut b.narrow),
-            None => self.salient(values, saliency.weights(), saliency.bound(), buffer, |b| {
-                &mut b.wide
-            }),
-        }
-        for &index in &buffer.salient {
-            let index = index as usize;
-            visit(index, self.pack(values, self.bases[index]));
+        let row = self.motor_shape[D - 1];
+        let (offsets, rows, bound) = (&self.offsets, &self.rows, saliency.bound());
+        // Responses fit the lanes (see `Saliency`), so clamping keeps `r > bound` exact.
+        buffer.count = match saliency.narrow_weights() {
+            Some(w) => salient_positions(
+                values,
+                w,
+                offsets,
+                rows,
+                row,
+                <i16 as Lane>::clamp(bound),
+                &mut buffer.salient,
+            ),
+            None => salient_positions(
+                values,
+                saliency.weights(),
+                offsets,
+                rows,
+                row,
+                <i32 as Lane>::clamp(bound),
+                &mut buffer.salient,
+            ),
+        };
+        let salient = &buffer.salient[..buffer.count];
+        match self.row_bits {
+            Some(row_bits) if !salient.is_empty() => {
+                row_words(values, self.shape[D - 1], self.bits, &mut buffer.words);
+                let words = &buffer.words;
+                // Side by side, in 64 bits when the whole state fits them.
+                let join = |base: usize| -> State {
+                    let rows = self.row_offsets.iter().map(|&o| words[base + o]);
+                    if self.cell_count() as u32 * self.bits <= u64::BITS {
+                        let word = rows.rev().fold(0, |s, w| s << row_bits | u64::from(w));
+                        State(u128::from(word))
+                    } else {
+                        State(rows.rev().fold(0, |s, w| s << row_bits | u128::from(w)))
+                    }
+                };
+                for &index in salient {
+                    visit(index as usize, join(self.bases[index as usize]));
+                }
+            }
+            _ => {
+                for &index in salient {
+                    let index = index as usize;
+                    visit(index, self.pack(values, self.bases[index]));
+                }
+            }
         }
     }
 
