@@ -41,6 +41,12 @@ pub struct Memory<const D: usize> {
     entries: Vec<Entry<D>>,
     classes: FxHashMap<State, u32>,
     members: Vec<Vec<u32>>,
+    /// A one-hash Bloom filter of the classes' states: bit [`Memory::bucket`]
+    /// is set for each, so that most states no entry has (about 70 % of a
+    /// sim2 scene's salient states) are refused without probing `classes`.
+    filter: Vec<u64>,
+    /// `64 − log2(filter bits)`: the filter has at least 16 bits per class.
+    shift: u32,
 }
 
 impl<const D: usize> Memory<D> {
@@ -81,11 +87,27 @@ impl<const D: usize> Memory<D> {
             }
             members[class as usize].push(i as u32);
         }
-        Self {
+        let bits = (16 * members.len()).next_power_of_two().max(64);
+        let mut memory = Self {
             entries,
             classes,
             members,
+            filter: vec![0; bits / 64],
+            shift: 64 - bits.trailing_zeros(),
+        };
+        for i in 0..memory.entries.len() {
+            let bucket = memory.bucket(memory.entries[i].state);
+            memory.filter[bucket / 64] |= 1 << (bucket % 64);
         }
+        memory
+    }
+
+    /// The filter bit of `state`: the top bits of a multiplicative hash of
+    /// its two halves.
+    #[inline]
+    fn bucket(&self, state: State) -> usize {
+        let folded = state.0 as u64 ^ (state.0 >> 64) as u64;
+        (folded.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize
     }
 
     /// Number of entries.
@@ -104,7 +126,12 @@ impl<const D: usize> Memory<D> {
     }
 
     /// The entries whose state is `state`, if any.
+    #[inline]
     pub fn members(&self, state: State) -> Option<&[u32]> {
+        let bucket = self.bucket(state);
+        if self.filter[bucket / 64] >> (bucket % 64) & 1 == 0 {
+            return None;
+        }
         self.classes
             .get(&state)
             .map(|&c| self.members[c as usize].as_slice())
