@@ -115,10 +115,15 @@ fn salient_positions<L: Lane>(
                     *a += w * L::from(x);
                 }
             }
+            // At most `start + first` positions were salient before the chunk, so
+            // its 16 fit; `k ≤ j < LANES` at each write, which the mask makes plain.
+            let out = &mut salient[count..count + LANES];
+            let mut k = 0;
             for (j, &response) in acc.iter().enumerate() {
-                salient[count] = (first + start + j) as u32;
-                count += usize::from(response > bound);
+                out[k & (LANES - 1)] = (first + start + j) as u32;
+                k += usize::from(response > bound);
             }
+            count += k;
         }
         for p in full..row {
             let response = weights
