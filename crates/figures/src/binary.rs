@@ -4,11 +4,10 @@ use std::path::Path;
 
 use ndarray::ArrayView2;
 
-use crate::canvas::Rgb;
+use crate::colormap::Rgb;
+use crate::draw::{Key, Swatch};
 use crate::error::FigureError;
-use crate::key::{Entry, Key, Swatch};
-use crate::output::write_png;
-use crate::raster::{self, Grid, Panel};
+use crate::grid::{self, Grid, Panel};
 use crate::validate;
 
 /// Colour of `true` cells.
@@ -52,33 +51,36 @@ pub fn binary_map(path: &Path, fig: &BinaryMap) -> Result<(), FigureError> {
         }
     };
     let key = Key::Legend(vec![
-        Entry {
-            swatch: Swatch::Solid(TRUE_COLOR),
-            label: format!("{}: {set} of {total}", fig.true_label),
-        },
-        Entry {
-            swatch: Swatch::Solid(FALSE_COLOR),
-            label: format!("{}: {} of {total}", fig.false_label, total - set),
-        },
+        (
+            Swatch::Solid(TRUE_COLOR),
+            format!("{}: {set} of {total}", fig.true_label),
+        ),
+        (
+            Swatch::Solid(FALSE_COLOR),
+            format!("{}: {} of {total}", fig.false_label, total - set),
+        ),
     ]);
     let panel = Panel {
         rows: fig.data.nrows(),
         cols: fig.data.ncols(),
+        drawn: fig.data.dim(),
         subtitle: "",
         color: &color,
-        boundaries: &[],
+        boundaries: (Vec::new(), Vec::new()),
         boundary_color: Rgb::BLACK,
         outlines: None,
         points: &[],
     };
-    let canvas = raster::render(&Grid {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        panels: std::slice::from_ref(&panel),
-        columns: 1,
-        max_side: 640.0,
-        key: Some(key),
-    });
-    write_png(&canvas, path)
+    grid::render(
+        path,
+        &Grid {
+            title: fig.title,
+            x_label: fig.x_label,
+            y_label: fig.y_label,
+            panels: std::slice::from_ref(&panel),
+            columns: 1,
+            max_side: 640.0,
+            key: Some(key),
+        },
+    )
 }

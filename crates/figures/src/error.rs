@@ -21,6 +21,14 @@ pub enum FigureError {
         /// The underlying error.
         source: png::EncodingError,
     },
+    /// Drawing failed (in plotters, e.g. a font it could not load).
+    #[error("{}: cannot draw figure: {detail}", path.display())]
+    Draw {
+        /// The figure's path.
+        path: PathBuf,
+        /// What plotters reported.
+        detail: String,
+    },
     /// An input that must hold data holds none.
     #[error("{}: {what} is empty", path.display())]
     Empty {

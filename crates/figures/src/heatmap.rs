@@ -4,20 +4,81 @@
 //! Cell `(i, j)` of the matrix is drawn at row `i` from the top and column `j` from the left,
 //! as a matrix is printed. Values are mapped through the colour map over the value range and
 //! clamped to its ends; NaN and infinite cells are drawn in [`MISSING`](crate::MISSING) grey and
-//! the colour bar then shows a "missing" swatch. Small matrices get pixel-exact square cells,
-//! matrices larger than the panel are sampled at each pixel's centre (nearest neighbour).
+//! the colour bar then shows a "missing" swatch. Small matrices get pixel-exact square cells.
+//!
+//! A matrix with more than [`MAX_BLOCKS`] rows or columns is first reduced to its
+//! [`block_means`] (at most `MAX_BLOCKS × MAX_BLOCKS` blocks, one pass over the matrix), so
+//! drawing costs O(pixels + entries) once; each pixel then shows the block under its centre,
+//! and a cluster boundary is drawn at the start of the block that holds its first entry.
+//!
+//! ```
+//! use ndarray::array;
+//! use umwelt_figures::block_means;
+//!
+//! // 3 × 3 entries into 2 × 2 blocks: rows and columns split at 3 / 2 = 1 (0..1 and 1..3).
+//! let m = array![[1.0, 2.0, 4.0], [3.0, f64::NAN, 5.0], [0.0, 1.0, 2.0]];
+//! let b = block_means(m.view(), 2);
+//! assert_eq!(b, array![[1.0, 3.0], [1.5, 2.6666666666666665]]);
+//! ```
 
 use std::path::Path;
 
-use ndarray::ArrayView2;
+use ndarray::{Array2, ArrayView2};
 
-use crate::canvas::Canvas;
 use crate::colormap::Colormap;
+use crate::draw::Key;
 use crate::error::FigureError;
-use crate::key::Key;
-use crate::output::write_png;
-use crate::raster::{self, Grid, Panel};
+use crate::grid::{self, Grid, Panel};
 use crate::validate;
+
+/// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
+pub const MAX_BLOCKS: usize = 640;
+
+/// The block of each of `n` entries when they are split into `blocks` blocks: block `k` holds
+/// entries `k * n / blocks .. (k + 1) * n / blocks` (integer division).
+fn block_of(n: usize, blocks: usize) -> Vec<usize> {
+    let mut of = vec![0; n];
+    for k in 0..blocks {
+        of[k * n / blocks..(k + 1) * n / blocks].fill(k);
+    }
+    of
+}
+
+/// `data` reduced to at most `max_blocks × max_blocks` blocks: an axis of `n` entries is split
+/// into `b = min(n, max_blocks)` blocks (at least one), block `k` holding entries
+/// `k * n / b .. (k + 1) * n / b` (integer division, so blocks differ in size by at most one
+/// entry). Each block is the mean of its finite entries, NaN (missing) when it has none; a
+/// matrix within the budget keeps its values, NaN for infinite ones. One pass over `data`.
+pub fn block_means(data: ArrayView2<f64>, max_blocks: usize) -> Array2<f64> {
+    let (rows, cols) = data.dim();
+    let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+    let (row_block, col_block) = (block_of(rows, br), block_of(cols, bc));
+    let mut sums = Array2::<f64>::zeros((br, bc));
+    let mut counts = Array2::<u64>::zeros((br, bc));
+    for (row, &r) in data.outer_iter().zip(&row_block) {
+        let (mut sum, mut count) = (sums.row_mut(r), counts.row_mut(r));
+        for (&v, &c) in row.iter().zip(&col_block) {
+            if v.is_finite() {
+                sum[c] += v;
+                count[c] += 1;
+            }
+        }
+    }
+    sums.zip_mut_with(&counts, |s, &n| {
+        *s = if n == 0 { f64::NAN } else { *s / n as f64 }
+    });
+    sums
+}
+
+/// Where the block boundaries `starts` (entry indices, at most `n`) fall among `blocks`
+/// blocks: at the start of the block holding the entry (`blocks` for `n`).
+fn block_boundaries(starts: &[usize], n: usize, blocks: usize) -> Vec<usize> {
+    let of = block_of(n, blocks);
+    starts
+        .iter()
+        .map(|&b| of.get(b).copied().unwrap_or(blocks))
+        .collect()
+}
 
 /// Largest side of a lone heatmap, in pixels.
 const HEATMAP_SIDE: f64 = 640.0;
@@ -88,7 +149,7 @@ pub fn heatmap(path: &Path, fig: &Heatmap) -> Result<(), FigureError> {
         range: fig.range,
         colormap: fig.colormap,
     };
-    write_png(&render(path, &grid, HEATMAP_SIDE)?, path)
+    render(path, &grid, HEATMAP_SIDE)
 }
 
 /// One matrix of a [`PanelGrid`].
@@ -142,11 +203,11 @@ pub fn panel_grid(path: &Path, fig: &PanelGrid) -> Result<(), FigureError> {
         fig.columns
     };
     let side = (GRID_WIDTH / columns.min(fig.panels.len()) as f64).clamp(220.0, GRID_SIDE);
-    write_png(&render(path, fig, side)?, path)
+    render(path, fig, side)
 }
 
 /// Draws the panels of `fig`, each at most `max_side` pixels wide and high.
-fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<Canvas, FigureError> {
+fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<(), FigureError> {
     let panels = fig.panels;
     for (k, p) in panels.iter().enumerate() {
         validate::non_empty(path, &format!("matrix of panel {k}"), &p.data)?;
@@ -167,40 +228,62 @@ fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<Canvas, FigureE
     )?;
     let missing = panels.iter().any(|p| p.data.iter().any(|v| !v.is_finite()));
     let colormap = fig.colormap;
-    let colors: Vec<_> = panels
+    let means: Vec<Array2<f64>> = panels
         .iter()
-        .map(|p| move |i: usize, j: usize| colormap.map(p.data[[i, j]], range))
+        .map(|p| block_means(p.data.view(), MAX_BLOCKS))
         .collect();
-    let raster_panels: Vec<Panel> = panels
+    let colors: Vec<_> = means
         .iter()
+        .map(|m| move |i: usize, j: usize| colormap.map(m[[i, j]], range))
+        .collect();
+    let grid_panels: Vec<Panel> = panels
+        .iter()
+        .zip(&means)
         .zip(&colors)
-        .map(|(p, color)| Panel {
-            rows: p.data.nrows(),
-            cols: p.data.ncols(),
-            subtitle: p.subtitle,
-            color,
-            boundaries: p.boundaries,
-            boundary_color: colormap.overlay(),
-            outlines: None,
-            points: &[],
+        .map(|((p, m), color)| {
+            let (rows, cols) = p.data.dim();
+            let bounded = |n: usize| {
+                p.boundaries
+                    .iter()
+                    .copied()
+                    .filter(|&b| b <= n)
+                    .collect::<Vec<_>>()
+            };
+            Panel {
+                rows,
+                cols,
+                drawn: m.dim(),
+                subtitle: p.subtitle,
+                color,
+                boundaries: (
+                    block_boundaries(&bounded(rows), rows, m.nrows()),
+                    block_boundaries(&bounded(cols), cols, m.ncols()),
+                ),
+                boundary_color: colormap.overlay(),
+                outlines: None,
+                points: &[],
+            }
         })
         .collect();
-    Ok(raster::render(&Grid {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        panels: &raster_panels,
-        columns: if fig.columns == 0 {
-            panels.len()
-        } else {
-            fig.columns
+    grid::render(
+        path,
+        &Grid {
+            title: fig.title,
+            x_label: fig.x_label,
+            y_label: fig.y_label,
+            panels: &grid_panels,
+            columns: if fig.columns == 0 {
+                panels.len()
+            } else {
+                fig.columns
+            },
+            max_side,
+            key: Some(Key::ColorBar {
+                colormap,
+                range,
+                label: fig.value_label.to_owned(),
+                missing,
+            }),
         },
-        max_side,
-        key: Some(Key::ColorBar {
-            colormap,
-            range,
-            label: fig.value_label.to_owned(),
-            missing,
-        }),
-    }))
+    )
 }

@@ -12,10 +12,13 @@
 //! - [`line_band`]: mean lines with 95 % interval bands, for Monte Carlo studies.
 //! - [`histogram`]: values binned by Freedman–Diaconis or given bins.
 //!
-//! Rendering is pure Rust: text uses the DejaVu Sans fonts bundled in the crate (licence in
-//! `fonts/LICENSE-DejaVu.txt`), so no fontconfig or system library is needed. Every figure is
-//! written atomically: to a temporary file in the same directory, then renamed, so a PNG at the
-//! path is always complete. Bad input (empty arrays, mismatched shapes, NaN where a value is
+//! Matrices larger than [`MAX_BLOCKS`] entries a side are drawn from their [`block_means`].
+//!
+//! Figures are drawn with plotters (its bitmap backend) into an RGB buffer and encoded as PNG;
+//! text uses the DejaVu Sans fonts bundled in the crate (licence in `fonts/LICENSE-DejaVu.txt`),
+//! registered with plotters' `ab_glyph` text, so no fontconfig or system library is needed.
+//! Every figure is written atomically: to a temporary file in the same directory (tempfile),
+//! then persisted over the path, so a PNG at the path is always complete. Bad input (empty arrays, mismatched shapes, NaN where a value is
 //! needed, an empty range) is a one-line [`FigureError`] naming the file, never a panic; in
 //! heatmaps NaN and infinite cells are drawn in [`MISSING`] grey instead.
 //!
@@ -50,25 +53,20 @@
 
 #![warn(missing_docs)]
 
-mod axes;
 mod binary;
-mod canvas;
 mod chart;
 mod colormap;
+mod draw;
 mod error;
-mod font;
+mod grid;
 mod heatmap;
-mod key;
-mod output;
 mod plots;
-mod raster;
 mod scene;
 mod validate;
 
 pub use binary::{BinaryMap, FALSE_COLOR, TRUE_COLOR, binary_map};
-pub use canvas::Rgb;
-pub use colormap::{Colormap, MISSING};
+pub use colormap::{Colormap, MISSING, Rgb};
 pub use error::FigureError;
-pub use heatmap::{Heatmap, HeatmapPanel, PanelGrid, heatmap, panel_grid};
+pub use heatmap::{Heatmap, HeatmapPanel, MAX_BLOCKS, PanelGrid, block_means, heatmap, panel_grid};
 pub use plots::{Bins, Histogram, LineBand, Series, histogram, line_band};
 pub use scene::{Scene, scene, shade};

@@ -3,14 +3,13 @@
 
 use std::path::Path;
 
-use crate::axes;
-use crate::canvas::Rect;
-use crate::chart::{Chart, ChartSpec, PLOT_SIZE, XTicks};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use crate::chart::{self, Chart, PLOT_SIZE};
 use crate::colormap::palette;
+use crate::draw::{self, BAND_ALPHA, Key, Swatch, TICK};
 use crate::error::FigureError;
-use crate::font::{Align, Orientation, TextStyle, draw_text};
-use crate::key::{BAND_ALPHA, Entry, Key, Swatch};
-use crate::output::write_png;
 use crate::validate;
 
 /// One series of a [`LineBand`]: a mean curve with an interval (e.g. 95 %) around it.
@@ -101,49 +100,43 @@ pub fn line_band(path: &Path, fig: &LineBand) -> Result<(), FigureError> {
             fig.series
                 .iter()
                 .enumerate()
-                .map(|(k, s)| Entry {
-                    swatch: Swatch::LineBand(palette(k)),
-                    label: s.label.to_owned(),
-                })
+                .map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.to_owned()))
                 .collect(),
         )
     });
-    let mut chart = Chart::new(ChartSpec {
+    let chart = Chart {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
         plot_size: PLOT_SIZE,
         x_range: (x_lo - x_pad, x_hi + x_pad),
         y_range,
-        x_ticks: XTicks::Values,
+        x_ticks: None,
         key,
-    });
-    let (x, y) = (chart.x, chart.y);
-    let px =
-        |v: &[f64], scale: axes::Scale| -> Vec<f64> { v.iter().map(|&t| scale.px(t)).collect() };
-    for (k, s) in fig.series.iter().enumerate() {
-        chart.canvas.fill_between(
-            &px(s.x, x),
-            &px(s.upper, y),
-            &px(s.lower, y),
-            palette(k),
-            BAND_ALPHA,
-        );
-    }
-    for (k, s) in fig.series.iter().enumerate() {
-        let points: Vec<(f64, f64)> =
-            s.x.iter()
-                .zip(s.mean)
-                .map(|(&a, &b)| (x.px(a), y.px(b)))
-                .collect();
-        for w in points.windows(2) {
-            chart.canvas.line(w[0], w[1], 2.5, palette(k));
+    };
+    chart::render(path, &chart, |plot, _| {
+        for (k, s) in fig.series.iter().enumerate() {
+            let band = s.x.iter().zip(s.upper).chain(s.x.iter().zip(s.lower).rev());
+            plot.draw(&Polygon::new(
+                band.map(|(&x, &y)| (x, y)).collect::<Vec<_>>(),
+                palette(k).rgb().mix(BAND_ALPHA).filled(),
+            ))?;
         }
-        for &p in &points {
-            chart.canvas.disc(p, 4.0, palette(k));
+        for (k, s) in fig.series.iter().enumerate() {
+            let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
+            plot.draw(&PathElement::new(
+                points.clone(),
+                palette(k).rgb().stroke_width(3),
+            ))?;
+            for p in points
+                .into_iter()
+                .filter(|p| (y_range.0..=y_range.1).contains(&p.1))
+            {
+                plot.draw(&Circle::new(p, 4, palette(k).rgb().filled()))?;
+            }
         }
-    }
-    write_png(&chart.finish(), path)
+        Ok(())
+    })
 }
 
 /// How a [`Histogram`] bins its values.
@@ -251,7 +244,7 @@ fn edges(path: &Path, values: &[f64], bins: Bins) -> Result<Vec<f64>, FigureErro
             count
         }
     };
-    let (lo, hi) = axes::widen_degenerate(lo, hi);
+    let (lo, hi) = draw::widen_degenerate(lo, hi);
     Ok((0..=count)
         .map(|i| lo + (hi - lo) * i as f64 / count as f64)
         .collect())
@@ -295,44 +288,37 @@ pub fn histogram(path: &Path, fig: &Histogram) -> Result<(), FigureError> {
     let top = counts.iter().copied().max().unwrap_or(0) as f64;
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let mut chart = Chart::new(ChartSpec {
+    let chart = Chart {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
         plot_size: PLOT_SIZE,
         x_range: (lo - pad, hi + pad),
         y_range: (0.0, (top * 1.12).max(5.0)),
-        x_ticks: XTicks::Values,
+        x_ticks: None,
         key: None,
-    });
-    let (x, y) = (chart.x, chart.y);
-    for (i, &c) in counts.iter().enumerate() {
-        let (x0, x1) = (x.px(edges[i]).round(), x.px(edges[i + 1]).round());
-        let gap = if x1 - x0 >= 4.0 { 1.0 } else { 0.0 };
-        let y0 = y.px(c as f64).round();
-        let bar = Rect {
-            x: x0,
-            y: y0,
-            w: x1 - x0 - gap,
-            h: chart.plot.bottom() - y0,
-        };
-        chart.canvas.fill_rect(bar, palette(0), 1.0);
-    }
+    };
     let note = match outside {
         0 => format!("n = {}", fig.values.len()),
         k => format!("n = {} ({k} outside the bins)", fig.values.len()),
     };
-    let at = (chart.plot.right() - 10.0, chart.plot.y + 10.0);
-    let align = (Align::End, Align::Start);
-    draw_text(
-        &mut chart.canvas,
-        &note,
-        &TextStyle::TICK,
-        at,
-        align,
-        Orientation::Horizontal,
-    );
-    write_png(&chart.finish(), path)
+    chart::render(path, &chart, |plot, area| {
+        for (i, &c) in counts.iter().enumerate() {
+            let (x0, y0) = plot.map_coordinate(&(edges[i], c as f64));
+            let (x1, y1) = plot.map_coordinate(&(edges[i + 1], 0.0));
+            let gap = i32::from(x1 - x0 >= 4);
+            draw::fill_rect(area, (x0, y0, x1 - x0 - gap, y1 - y0), palette(0))?;
+        }
+        let (right, top) = plot.map_coordinate(&(hi + pad, (top * 1.12).max(5.0)));
+        draw::text(
+            area,
+            &note,
+            &TICK,
+            (right - 10, top + 10),
+            (HPos::Right, VPos::Top),
+            false,
+        )
+    })
 }
 
 #[cfg(test)]

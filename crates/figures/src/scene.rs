@@ -13,13 +13,12 @@ use std::path::Path;
 
 use ndarray::ArrayView2;
 
-use crate::canvas::{Canvas, Rect, Rgb};
-use crate::chart::{Chart, ChartSpec, PLOT_SIZE, XTicks};
-use crate::colormap::palette;
+
+use crate::chart::{self, Chart, PLOT_SIZE};
+use crate::colormap::{Rgb, palette};
+use crate::draw::{self, Key, Swatch};
 use crate::error::FigureError;
-use crate::key::{Entry, Key, Swatch, draw_marker};
-use crate::output::write_png;
-use crate::raster::{self, Grid, Panel};
+use crate::grid::{self, Grid, Panel};
 use crate::validate;
 
 /// Base colour of background elements.
@@ -27,7 +26,7 @@ const BACKGROUND: Rgb = Rgb::grey(128);
 /// Base colour of background bars in 1D.
 const BACKGROUND_BAR: Rgb = Rgb::grey(165);
 /// Height of the plot of a 1D scene.
-const BAR_PLOT_HEIGHT: f64 = 300.0;
+const BAR_PLOT_HEIGHT: i32 = 300;
 
 /// A scene: element values and which object, if any, each element belongs to.
 #[derive(Clone, Debug)]
@@ -127,12 +126,11 @@ pub fn scene(path: &Path, fig: &Scene) -> Result<(), FigureError> {
             format!("{} names for objects 0..{objects}", fig.object_names.len()),
         ));
     }
-    let canvas = if fig.values.nrows() == 1 {
-        render_1d(fig, range, objects)
+    if fig.values.nrows() == 1 {
+        render_1d(path, fig, range, objects)
     } else {
-        render_2d(fig, range, objects)
-    };
-    write_png(&canvas, path)
+        render_2d(path, fig, range, objects)
+    }
 }
 
 fn object_name(fig: &Scene, k: usize) -> String {
@@ -155,20 +153,13 @@ fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: impl Fn(Rgb) 
     } else {
         objects
     };
-    let mut entries = vec![Entry {
-        swatch: background,
-        label: "background".into(),
-    }];
-    entries.extend((0..listed).map(|k| Entry {
-        swatch: swatch(palette(k)),
-        label: object_name(fig, k),
-    }));
+    let mut entries = vec![(background, "background".to_owned())];
+    entries.extend((0..listed).map(|k| (swatch(palette(k)), object_name(fig, k))));
     if listed < objects {
-        let label = format!("{} more objects (hues repeat)", objects - listed);
-        entries.push(Entry {
-            swatch: Swatch::Empty,
-            label,
-        });
+        entries.push((
+            Swatch::Empty,
+            format!("{} more objects (hues repeat)", objects - listed),
+        ));
     }
     if !fig.points.is_empty() {
         let label = if fig.points_label.is_empty() {
@@ -176,10 +167,7 @@ fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: impl Fn(Rgb) 
         } else {
             fig.points_label
         };
-        entries.push(Entry {
-            swatch: Swatch::Marker,
-            label: label.into(),
-        });
+        entries.push((Swatch::Marker, label.into()));
     }
     Key::Legend(entries)
 }
@@ -189,7 +177,12 @@ fn ramp(base: Rgb) -> Swatch {
     Swatch::Ramp(shade(base, 0.0), shade(base, 1.0))
 }
 
-fn render_2d(fig: &Scene, range: (f64, f64), objects: usize) -> Canvas {
+fn render_2d(
+    path: &Path,
+    fig: &Scene,
+    range: (f64, f64),
+    objects: usize,
+) -> Result<(), FigureError> {
     let color = |i: usize, j: usize| {
         let label = fig.labels[[i, j]];
         let base = if label < 0 {
@@ -202,66 +195,79 @@ fn render_2d(fig: &Scene, range: (f64, f64), objects: usize) -> Canvas {
     let panel = Panel {
         rows: fig.values.nrows(),
         cols: fig.values.ncols(),
+        drawn: fig.values.dim(),
         subtitle: "",
         color: &color,
-        boundaries: &[],
+        boundaries: (Vec::new(), Vec::new()),
         boundary_color: Rgb::BLACK,
         outlines: Some(fig.labels.view()),
         points: fig.points,
     };
-    raster::render(&Grid {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        panels: std::slice::from_ref(&panel),
-        columns: 1,
-        max_side: 640.0,
-        key: Some(legend(fig, objects, ramp(BACKGROUND), ramp)),
-    })
+    grid::render(
+        path,
+        &Grid {
+            title: fig.title,
+            x_label: fig.x_label,
+            y_label: fig.y_label,
+            panels: std::slice::from_ref(&panel),
+            columns: 1,
+            max_side: 640.0,
+            key: Some(legend(fig, objects, ramp(BACKGROUND), ramp)),
+        },
+    )
 }
 
-fn render_1d(fig: &Scene, (lo, hi): (f64, f64), objects: usize) -> Canvas {
+fn render_1d(
+    path: &Path,
+    fig: &Scene,
+    (lo, hi): (f64, f64),
+    objects: usize,
+) -> Result<(), FigureError> {
     let n = fig.values.ncols();
     let headroom = if fig.points.is_empty() { 0.04 } else { 0.15 } * (hi - lo);
-    let key = legend(fig, objects, Swatch::Solid(BACKGROUND_BAR), Swatch::Solid);
-    let width = f64::from(raster::panel_size(1, n, PLOT_SIZE.0).0);
-    let mut chart = Chart::new(ChartSpec {
+    let chart = Chart {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
-        plot_size: (width, BAR_PLOT_HEIGHT),
-        x_range: (0.0, n as f64),
+        plot_size: (
+            grid::panel_size(1, n, f64::from(PLOT_SIZE.0)).0,
+            BAR_PLOT_HEIGHT,
+        ),
+        // Element j spans [j - 0.5, j + 0.5], so integer ticks sit at element centres.
+        x_range: (-0.5, n as f64 - 0.5),
         // A little room below the lowest value, so that value-`lo` elements show as stubs in
         // their colour.
         y_range: (lo - 0.03 * (hi - lo), hi + headroom),
-        x_ticks: XTicks::Indices(n),
-        key: Some(key),
-    });
-    for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
-        let (x0, x1) = (
-            chart.x.px(j as f64).round(),
-            chart.x.px(j as f64 + 1.0).round(),
-        );
-        let top = chart
-            .y
-            .px(lo + position(value, (lo, hi)) * (hi - lo))
-            .min(chart.plot.bottom() - 3.0);
-        let color = if label < 0 {
-            BACKGROUND_BAR
-        } else {
-            palette(label as usize)
-        };
-        let bar = Rect {
-            x: x0,
-            y: top,
-            w: x1 - x0,
-            h: chart.plot.bottom() - top,
-        };
-        chart.canvas.fill_rect(bar, color, 1.0);
-    }
-    let marker_y = chart.y.px(hi + headroom / 2.0);
-    for &(_, c) in fig.points {
-        draw_marker(&mut chart.canvas, (chart.x.px(c + 0.5), marker_y), 3.5);
-    }
-    chart.finish()
+        x_ticks: Some(
+            draw::index_ticks(n, PLOT_SIZE.0)
+                .into_iter()
+                .map(|i| (i as f64, i.to_string()))
+                .collect(),
+        ),
+        key: Some(legend(
+            fig,
+            objects,
+            Swatch::Solid(BACKGROUND_BAR),
+            Swatch::Solid,
+        )),
+    };
+    chart::render(path, &chart, |plot, area| {
+        let bottom = plot.map_coordinate(&(0.0, lo - 0.03 * (hi - lo))).1;
+        for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
+            let color = if label < 0 {
+                BACKGROUND_BAR
+            } else {
+                palette(label as usize)
+            };
+            let (x0, top) =
+                plot.map_coordinate(&(j as f64 - 0.5, lo + position(value, (lo, hi)) * (hi - lo)));
+            let x1 = plot.map_coordinate(&(j as f64 + 0.5, lo)).0;
+            let top = top.min(bottom - 3);
+            draw::fill_rect(area, (x0, top, x1 - x0, bottom - top), color)?;
+        }
+        for &(_, c) in fig.points {
+            draw::marker(area, plot.map_coordinate(&(c, hi + headroom / 2.0)), 4)?;
+        }
+        Ok(())
+    })
 }

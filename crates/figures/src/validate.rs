@@ -4,7 +4,7 @@ use std::path::Path;
 
 use ndarray::ArrayView2;
 
-use crate::axes;
+use crate::draw;
 use crate::error::FigureError;
 
 /// Fails with [`FigureError::Empty`] when `view` has no rows or no columns.
@@ -105,7 +105,7 @@ pub(crate) fn value_range<'a>(
         ));
     }
     Ok(if lo <= hi {
-        axes::widen_degenerate(lo, hi)
+        draw::widen_degenerate(lo, hi)
     } else {
         (0.0, 1.0)
     })
