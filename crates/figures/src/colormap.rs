@@ -175,3 +175,18 @@ pub(crate) const PALETTE: [Rgb; 7] = [
 pub(crate) fn palette(k: usize) -> Rgb {
     PALETTE[k % PALETTE.len()]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn palette_colours_are_distinct_clear_hues_and_cycle() {
+        for (i, a) in PALETTE.iter().enumerate() {
+            assert!(PALETTE[i + 1..].iter().all(|b| b != a));
+            let (lo, hi) = (a.0.min(a.1).min(a.2), a.0.max(a.1).max(a.2));
+            assert!(hi - lo > 60, "{a:?} is a clear hue, not a grey");
+        }
+        assert_eq!(palette(8), palette(1));
+    }
+}

@@ -13,7 +13,6 @@ use std::path::Path;
 
 use ndarray::ArrayView2;
 
-
 use crate::chart::{self, Chart, PLOT_SIZE};
 use crate::colormap::{Rgb, palette};
 use crate::draw::{self, Key, Swatch};
