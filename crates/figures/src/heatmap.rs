@@ -21,6 +21,7 @@
 //! assert_eq!(b, array![[1.0, 3.0], [1.5, 2.6666666666666665]]);
 //! ```
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use ndarray::{Array2, ArrayView2};
@@ -34,14 +35,56 @@ use crate::validate;
 /// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
 pub const MAX_BLOCKS: usize = 640;
 
-/// The block of each of `n` entries when they are split into `blocks` blocks: block `k` holds
-/// entries `k * n / blocks .. (k + 1) * n / blocks` (integer division).
-fn block_of(n: usize, blocks: usize) -> Vec<usize> {
-    let mut of = vec![0; n];
-    for k in 0..blocks {
-        of[k * n / blocks..(k + 1) * n / blocks].fill(k);
+/// Where the `blocks` blocks of `n` entries start: block `k` holds entries
+/// `k * n / blocks .. (k + 1) * n / blocks` (integer division), so `blocks + 1` starts.
+fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
+    (0..=blocks).map(|k| k * n / blocks).collect()
+}
+
+/// A matrix in one pass: its block means, the range of its finite entries (if any) and
+/// whether any entry is missing (NaN or infinite).
+struct Reduced {
+    means: Array2<f64>,
+    finite: Option<(f64, f64)>,
+    missing: bool,
+}
+
+fn reduce(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
+    let (rows, cols) = data.dim();
+    let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+    let (row_starts, col_starts) = (block_starts(rows, br), block_starts(cols, bc));
+    let (mut sums, mut counts) = (vec![0.0; br * bc], vec![0u64; br * bc]);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (i, row) in data.rows().into_iter().enumerate() {
+        let row = row
+            .as_slice()
+            .map_or_else(|| row.to_vec().into(), Cow::Borrowed);
+        let r = row_starts.partition_point(|&s| s <= i) - 1;
+        let (sums, counts) = (&mut sums[r * bc..][..bc], &mut counts[r * bc..][..bc]);
+        for (c, block) in col_starts.windows(2).enumerate() {
+            // Each block's entries are summed in reading order, as the literal mean would.
+            let (mut sum, mut count) = (sums[c], counts[c]);
+            for &v in &row[block[0]..block[1]] {
+                if v.is_finite() {
+                    // (Plain comparisons: `f64::min` pays for NaN handling that a finite `v` needs not.)
+                    (sum, count) = (sum + v, count + 1);
+                    lo = if v < lo { v } else { lo };
+                    hi = if v > hi { v } else { hi };
+                }
+            }
+            (sums[c], counts[c]) = (sum, count);
+        }
     }
-    of
+    let missing = counts.iter().sum::<u64>() < (rows * cols) as u64;
+    let means = sums
+        .iter()
+        .zip(&counts)
+        .map(|(&s, &n)| if n == 0 { f64::NAN } else { s / n as f64 });
+    Reduced {
+        means: Array2::from_shape_vec((br, bc), means.collect()).expect("br * bc means"),
+        finite: (lo <= hi).then_some((lo, hi)),
+        missing,
+    }
 }
 
 /// `data` reduced to at most `max_blocks × max_blocks` blocks: an axis of `n` entries is split
@@ -50,33 +93,16 @@ fn block_of(n: usize, blocks: usize) -> Vec<usize> {
 /// entry). Each block is the mean of its finite entries, NaN (missing) when it has none; a
 /// matrix within the budget keeps its values, NaN for infinite ones. One pass over `data`.
 pub fn block_means(data: ArrayView2<f64>, max_blocks: usize) -> Array2<f64> {
-    let (rows, cols) = data.dim();
-    let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
-    let (row_block, col_block) = (block_of(rows, br), block_of(cols, bc));
-    let mut sums = Array2::<f64>::zeros((br, bc));
-    let mut counts = Array2::<u64>::zeros((br, bc));
-    for (row, &r) in data.outer_iter().zip(&row_block) {
-        let (mut sum, mut count) = (sums.row_mut(r), counts.row_mut(r));
-        for (&v, &c) in row.iter().zip(&col_block) {
-            if v.is_finite() {
-                sum[c] += v;
-                count[c] += 1;
-            }
-        }
-    }
-    sums.zip_mut_with(&counts, |s, &n| {
-        *s = if n == 0 { f64::NAN } else { *s / n as f64 }
-    });
-    sums
+    reduce(data, max_blocks).means
 }
 
 /// Where the block boundaries `starts` (entry indices, at most `n`) fall among `blocks`
 /// blocks: at the start of the block holding the entry (`blocks` for `n`).
 fn block_boundaries(starts: &[usize], n: usize, blocks: usize) -> Vec<usize> {
-    let of = block_of(n, blocks);
+    let block_starts = block_starts(n, blocks);
     starts
         .iter()
-        .map(|&b| of.get(b).copied().unwrap_or(blocks))
+        .map(|&b| block_starts.partition_point(|&s| s <= b) - 1)
         .collect()
 }
 
@@ -220,27 +246,25 @@ fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<(), FigureError
             ));
         }
     }
-    let range = validate::value_range(
-        path,
-        "value range",
-        fig.range,
-        panels.iter().flat_map(|p| p.data.iter()),
-    )?;
-    let missing = panels.iter().any(|p| p.data.iter().any(|v| !v.is_finite()));
-    let colormap = fig.colormap;
-    let means: Vec<Array2<f64>> = panels
+    let reduced: Vec<Reduced> = panels
         .iter()
-        .map(|p| block_means(p.data.view(), MAX_BLOCKS))
+        .map(|p| reduce(p.data.view(), MAX_BLOCKS))
         .collect();
-    let colors: Vec<_> = means
+    let finite = reduced
         .iter()
-        .map(|m| move |i: usize, j: usize| colormap.map(m[[i, j]], range))
+        .flat_map(|r| r.finite.iter().flat_map(|(lo, hi)| [lo, hi]));
+    let range = validate::value_range(path, "value range", fig.range, finite)?;
+    let missing = reduced.iter().any(|r| r.missing);
+    let colormap = fig.colormap;
+    let colors: Vec<_> = reduced
+        .iter()
+        .map(|r| move |i: usize, j: usize| colormap.map(r.means[[i, j]], range))
         .collect();
     let grid_panels: Vec<Panel> = panels
         .iter()
-        .zip(&means)
+        .zip(&reduced)
         .zip(&colors)
-        .map(|((p, m), color)| {
+        .map(|((p, Reduced { means: m, .. }), color)| {
             let (rows, cols) = p.data.dim();
             let bounded = |n: usize| {
                 p.boundaries

@@ -114,20 +114,36 @@ pub fn line_band(path: &Path, fig: &LineBand) -> Result<(), FigureError> {
         x_ticks: None,
         key,
     };
-    chart::render(path, &chart, |plot, _| {
+    let (x_range, (y_lo, y_hi)) = (chart.x_range, y_range);
+    chart::render(path, &chart, |plot, area| {
+        // Plotters presses points outside the plot onto its edge, so lines are clipped to the
+        // y range first and bands filled a pixel column at a time, between their interpolated
+        // ends clamped to the range.
+        let (columns, _) = plot.get_pixel_range();
+        let width = f64::from(columns.end - columns.start);
         for (k, s) in fig.series.iter().enumerate() {
-            let band = s.x.iter().zip(s.upper).chain(s.x.iter().zip(s.lower).rev());
-            plot.draw(&Polygon::new(
-                band.map(|(&x, &y)| (x, y)).collect::<Vec<_>>(),
-                palette(k).rgb().mix(BAND_ALPHA).filled(),
-            ))?;
+            let color = palette(k).rgb().mix(BAND_ALPHA).filled();
+            for px in columns.clone() {
+                let x = x_range.0
+                    + (f64::from(px - columns.start) + 0.5) / width * (x_range.1 - x_range.0);
+                let i = s.x.partition_point(|&v| v <= x);
+                if i == 0 || i == s.x.len() {
+                    continue;
+                }
+                let t = (x - s.x[i - 1]) / (s.x[i] - s.x[i - 1]);
+                let at = |v: &[f64]| (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi);
+                let (top, bottom) = (
+                    plot.map_coordinate(&(x, at(s.upper))).1,
+                    plot.map_coordinate(&(x, at(s.lower))).1,
+                );
+                area.draw(&Rectangle::new([(px, top), (px + 1, bottom)], color))?;
+            }
         }
         for (k, s) in fig.series.iter().enumerate() {
             let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
-            plot.draw(&PathElement::new(
-                points.clone(),
-                palette(k).rgb().stroke_width(3),
-            ))?;
+            for segment in points.windows(2).filter_map(|w| clip(w[0], w[1], y_range)) {
+                plot.draw(&PathElement::new(segment, palette(k).rgb().stroke_width(3)))?;
+            }
             for p in points
                 .into_iter()
                 .filter(|p| (y_range.0..=y_range.1).contains(&p.1))
@@ -137,6 +153,22 @@ pub fn line_band(path: &Path, fig: &LineBand) -> Result<(), FigureError> {
         }
         Ok(())
     })
+}
+
+/// The part of the segment `a`–`b` with `lo <= y <= hi`, if any.
+fn clip(a: (f64, f64), b: (f64, f64), (lo, hi): (f64, f64)) -> Option<[(f64, f64); 2]> {
+    let cross = |y: f64| (a.0 + (y - a.1) * (b.0 - a.0) / (b.1 - a.1), y);
+    let inside = |p: (f64, f64)| {
+        if p.1 < lo {
+            cross(lo)
+        } else if p.1 > hi {
+            cross(hi)
+        } else {
+            p
+        }
+    };
+    let outside = (a.1 < lo && b.1 < lo) || (a.1 > hi && b.1 > hi);
+    (!outside).then(|| [inside(a), inside(b)])
 }
 
 /// How a [`Histogram`] bins its values.

@@ -655,3 +655,74 @@ fn writes_are_atomic_and_leave_no_temporary_file() {
     assert_one_line_naming(&err, "no/such/dir/C.png");
     assert_eq!(dir.entries(), vec!["C.png".to_owned()]);
 }
+
+#[test]
+fn line_band_clips_lines_and_bands_to_a_given_y_range() {
+    let dir = TempDir::new("clip");
+    let path = dir.file("clipped.png");
+    // Data from -1 to 2, drawn over (0, 1): the line leaves the plot at both ends.
+    let x = [0.0, 1.0, 2.0, 3.0];
+    let mean = [-1.0, 0.5, 2.0, 0.5];
+    let lower = mean.map(|m| m - 0.3);
+    let upper = mean.map(|m| m + 0.3);
+    let series = [Series {
+        label: "",
+        x: &x,
+        mean: &mean,
+        lower: &lower,
+        upper: &upper,
+    }];
+    let fig = LineBand {
+        series: &series,
+        title: "",
+        x_label: "",
+        y_label: "",
+        y_range: Some((0.0, 1.0)),
+    };
+    line_band(&path, &fig).unwrap();
+    let img = Image::read(&path);
+    // The plot frame: the rows holding a long run of the frame colour.
+    let frame_rows: Vec<usize> = (0..img.height)
+        .filter(|&y| {
+            (0..img.width)
+                .filter(|&x| img.at(x, y) == Rgb(30, 30, 30))
+                .count()
+                > 500
+        })
+        .collect();
+    let (top, bottom) = (frame_rows[0], frame_rows[frame_rows.len() - 1]);
+    let line = Rgb(0, 114, 178);
+    let rows: Vec<usize> = (0..img.height)
+        .filter(|&y| (0..img.width).any(|x| img.at(x, y) == line))
+        .collect();
+    assert!(rows.len() > 100, "the line is drawn");
+    assert!(
+        rows[0] + 1 >= top && rows[rows.len() - 1] <= bottom + 1,
+        "line rows {:?} inside the frame {top}..{bottom} (its 3 px stroke may lap it by one)",
+        (rows[0], rows[rows.len() - 1])
+    );
+    // The band is clipped, not pressed onto the plot's edge: around x = 2 it lies wholly
+    // above the range (1.7 to 2.3), so the plot's column at x = 2 shows none of it.
+    let frame_cols: Vec<usize> = (0..img.width)
+        .filter(|&x| {
+            (0..img.height)
+                .filter(|&y| img.at(x, y) == Rgb(30, 30, 30))
+                .count()
+                > 300
+        })
+        .collect();
+    let (left, right) = (frame_cols[0], frame_cols[frame_cols.len() - 1]);
+    let at_2 = left + ((2.0 + 0.12) / 3.24 * (right - left) as f64).round() as usize;
+    let tinted = |c: Rgb| i32::from(c.2) > i32::from(c.0) + 20;
+    let band_at_2: Vec<usize> = (top + 1..bottom)
+        .filter(|&y| tinted(img.at(at_2, y)))
+        .collect();
+    assert!(
+        band_at_2.is_empty(),
+        "band at x = 2 (column {at_2} of {left}..{right}): {band_at_2:?}"
+    );
+    assert!(
+        (0..top).all(|y| (0..img.width).all(|x| !tinted(img.at(x, y)))),
+        "nor above the plot"
+    );
+}
