@@ -3,20 +3,14 @@
 
 use std::path::Path;
 
-use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
-
 use crate::draw::{
-    self, AXIS, Area, Axis, Drawn, GAP, GRID, Key, LABEL, LABEL_ROOM, MARGIN, TICK, TITLE_ROOM,
+    self, AXIS, Area, Axis, Drawn, GAP, Key, LABEL_ROOM, MARGIN, Plot, TICK, TITLE_ROOM,
     X_TICK_ROOM, text_width,
 };
 use crate::error::FigureError;
 
 /// Size of the plot area of a chart.
 pub(crate) const PLOT_SIZE: (i32, i32) = (640, 420);
-
-/// The plot area, in data coordinates.
-pub(crate) type Plot<'a> = DrawingArea<BitMapBackend<'a>, Cartesian2d<Axis, Axis>>;
 
 /// What a chart shows apart from its data.
 pub(crate) struct Chart<'a> {
@@ -93,44 +87,15 @@ pub(crate) fn render(
         };
     let height = bottom.max(top + key_size.1) + MARGIN;
     draw::write_figure(path, (width, height), |area| {
-        let sub = area.clone().shrink(
-            (left - y_tick_w, top),
-            ((w + y_tick_w) as u32, (h + X_TICK_ROOM) as u32),
-        );
-        let mut cartesian = ChartBuilder::on(&sub)
-            .y_label_area_size(y_tick_w)
-            .x_label_area_size(X_TICK_ROOM)
-            .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
-        let (x_label, y_label) = (|v: &f64| x_axis.label(v), |v: &f64| y_axis.label(v));
-        cartesian
-            .configure_mesh()
-            .bold_line_style(GRID.rgb())
-            .max_light_lines(0)
-            .label_style(draw::tick_font())
-            .axis_style(AXIS.rgb())
-            .set_all_tick_mark_size(6)
-            .x_label_formatter(&x_label)
-            .y_label_formatter(&y_label)
-            .draw()?;
-        data(cartesian.plotting_area(), area)?;
+        let plot = draw::axes(area, (left, top, w, h), y_tick_w, (x_axis, y_axis), true)?;
+        data(&plot, area)?;
         draw::frame(area, (left, top, w, h), AXIS)?;
         draw::title(area, chart.title, width)?;
-        let label = LABEL;
-        draw::text(
+        let x_label_at = (left + w / 2, top + h + X_TICK_ROOM + 4);
+        draw::axis_labels(
             area,
-            chart.x_label,
-            &label,
-            (left + w / 2, top + h + X_TICK_ROOM + 4),
-            (HPos::Center, VPos::Top),
-            false,
-        )?;
-        draw::text(
-            area,
-            chart.y_label,
-            &label,
-            (MARGIN + LABEL_ROOM / 2, top + h / 2),
-            (HPos::Center, VPos::Center),
-            true,
+            (chart.x_label, x_label_at),
+            (chart.y_label, top + h / 2),
         )?;
         chart.key.as_ref().map_or(Ok(()), |key| {
             key.draw(area, (left + w + 2 * GAP, top), false, h)

@@ -57,8 +57,10 @@ fn faces() -> &'static [FontRef<'static>; 2] {
     })
 }
 
-/// The style of plotters' tick labels: [`TICK`] in the bundled font, registered with plotters.
-pub(crate) fn tick_font() -> TextStyle<'static> {
+/// The style of plotters' tick labels: [`TICK`] in the bundled font, registered with plotters'
+/// `ab_glyph` text. Plotters lays its labels out (empty here, see [`axes`]) with a registered
+/// font, or fails with "font unavailable"; no system font is looked up.
+fn tick_font() -> TextStyle<'static> {
     static REGISTERED: Once = Once::new();
     // Valid fonts (see `faces`), so registering cannot fail.
     REGISTERED.call_once(|| drop(register_font("sans-serif", FontStyle::Normal, REGULAR)));
@@ -470,17 +472,6 @@ pub(crate) struct Axis {
     pub ticks: Vec<(f64, String)>,
 }
 
-impl Axis {
-    /// The label of the tick at `value`.
-    pub fn label(&self, value: &f64) -> String {
-        let near = |t: &&(f64, String)| (t.0 - value).abs() <= 1e-9 * (1.0 + value.abs());
-        self.ticks
-            .iter()
-            .find(near)
-            .map_or_else(String::new, |t| t.1.clone())
-    }
-}
-
 impl Ranged for Axis {
     type FormatOption = DefaultFormatting;
     type ValueType = f64;
@@ -497,6 +488,92 @@ impl Ranged for Axis {
     fn range(&self) -> std::ops::Range<f64> {
         self.range.0..self.range.1
     }
+}
+
+/// A plot area in data coordinates.
+pub(crate) type Plot<'a> = DrawingArea<BitMapBackend<'a>, Cartesian2d<Axis, Axis>>;
+
+/// Draws plotters axes for the `w × h` plot at `(x, y)` (tick marks, grid lines across the plot
+/// when `grid`) with the tick labels `y_room` pixels left of it and below it, and returns the
+/// plot in data coordinates. Frame and data are the caller's.
+pub(crate) fn axes<'a>(
+    area: &Area<'a>,
+    (x, y, w, h): (i32, i32, i32, i32),
+    y_room: i32,
+    (x_axis, y_axis): (Axis, Axis),
+    grid: bool,
+) -> Result<Plot<'a>, Box<dyn Error>> {
+    let room = area.clone().shrink(
+        (x - y_room, y),
+        ((w + y_room) as u32, (h + X_TICK_ROOM) as u32),
+    );
+    let mut chart = ChartBuilder::on(&room)
+        .y_label_area_size(y_room)
+        .x_label_area_size(X_TICK_ROOM)
+        .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
+    let mut mesh = chart.configure_mesh();
+    // Labels are drawn below (plotters' text drops glyph bearings); plotters draws the rest.
+    let none = |_: &f64| String::new();
+    mesh.bold_line_style(GRID.rgb())
+        .max_light_lines(0)
+        .axis_style(AXIS.rgb())
+        .set_all_tick_mark_size(6);
+    mesh.label_style(tick_font())
+        .x_label_formatter(&none)
+        .y_label_formatter(&none);
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.draw()?;
+    let plot = chart.plotting_area().clone();
+    for (v, s) in &x_axis.ticks {
+        let px = plot.map_coordinate(&(*v, y_axis.range.0)).0;
+        text(
+            area,
+            s,
+            &TICK,
+            (px, y + h + 9),
+            (HPos::Center, VPos::Top),
+            false,
+        )?;
+    }
+    for (v, s) in &y_axis.ticks {
+        let py = plot.map_coordinate(&(x_axis.range.0, *v)).1;
+        text(
+            area,
+            s,
+            &TICK,
+            (x - 10, py),
+            (HPos::Right, VPos::Center),
+            false,
+        )?;
+    }
+    Ok(plot)
+}
+
+/// Draws the axis labels: `x_label` centred on `x_at`, `y_label` reading upwards centred on
+/// `y_at`, at the figure's left margin.
+pub(crate) fn axis_labels(
+    area: &Area,
+    (x_label, x_at): (&str, (i32, i32)),
+    (y_label, y_at): (&str, i32),
+) -> Drawn {
+    text(
+        area,
+        x_label,
+        &LABEL,
+        x_at,
+        (HPos::Center, VPos::Top),
+        false,
+    )?;
+    text(
+        area,
+        y_label,
+        &LABEL,
+        (MARGIN + LABEL_ROOM / 2, y_at),
+        (HPos::Center, VPos::Center),
+        true,
+    )
 }
 
 /// Renders a `width × height` figure with `draw` and writes it to `path` as PNG: into a

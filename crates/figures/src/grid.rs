@@ -9,12 +9,11 @@
 //! with the key below it.
 
 use ndarray::ArrayView2;
-use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::colormap::Rgb;
 use crate::draw::{
-    self, AXIS, Area, Axis, Drawn, GAP, Key, LABEL, LABEL_ROOM, MARGIN, SUBTITLE, TICK, TITLE_ROOM,
+    self, AXIS, Area, Axis, Drawn, GAP, Key, LABEL_ROOM, MARGIN, SUBTITLE, TICK, TITLE_ROOM,
     X_TICK_ROOM, text_width,
 };
 use crate::error::FigureError;
@@ -198,27 +197,15 @@ pub(crate) fn render(path: &std::path::Path, grid: &Grid) -> Result<(), FigureEr
         }
         draw::title(area, grid.title, width)?;
         let center = (col_x[0] + grid_right) / 2;
-        let label = LABEL;
-        draw::text(
-            area,
-            grid.x_label,
-            &label,
-            (center, grid_bottom + 4),
-            (HPos::Center, VPos::Top),
-            false,
-        )?;
         let y_center = if cell_h.len() == 1 {
             row_y[0] + cell_h[0] / 2
         } else {
             (top + grid_bottom) / 2
         };
-        draw::text(
+        draw::axis_labels(
             area,
-            grid.y_label,
-            &label,
-            (MARGIN + LABEL_ROOM / 2, y_center),
-            (HPos::Center, VPos::Center),
-            true,
+            (grid.x_label, (center, grid_bottom + 4)),
+            (grid.y_label, y_center),
         )?;
         grid.key
             .as_ref()
@@ -288,28 +275,12 @@ fn draw_panel(
         range,
         ticks: ticks.into_iter().map(|t| (t, t.to_string())).collect(),
     };
-    let sub = area.clone().shrink(
-        (x - tick_w - 1, y),
-        ((w + tick_w + 1) as u32, (h + X_TICK_ROOM + 1) as u32),
-    );
     let (n_rows, n_cols) = (panel.rows as f64, panel.cols as f64);
-    let mut chart = ChartBuilder::on(&sub)
-        .y_label_area_size(tick_w + 1)
-        .x_label_area_size(X_TICK_ROOM + 1)
-        .build_cartesian_2d(
-            axis(x_ticks, (-0.5, n_cols - 0.5)),
-            axis(y_ticks, (n_rows - 0.5, -0.5)),
-        )?;
-    let index = |v: &f64| format!("{}", v.round());
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .label_style(draw::tick_font())
-        .axis_style(AXIS.rgb())
-        .set_all_tick_mark_size(6)
-        .x_label_formatter(&index)
-        .y_label_formatter(&index)
-        .draw()?;
+    let axes = (
+        axis(x_ticks, (-0.5, n_cols - 0.5)),
+        axis(y_ticks, (n_rows - 0.5, -0.5)),
+    );
+    draw::axes(area, (x, y, w, h), tick_w + 1, axes, false)?;
     draw::frame(area, (x, y, w, h), AXIS)?;
     draw::text(
         area,
