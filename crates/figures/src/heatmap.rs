@@ -41,15 +41,15 @@ fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
     (0..=blocks).map(|k| k * n / blocks).collect()
 }
 
-/// A matrix in one pass: its block means, the range of its finite entries (if any) and
-/// whether any entry is missing (NaN or infinite).
+/// A matrix in one pass: its block means, whether any entry is missing (NaN or infinite) and,
+/// when `RANGE`, the range of its finite entries (if any).
 struct Reduced {
     means: Array2<f64>,
     finite: Option<(f64, f64)>,
     missing: bool,
 }
 
-fn reduce(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
+fn reduce<const RANGE: bool>(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
     let (rows, cols) = data.dim();
     let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
     let (row_starts, col_starts) = (block_starts(rows, br), block_starts(cols, bc));
@@ -65,9 +65,15 @@ fn reduce(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
             // Each block's entries are summed in reading order, as the literal mean would.
             let (mut sum, mut count) = (sums[c], counts[c]);
             for &v in &row[block[0]..block[1]] {
-                if v.is_finite() {
-                    // (Plain comparisons: `f64::min` pays for NaN handling that a finite `v` needs not.)
-                    (sum, count) = (sum + v, count + 1);
+                // Branch-free: a missing entry adds +0.0, which leaves any sum begun at +0.0
+                // as it is, and 0 to the count.
+                let finite = v.is_finite();
+                (sum, count) = (
+                    sum + if finite { v } else { 0.0 },
+                    count + u64::from(finite),
+                );
+                if RANGE && finite {
+                    // (Plain comparisons: `f64::min` pays for NaN handling that `v` needs not.)
                     lo = if v < lo { v } else { lo };
                     hi = if v > hi { v } else { hi };
                 }
@@ -93,7 +99,7 @@ fn reduce(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
 /// entry). Each block is the mean of its finite entries, NaN (missing) when it has none; a
 /// matrix within the budget keeps its values, NaN for infinite ones. One pass over `data`.
 pub fn block_means(data: ArrayView2<f64>, max_blocks: usize) -> Array2<f64> {
-    reduce(data, max_blocks).means
+    reduce::<false>(data, max_blocks).means
 }
 
 /// Where the block boundaries `starts` (entry indices, at most `n`) fall among `blocks`
@@ -248,7 +254,10 @@ fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<(), FigureError
     }
     let reduced: Vec<Reduced> = panels
         .iter()
-        .map(|p| reduce(p.data.view(), MAX_BLOCKS))
+        .map(|p| match fig.range {
+            Some(_) => reduce::<false>(p.data.view(), MAX_BLOCKS),
+            None => reduce::<true>(p.data.view(), MAX_BLOCKS),
+        })
         .collect();
     let finite = reduced
         .iter()
