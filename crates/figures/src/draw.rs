@@ -67,6 +67,14 @@ fn tick_font() -> TextStyle<'static> {
     FontDesc::new(FontFamily::SansSerif, f64::from(TICK.0), FontStyle::Normal).color(&AXIS.rgb())
 }
 
+/// Which point of a text's box is at its anchor.
+pub(crate) type Anchor = (HPos, VPos);
+pub(crate) const TOP: Anchor = (HPos::Center, VPos::Top);
+pub(crate) const TOP_RIGHT: Anchor = (HPos::Right, VPos::Top);
+pub(crate) const LEFT: Anchor = (HPos::Left, VPos::Center);
+pub(crate) const RIGHT: Anchor = (HPos::Right, VPos::Center);
+pub(crate) const CENTER: Anchor = (HPos::Center, VPos::Center);
+
 /// The glyphs of `s` laid out on one line from pen position 0 (with kerning), and its width.
 fn layout(s: &str, style: &Style) -> (Vec<Glyph>, f32) {
     let font = faces()[usize::from(style.1)].as_scaled(PxScale::from(style.0));
@@ -94,7 +102,7 @@ pub(crate) fn text(
     s: &str,
     style: &Style,
     at: (i32, i32),
-    (h, v): (HPos, VPos),
+    (h, v): Anchor,
     vertical: bool,
 ) -> Drawn {
     let (glyphs, width) = layout(s, style);
@@ -140,14 +148,7 @@ pub(crate) fn title(area: &Area, s: &str, width: i32) -> Drawn {
     while style.0 > 12.0 && text_width(s, &style) > width - 2 * MARGIN {
         style.0 -= 1.0;
     }
-    text(
-        area,
-        s,
-        &style,
-        (width / 2, MARGIN),
-        (HPos::Center, VPos::Top),
-        false,
-    )
+    text(area, s, &style, (width / 2, MARGIN), TOP, false)
 }
 
 /// Fills the `w × h` pixels at `(x, y)` with `color(column, row)` (offsets in the block).
@@ -367,21 +368,14 @@ impl Key {
                     [(tx, y + BAR), (tx, y + BAR + 6)],
                     AXIS.rgb(),
                 ))?;
-                text(
-                    area,
-                    s,
-                    &tick,
-                    (tx, y + BAR + 9),
-                    (HPos::Center, VPos::Top),
-                    false,
-                )?;
+                text(area, s, &tick, (tx, y + BAR + 9), TOP, false)?;
             }
             text(
                 area,
                 label,
                 &LABEL,
                 (x + len / 2, y + BAR + X_TICK_ROOM + 4),
-                (HPos::Center, VPos::Top),
+                TOP,
                 false,
             )?;
             if *missing {
@@ -403,25 +397,11 @@ impl Key {
                     [(x + BAR, ty), (x + BAR + 6, ty)],
                     AXIS.rgb(),
                 ))?;
-                text(
-                    area,
-                    s,
-                    &tick,
-                    (x + BAR + 10, ty),
-                    (HPos::Left, VPos::Center),
-                    false,
-                )?;
+                text(area, s, &tick, (x + BAR + 10, ty), LEFT, false)?;
                 right = right.max(text_width(s, &tick));
             }
             let label_x = x + BAR + 10 + right + GAP + LABEL_ROOM / 2;
-            text(
-                area,
-                label,
-                &LABEL,
-                (label_x, y + len / 2),
-                (HPos::Center, VPos::Center),
-                true,
-            )?;
+            text(area, label, &LABEL, (label_x, y + len / 2), CENTER, true)?;
             if *missing {
                 entry(area, &missing_entry(), (x, y + len + GAP))?;
             }
@@ -454,14 +434,7 @@ fn entry(area: &Area, (swatch, label): &(Swatch, String), (x, y): (i32, i32)) ->
         Swatch::Marker => marker(area, middle, 4)?,
         Swatch::Empty => {}
     }
-    text(
-        area,
-        label,
-        &TICK,
-        (x + w + 8, middle.1),
-        (HPos::Left, VPos::Center),
-        false,
-    )
+    text(area, label, &TICK, (x + w + 8, middle.1), LEFT, false)
 }
 
 /// A linear axis over `range` (backwards when `range.0 > range.1`) ticked at `ticks`, for
@@ -528,25 +501,11 @@ pub(crate) fn axes<'a>(
     let plot = chart.plotting_area().clone();
     for (v, s) in &x_axis.ticks {
         let px = plot.map_coordinate(&(*v, y_axis.range.0)).0;
-        text(
-            area,
-            s,
-            &TICK,
-            (px, y + h + 9),
-            (HPos::Center, VPos::Top),
-            false,
-        )?;
+        text(area, s, &TICK, (px, y + h + 9), TOP, false)?;
     }
     for (v, s) in &y_axis.ticks {
         let py = plot.map_coordinate(&(x_axis.range.0, *v)).1;
-        text(
-            area,
-            s,
-            &TICK,
-            (x - 10, py),
-            (HPos::Right, VPos::Center),
-            false,
-        )?;
+        text(area, s, &TICK, (x - 10, py), RIGHT, false)?;
     }
     Ok(plot)
 }
@@ -558,20 +517,13 @@ pub(crate) fn axis_labels(
     (x_label, x_at): (&str, (i32, i32)),
     (y_label, y_at): (&str, i32),
 ) -> Drawn {
-    text(
-        area,
-        x_label,
-        &LABEL,
-        x_at,
-        (HPos::Center, VPos::Top),
-        false,
-    )?;
+    text(area, x_label, &LABEL, x_at, TOP, false)?;
     text(
         area,
         y_label,
         &LABEL,
         (MARGIN + LABEL_ROOM / 2, y_at),
-        (HPos::Center, VPos::Center),
+        CENTER,
         true,
     )
 }

@@ -9,7 +9,6 @@
 //! with the key below it.
 
 use ndarray::ArrayView2;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::colormap::Rgb;
 use crate::draw::{
@@ -287,7 +286,7 @@ fn draw_panel(
         panel.subtitle,
         &SUBTITLE,
         (x + w / 2, y - 26),
-        (HPos::Center, VPos::Top),
+        draw::TOP,
         false,
     )
 }

@@ -25,6 +25,7 @@ use std::borrow::Cow;
 use std::path::Path;
 
 use ndarray::{Array2, ArrayView2};
+use rayon::prelude::*;
 
 use crate::colormap::Colormap;
 use crate::draw::Key;
@@ -54,33 +55,49 @@ fn reduce<const RANGE: bool>(data: ArrayView2<f64>, max_blocks: usize) -> Reduce
     let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
     let (row_starts, col_starts) = (block_starts(rows, br), block_starts(cols, bc));
     let (mut sums, mut counts) = (vec![0.0; br * bc], vec![0u64; br * bc]);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (i, row) in data.rows().into_iter().enumerate() {
-        let row = row
-            .as_slice()
-            .map_or_else(|| row.to_vec().into(), Cow::Borrowed);
-        let r = row_starts.partition_point(|&s| s <= i) - 1;
-        let (sums, counts) = (&mut sums[r * bc..][..bc], &mut counts[r * bc..][..bc]);
-        for (c, block) in col_starts.windows(2).enumerate() {
-            // Each block's entries are summed in reading order, as the literal mean would.
-            let (mut sum, mut count) = (sums[c], counts[c]);
-            for &v in &row[block[0]..block[1]] {
-                // Branch-free: a missing entry adds +0.0, which leaves any sum begun at +0.0
-                // as it is, and 0 to the count.
-                let finite = v.is_finite();
-                (sum, count) = (
-                    sum + if finite { v } else { 0.0 },
-                    count + u64::from(finite),
-                );
-                if RANGE && finite {
-                    // (Plain comparisons: `f64::min` pays for NaN handling that `v` needs not.)
-                    lo = if v < lo { v } else { lo };
-                    hi = if v > hi { v } else { hi };
+    // Rows of blocks in parallel, each block by one thread in reading order: the same sums
+    // for any thread count.
+    let block_row = |r: usize, sums: &mut [f64], counts: &mut [u64]| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for row in data
+            .slice(ndarray::s![row_starts[r]..row_starts[r + 1], ..])
+            .rows()
+        {
+            let row = row
+                .as_slice()
+                .map_or_else(|| row.to_vec().into(), Cow::Borrowed);
+            for ((sum, count), block) in sums
+                .iter_mut()
+                .zip(counts.iter_mut())
+                .zip(col_starts.windows(2))
+            {
+                for &v in &row[block[0]..block[1]] {
+                    // Branch-free: a missing entry adds +0.0, which leaves any sum begun at
+                    // +0.0 as it is, and 0 to the count.
+                    let finite = v.is_finite();
+                    (*sum, *count) = (
+                        *sum + if finite { v } else { 0.0 },
+                        *count + u64::from(finite),
+                    );
+                    if RANGE && finite {
+                        // (Plain comparisons: `f64::min` pays for NaN handling `v` needs not.)
+                        lo = if v < lo { v } else { lo };
+                        hi = if v > hi { v } else { hi };
+                    }
                 }
             }
-            (sums[c], counts[c]) = (sum, count);
         }
-    }
+        (lo, hi)
+    };
+    let (lo, hi) = sums
+        .par_chunks_mut(bc)
+        .zip(counts.par_chunks_mut(bc))
+        .enumerate()
+        .map(|(r, (sums, counts))| block_row(r, sums, counts))
+        .reduce(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
     let missing = counts.iter().sum::<u64>() < (rows * cols) as u64;
     let means = sums
         .iter()

@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::chart::{self, Chart, PLOT_SIZE};
 use crate::colormap::palette;
@@ -347,7 +346,7 @@ pub fn histogram(path: &Path, fig: &Histogram) -> Result<(), FigureError> {
             &note,
             &TICK,
             (right - 10, top + 10),
-            (HPos::Right, VPos::Top),
+            draw::TOP_RIGHT,
             false,
         )
     })
