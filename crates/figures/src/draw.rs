@@ -578,3 +578,64 @@ pub(crate) fn write_figure(
         source,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_ticks_cover_the_range_with_round_steps_and_labels() {
+        let t = nice_ticks(0.0, 1.0, 5);
+        let values: Vec<f64> = t.iter().map(|t| t.0).collect();
+        assert_eq!(values.len(), 6);
+        assert_eq!((values[0], values[1]), (0.0, 0.2));
+        assert!((values[5] - 1.0).abs() < 1e-12);
+        assert_eq!(t[1].1, "0.2");
+        let t = nice_ticks(-0.013, 0.213, 5);
+        assert!((t[1].0 - t[0].0 - 0.05).abs() < 1e-12);
+        assert!(t[0].0 >= -0.013 && t[t.len() - 1].0 <= 0.213);
+        assert!(
+            nice_ticks(3.0, 1234.0, 6)
+                .iter()
+                .all(|t| t.0.fract() == 0.0)
+        );
+    }
+
+    #[test]
+    fn index_ticks_are_integers_inside_the_axis() {
+        assert_eq!(index_ticks(1, 600), vec![0]);
+        let t = index_ticks(27, 600);
+        assert_eq!(t[0], 0);
+        assert!(t.len() >= 3 && t.len() <= 11 && t.iter().all(|&i| i < 27));
+        let t = index_ticks(2000, 600);
+        assert!(t.len() <= 11 && t.iter().all(|&i| i < 2000));
+    }
+
+    #[test]
+    fn tick_labels_use_the_needed_decimals() {
+        assert_eq!(format_tick(0.5, 0.1), "0.5");
+        assert_eq!(format_tick(0.05, 0.05), "0.05");
+        assert_eq!(format_tick(20.0, 5.0), "20");
+        assert_eq!(format_tick(0.0, 0.2), "0.0");
+        assert_eq!(format_tick(2.5e7, 5e6), "2.5e7");
+        assert_eq!(format_tick(-50.0, 50.0), "\u{2212}50");
+        assert_eq!(format_tick(3e-6, 1e-6), "3.0e\u{2212}6");
+    }
+
+    #[test]
+    fn degenerate_ranges_are_widened() {
+        assert_eq!(widen_degenerate(0.0, 1.0), (0.0, 1.0));
+        assert_eq!(widen_degenerate(0.0, 0.0), (-0.5, 0.5));
+        assert_eq!(widen_degenerate(2.0, 2.0), (1.0, 3.0));
+        assert_eq!(widen_degenerate(-4.0, -4.0), (-6.0, -2.0));
+    }
+
+    #[test]
+    fn text_is_measured_with_its_bearings_and_kerning() {
+        // "AV" kerns tighter than its letters' advances; a wider string measures wider.
+        let (a, v) = (text_width("A", &TICK), text_width("V", &TICK));
+        assert!(text_width("AV", &TICK) < a + v);
+        assert!(text_width("object 10", &TICK) > text_width("object 1", &TICK));
+        assert_eq!(text_width("", &TICK), 0);
+    }
+}

@@ -12,15 +12,19 @@
 //! - [`line_band`]: mean lines with 95 % interval bands, for Monte Carlo studies.
 //! - [`histogram`]: values binned by Freedman–Diaconis or given bins.
 //!
-//! Matrices larger than [`MAX_BLOCKS`] entries a side are drawn from their [`block_means`].
+//! Matrices larger than [`MAX_BLOCKS`] entries a side are drawn from their [`block_means`], so
+//! drawing one costs a pass over its entries plus the pixels.
 //!
-//! Figures are drawn with plotters (its bitmap backend) into an RGB buffer and encoded as PNG;
-//! text uses the DejaVu Sans fonts bundled in the crate (licence in `fonts/LICENSE-DejaVu.txt`),
-//! registered with plotters' `ab_glyph` text, so no fontconfig or system library is needed.
-//! Every figure is written atomically: to a temporary file in the same directory (tempfile),
-//! then persisted over the path, so a PNG at the path is always complete. Bad input (empty arrays, mismatched shapes, NaN where a value is
-//! needed, an empty range) is a one-line [`FigureError`] naming the file, never a panic; in
-//! heatmaps NaN and infinite cells are drawn in [`MISSING`] grey instead.
+//! Figures are laid out by this crate and drawn with plotters (its bitmap backend: axes, tick
+//! marks, grid lines, shapes) into an RGB buffer, then encoded as PNG. Text is set in the
+//! DejaVu Sans fonts bundled in the crate (licence in `fonts/LICENSE-DejaVu.txt`) with
+//! `ab_glyph`; the regular face is also registered with plotters' `ab_glyph` text, so no
+//! fontconfig or system library is needed. A title too wide for its figure is set smaller.
+//! Every figure is written atomically: into a temporary file in the same directory (tempfile),
+//! then persisted over the path, so a PNG at the path is always complete. Bad input (empty
+//! arrays, mismatched shapes, NaN where a value is needed, an empty range) is a one-line
+//! [`FigureError`] naming the file, never a panic; in heatmaps NaN and infinite cells are drawn
+//! in [`MISSING`] grey instead.
 //!
 //! # Example
 //!
