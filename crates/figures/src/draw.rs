@@ -95,8 +95,8 @@ pub(crate) fn text_width(text: &str, style: &Style) -> i32 {
 }
 
 /// Draws `s` with the point of its box given by `h` and `v` at `at`; `vertical` turns it to
-/// read upwards. (Plotters' own `ab_glyph` text drops each glyph's side bearing, which breaks
-/// words apart, so words are rasterised here; plotters draws only the numeric tick labels.)
+/// read upwards. (Plotters 0.3.7's own `ab_glyph` text drops each glyph's side bearing, which
+/// breaks words apart, "ob ject", "12 00", so all text is rasterised here.)
 pub(crate) fn text(
     area: &Area,
     s: &str,
@@ -131,9 +131,9 @@ pub(crate) fn text(
                 (at.0 + u, at.1 + w)
             };
             let color = AXIS.rgb().mix(f64::from(coverage.min(1.0)));
-            drawn = drawn
-                .clone()
-                .and(area.draw_pixel(pixel, &color).map_err(|e| e.to_string()));
+            if drawn.is_ok() {
+                drawn = area.draw_pixel(pixel, &color).map_err(|e| e.to_string());
+            }
         });
     }
     Ok(drawn?)
@@ -332,31 +332,29 @@ impl Key {
 
     /// Draws the key with its top-left corner at `(x, y)`, as measured by [`Key::size`].
     pub fn draw(&self, area: &Area, (x, y): (i32, i32), below: bool, length: i32) -> Drawn {
-        let Key::ColorBar {
-            colormap,
-            range,
-            label,
-            missing,
-        } = self
-        else {
-            let Key::Legend(entries) = self else {
-                unreachable!()
-            };
-            let mut at = (x, y);
-            for e in entries {
-                entry(area, e, at)?;
-                if below {
-                    at.0 += entry_width(e) + 24
-                } else {
-                    at.1 += ROW
+        let (colormap, range, label, missing) = match self {
+            Key::ColorBar {
+                colormap,
+                range,
+                label,
+                missing,
+            } => (colormap, range, label, missing),
+            Key::Legend(entries) => {
+                let mut at = (x, y);
+                for e in entries {
+                    entry(area, e, at)?;
+                    if below {
+                        at.0 += entry_width(e) + 24
+                    } else {
+                        at.1 += ROW
+                    }
                 }
+                return Ok(());
             }
-            return Ok(());
         };
         let len = if below { length.min(400) } else { length };
         let ticks = Self::ticks(*range, len);
         let t = |v: f64| ((v - range.0) / (range.1 - range.0) * f64::from(len)).round() as i32;
-        let tick = TICK;
         if below {
             fill(area, (x, y, len, BAR), |c, _| {
                 colormap.at((f64::from(c) + 0.5) / f64::from(len))
@@ -368,7 +366,7 @@ impl Key {
                     [(tx, y + BAR), (tx, y + BAR + 6)],
                     AXIS.rgb(),
                 ))?;
-                text(area, s, &tick, (tx, y + BAR + 9), TOP, false)?;
+                text(area, s, &TICK, (tx, y + BAR + 9), TOP, false)?;
             }
             text(
                 area,
@@ -397,8 +395,8 @@ impl Key {
                     [(x + BAR, ty), (x + BAR + 6, ty)],
                     AXIS.rgb(),
                 ))?;
-                text(area, s, &tick, (x + BAR + 10, ty), LEFT, false)?;
-                right = right.max(text_width(s, &tick));
+                text(area, s, &TICK, (x + BAR + 10, ty), LEFT, false)?;
+                right = right.max(text_width(s, &TICK));
             }
             let label_x = x + BAR + 10 + right + GAP + LABEL_ROOM / 2;
             text(area, label, &LABEL, (label_x, y + len / 2), CENTER, true)?;

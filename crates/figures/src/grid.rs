@@ -137,23 +137,22 @@ pub(crate) fn render(path: &std::path::Path, grid: &Grid) -> Result<(), FigureEr
     } else {
         MARGIN + TITLE_ROOM
     };
-    let col_x: Vec<i32> = (0..columns)
-        .scan(left, |x, c| {
-            Some((*x + tick_w[c], *x += tick_w[c] + cell_w[c] + PANEL_GAP).0)
-        })
-        .collect();
-    let row_y: Vec<i32> = cell_h
-        .iter()
-        .scan(top, |y, h| {
-            Some(
-                (
-                    *y + subtitle_h,
-                    *y += subtitle_h + h + X_TICK_ROOM + 2 * GAP,
-                )
-                    .0,
-            )
-        })
-        .collect();
+    // Where each column of panels starts (after its tick labels) and each row (under its
+    // subtitles).
+    let (mut col_x, mut row_y) = (
+        Vec::with_capacity(columns),
+        Vec::with_capacity(cell_h.len()),
+    );
+    let mut at = left;
+    for (&ticks, &cells) in tick_w.iter().zip(&cell_w) {
+        col_x.push(at + ticks);
+        at += ticks + cells + PANEL_GAP;
+    }
+    at = top;
+    for &cells in &cell_h {
+        row_y.push(at + subtitle_h);
+        at += subtitle_h + cells + X_TICK_ROOM + 2 * GAP;
+    }
     let grid_right = col_x[columns - 1] + cell_w[columns - 1];
     let grid_bottom = row_y[row_y.len() - 1] + cell_h[cell_h.len() - 1] + X_TICK_ROOM;
     let content_bottom = grid_bottom
