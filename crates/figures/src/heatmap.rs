@@ -4,20 +4,130 @@
 //! Cell `(i, j)` of the matrix is drawn at row `i` from the top and column `j` from the left,
 //! as a matrix is printed. Values are mapped through the colour map over the value range and
 //! clamped to its ends; NaN and infinite cells are drawn in [`MISSING`](crate::MISSING) grey and
-//! the colour bar then shows a "missing" swatch. Small matrices get pixel-exact square cells,
-//! matrices larger than the panel are sampled at each pixel's centre (nearest neighbour).
+//! the colour bar then shows a "missing" swatch. Small matrices get pixel-exact square cells.
+//!
+//! A matrix with more than [`MAX_BLOCKS`] rows or columns is first reduced to its
+//! [`block_means`] (at most `MAX_BLOCKS × MAX_BLOCKS` blocks, one pass over the matrix), so
+//! drawing costs O(pixels + entries) once; each pixel then shows the block under its centre,
+//! and a cluster boundary is drawn at the start of the block that holds its first entry.
+//!
+//! ```
+//! use ndarray::array;
+//! use umwelt_figures::block_means;
+//!
+//! // 3 × 3 entries into 2 × 2 blocks: rows and columns split at 3 / 2 = 1 (0..1 and 1..3).
+//! let m = array![[1.0, 2.0, 4.0], [3.0, f64::NAN, 5.0], [0.0, 1.0, 2.0]];
+//! let b = block_means(m.view(), 2);
+//! assert_eq!(b, array![[1.0, 3.0], [1.5, 2.6666666666666665]]);
+//! ```
 
+use std::borrow::Cow;
 use std::path::Path;
 
-use ndarray::ArrayView2;
+use ndarray::{Array2, ArrayView2};
+use rayon::prelude::*;
 
-use crate::canvas::Canvas;
 use crate::colormap::Colormap;
+use crate::draw::Key;
 use crate::error::FigureError;
-use crate::key::Key;
-use crate::output::write_png;
-use crate::raster::{self, Grid, Panel};
+use crate::grid::{self, Grid, Panel};
 use crate::validate;
+
+/// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
+pub const MAX_BLOCKS: usize = 640;
+
+/// Where the `blocks` blocks of `n` entries start: block `k` holds entries
+/// `k * n / blocks .. (k + 1) * n / blocks` (integer division), so `blocks + 1` starts.
+fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
+    (0..=blocks).map(|k| k * n / blocks).collect()
+}
+
+/// A matrix in one pass: its block means, whether any entry is missing (NaN or infinite) and,
+/// when `RANGE`, the range of its finite entries (if any).
+struct Reduced {
+    means: Array2<f64>,
+    finite: Option<(f64, f64)>,
+    missing: bool,
+}
+
+fn reduce<const RANGE: bool>(data: ArrayView2<f64>, max_blocks: usize) -> Reduced {
+    let (rows, cols) = data.dim();
+    let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+    let (row_starts, col_starts) = (block_starts(rows, br), block_starts(cols, bc));
+    let (mut sums, mut counts) = (vec![0.0; br * bc], vec![0u64; br * bc]);
+    // Rows of blocks in parallel, each block by one thread in reading order: the same sums
+    // for any thread count.
+    let block_row = |r: usize, sums: &mut [f64], counts: &mut [u64]| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for row in data
+            .slice(ndarray::s![row_starts[r]..row_starts[r + 1], ..])
+            .rows()
+        {
+            let row = row
+                .as_slice()
+                .map_or_else(|| row.to_vec().into(), Cow::Borrowed);
+            for ((sum, count), block) in sums
+                .iter_mut()
+                .zip(counts.iter_mut())
+                .zip(col_starts.windows(2))
+            {
+                for &v in &row[block[0]..block[1]] {
+                    // Branch-free: a missing entry adds +0.0, which leaves any sum begun at
+                    // +0.0 as it is, and 0 to the count.
+                    let finite = v.is_finite();
+                    (*sum, *count) = (
+                        *sum + if finite { v } else { 0.0 },
+                        *count + u64::from(finite),
+                    );
+                    if RANGE && finite {
+                        // (Plain comparisons: `f64::min` pays for NaN handling `v` needs not.)
+                        lo = if v < lo { v } else { lo };
+                        hi = if v > hi { v } else { hi };
+                    }
+                }
+            }
+        }
+        (lo, hi)
+    };
+    let (lo, hi) = sums
+        .par_chunks_mut(bc)
+        .zip(counts.par_chunks_mut(bc))
+        .enumerate()
+        .map(|(r, (sums, counts))| block_row(r, sums, counts))
+        .reduce(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
+    let missing = counts.iter().sum::<u64>() < (rows * cols) as u64;
+    let means = sums
+        .iter()
+        .zip(&counts)
+        .map(|(&s, &n)| if n == 0 { f64::NAN } else { s / n as f64 });
+    Reduced {
+        means: Array2::from_shape_vec((br, bc), means.collect()).expect("br * bc means"),
+        finite: (lo <= hi).then_some((lo, hi)),
+        missing,
+    }
+}
+
+/// `data` reduced to at most `max_blocks × max_blocks` blocks: an axis of `n` entries is split
+/// into `b = min(n, max_blocks)` blocks (at least one), block `k` holding entries
+/// `k * n / b .. (k + 1) * n / b` (integer division, so blocks differ in size by at most one
+/// entry). Each block is the mean of its finite entries, NaN (missing) when it has none; a
+/// matrix within the budget keeps its values, NaN for infinite ones. One pass over `data`.
+pub fn block_means(data: ArrayView2<f64>, max_blocks: usize) -> Array2<f64> {
+    reduce::<false>(data, max_blocks).means
+}
+
+/// Where the block boundaries `starts` (entry indices, at most `n`) fall among `blocks`
+/// blocks: at the start of the block holding the entry (`blocks` for `n`).
+fn block_boundaries(starts: &[usize], n: usize, blocks: usize) -> Vec<usize> {
+    let block_starts = block_starts(n, blocks);
+    starts
+        .iter()
+        .map(|&b| block_starts.partition_point(|&s| s <= b) - 1)
+        .collect()
+}
 
 /// Largest side of a lone heatmap, in pixels.
 const HEATMAP_SIDE: f64 = 640.0;
@@ -88,7 +198,7 @@ pub fn heatmap(path: &Path, fig: &Heatmap) -> Result<(), FigureError> {
         range: fig.range,
         colormap: fig.colormap,
     };
-    write_png(&render(path, &grid, HEATMAP_SIDE)?, path)
+    render(path, &grid, HEATMAP_SIDE)
 }
 
 /// One matrix of a [`PanelGrid`].
@@ -142,11 +252,11 @@ pub fn panel_grid(path: &Path, fig: &PanelGrid) -> Result<(), FigureError> {
         fig.columns
     };
     let side = (GRID_WIDTH / columns.min(fig.panels.len()) as f64).clamp(220.0, GRID_SIDE);
-    write_png(&render(path, fig, side)?, path)
+    render(path, fig, side)
 }
 
 /// Draws the panels of `fig`, each at most `max_side` pixels wide and high.
-fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<Canvas, FigureError> {
+fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<(), FigureError> {
     let panels = fig.panels;
     for (k, p) in panels.iter().enumerate() {
         validate::non_empty(path, &format!("matrix of panel {k}"), &p.data)?;
@@ -159,48 +269,71 @@ fn render(path: &Path, fig: &PanelGrid, max_side: f64) -> Result<Canvas, FigureE
             ));
         }
     }
-    let range = validate::value_range(
-        path,
-        "value range",
-        fig.range,
-        panels.iter().flat_map(|p| p.data.iter()),
-    )?;
-    let missing = panels.iter().any(|p| p.data.iter().any(|v| !v.is_finite()));
-    let colormap = fig.colormap;
-    let colors: Vec<_> = panels
+    let reduced: Vec<Reduced> = panels
         .iter()
-        .map(|p| move |i: usize, j: usize| colormap.map(p.data[[i, j]], range))
-        .collect();
-    let raster_panels: Vec<Panel> = panels
-        .iter()
-        .zip(&colors)
-        .map(|(p, color)| Panel {
-            rows: p.data.nrows(),
-            cols: p.data.ncols(),
-            subtitle: p.subtitle,
-            color,
-            boundaries: p.boundaries,
-            boundary_color: colormap.overlay(),
-            outlines: None,
-            points: &[],
+        .map(|p| match fig.range {
+            Some(_) => reduce::<false>(p.data.view(), MAX_BLOCKS),
+            None => reduce::<true>(p.data.view(), MAX_BLOCKS),
         })
         .collect();
-    Ok(raster::render(&Grid {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        panels: &raster_panels,
-        columns: if fig.columns == 0 {
-            panels.len()
-        } else {
-            fig.columns
+    let finite = reduced
+        .iter()
+        .flat_map(|r| r.finite.iter().flat_map(|(lo, hi)| [lo, hi]));
+    let range = validate::value_range(path, "value range", fig.range, finite)?;
+    let missing = reduced.iter().any(|r| r.missing);
+    let colormap = fig.colormap;
+    let colors: Vec<_> = reduced
+        .iter()
+        .map(|r| move |i: usize, j: usize| colormap.map(r.means[[i, j]], range))
+        .collect();
+    let grid_panels: Vec<Panel> = panels
+        .iter()
+        .zip(&reduced)
+        .zip(&colors)
+        .map(|((p, Reduced { means: m, .. }), color)| {
+            let (rows, cols) = p.data.dim();
+            let bounded = |n: usize| {
+                p.boundaries
+                    .iter()
+                    .copied()
+                    .filter(|&b| b <= n)
+                    .collect::<Vec<_>>()
+            };
+            Panel {
+                rows,
+                cols,
+                drawn: m.dim(),
+                subtitle: p.subtitle,
+                color,
+                boundaries: (
+                    block_boundaries(&bounded(rows), rows, m.nrows()),
+                    block_boundaries(&bounded(cols), cols, m.ncols()),
+                ),
+                boundary_color: colormap.overlay(),
+                outlines: None,
+                points: &[],
+            }
+        })
+        .collect();
+    grid::render(
+        path,
+        &Grid {
+            title: fig.title,
+            x_label: fig.x_label,
+            y_label: fig.y_label,
+            panels: &grid_panels,
+            columns: if fig.columns == 0 {
+                panels.len()
+            } else {
+                fig.columns
+            },
+            max_side,
+            key: Some(Key::ColorBar {
+                colormap,
+                range,
+                label: fig.value_label.to_owned(),
+                missing,
+            }),
         },
-        max_side,
-        key: Some(Key::ColorBar {
-            colormap,
-            range,
-            label: fig.value_label.to_owned(),
-            missing,
-        }),
-    }))
+    )
 }

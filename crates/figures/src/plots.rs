@@ -3,14 +3,12 @@
 
 use std::path::Path;
 
-use crate::axes;
-use crate::canvas::Rect;
-use crate::chart::{Chart, ChartSpec, PLOT_SIZE, XTicks};
+use plotters::prelude::*;
+
+use crate::chart::{self, Chart, PLOT_SIZE};
 use crate::colormap::palette;
+use crate::draw::{self, BAND_ALPHA, Key, Swatch, TICK};
 use crate::error::FigureError;
-use crate::font::{Align, Orientation, TextStyle, draw_text};
-use crate::key::{BAND_ALPHA, Entry, Key, Swatch};
-use crate::output::write_png;
 use crate::validate;
 
 /// One series of a [`LineBand`]: a mean curve with an interval (e.g. 95 %) around it.
@@ -101,49 +99,75 @@ pub fn line_band(path: &Path, fig: &LineBand) -> Result<(), FigureError> {
             fig.series
                 .iter()
                 .enumerate()
-                .map(|(k, s)| Entry {
-                    swatch: Swatch::LineBand(palette(k)),
-                    label: s.label.to_owned(),
-                })
+                .map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.to_owned()))
                 .collect(),
         )
     });
-    let mut chart = Chart::new(ChartSpec {
+    let chart = Chart {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
         plot_size: PLOT_SIZE,
         x_range: (x_lo - x_pad, x_hi + x_pad),
         y_range,
-        x_ticks: XTicks::Values,
+        x_ticks: None,
         key,
-    });
-    let (x, y) = (chart.x, chart.y);
-    let px =
-        |v: &[f64], scale: axes::Scale| -> Vec<f64> { v.iter().map(|&t| scale.px(t)).collect() };
-    for (k, s) in fig.series.iter().enumerate() {
-        chart.canvas.fill_between(
-            &px(s.x, x),
-            &px(s.upper, y),
-            &px(s.lower, y),
-            palette(k),
-            BAND_ALPHA,
-        );
-    }
-    for (k, s) in fig.series.iter().enumerate() {
-        let points: Vec<(f64, f64)> =
-            s.x.iter()
-                .zip(s.mean)
-                .map(|(&a, &b)| (x.px(a), y.px(b)))
-                .collect();
-        for w in points.windows(2) {
-            chart.canvas.line(w[0], w[1], 2.5, palette(k));
+    };
+    let (x_range, (y_lo, y_hi)) = (chart.x_range, y_range);
+    chart::render(path, &chart, |plot, area| {
+        // Plotters presses points outside the plot onto its edge, so lines are clipped to the
+        // y range first and bands filled a pixel column at a time, between their interpolated
+        // ends clamped to the range.
+        let (columns, _) = plot.get_pixel_range();
+        let width = f64::from(columns.end - columns.start);
+        for (k, s) in fig.series.iter().enumerate() {
+            let color = palette(k).rgb().mix(BAND_ALPHA).filled();
+            for px in columns.clone() {
+                let x = x_range.0
+                    + (f64::from(px - columns.start) + 0.5) / width * (x_range.1 - x_range.0);
+                let i = s.x.partition_point(|&v| v <= x);
+                if i == 0 || i == s.x.len() {
+                    continue;
+                }
+                let t = (x - s.x[i - 1]) / (s.x[i] - s.x[i - 1]);
+                let at = |v: &[f64]| (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi);
+                let (top, bottom) = (
+                    plot.map_coordinate(&(x, at(s.upper))).1,
+                    plot.map_coordinate(&(x, at(s.lower))).1,
+                );
+                area.draw(&Rectangle::new([(px, top), (px + 1, bottom)], color))?;
+            }
         }
-        for &p in &points {
-            chart.canvas.disc(p, 4.0, palette(k));
+        for (k, s) in fig.series.iter().enumerate() {
+            let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
+            for segment in points.windows(2).filter_map(|w| clip(w[0], w[1], y_range)) {
+                plot.draw(&PathElement::new(segment, palette(k).rgb().stroke_width(3)))?;
+            }
+            for p in points
+                .into_iter()
+                .filter(|p| (y_range.0..=y_range.1).contains(&p.1))
+            {
+                plot.draw(&Circle::new(p, 4, palette(k).rgb().filled()))?;
+            }
         }
-    }
-    write_png(&chart.finish(), path)
+        Ok(())
+    })
+}
+
+/// The part of the segment `a`–`b` with `lo <= y <= hi`, if any.
+fn clip(a: (f64, f64), b: (f64, f64), (lo, hi): (f64, f64)) -> Option<[(f64, f64); 2]> {
+    let cross = |y: f64| (a.0 + (y - a.1) * (b.0 - a.0) / (b.1 - a.1), y);
+    let inside = |p: (f64, f64)| {
+        if p.1 < lo {
+            cross(lo)
+        } else if p.1 > hi {
+            cross(hi)
+        } else {
+            p
+        }
+    };
+    let outside = (a.1 < lo && b.1 < lo) || (a.1 > hi && b.1 > hi);
+    (!outside).then(|| [inside(a), inside(b)])
 }
 
 /// How a [`Histogram`] bins its values.
@@ -251,7 +275,7 @@ fn edges(path: &Path, values: &[f64], bins: Bins) -> Result<Vec<f64>, FigureErro
             count
         }
     };
-    let (lo, hi) = axes::widen_degenerate(lo, hi);
+    let (lo, hi) = draw::widen_degenerate(lo, hi);
     Ok((0..=count)
         .map(|i| lo + (hi - lo) * i as f64 / count as f64)
         .collect())
@@ -295,44 +319,37 @@ pub fn histogram(path: &Path, fig: &Histogram) -> Result<(), FigureError> {
     let top = counts.iter().copied().max().unwrap_or(0) as f64;
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let mut chart = Chart::new(ChartSpec {
+    let chart = Chart {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
         plot_size: PLOT_SIZE,
         x_range: (lo - pad, hi + pad),
         y_range: (0.0, (top * 1.12).max(5.0)),
-        x_ticks: XTicks::Values,
+        x_ticks: None,
         key: None,
-    });
-    let (x, y) = (chart.x, chart.y);
-    for (i, &c) in counts.iter().enumerate() {
-        let (x0, x1) = (x.px(edges[i]).round(), x.px(edges[i + 1]).round());
-        let gap = if x1 - x0 >= 4.0 { 1.0 } else { 0.0 };
-        let y0 = y.px(c as f64).round();
-        let bar = Rect {
-            x: x0,
-            y: y0,
-            w: x1 - x0 - gap,
-            h: chart.plot.bottom() - y0,
-        };
-        chart.canvas.fill_rect(bar, palette(0), 1.0);
-    }
+    };
     let note = match outside {
         0 => format!("n = {}", fig.values.len()),
         k => format!("n = {} ({k} outside the bins)", fig.values.len()),
     };
-    let at = (chart.plot.right() - 10.0, chart.plot.y + 10.0);
-    let align = (Align::End, Align::Start);
-    draw_text(
-        &mut chart.canvas,
-        &note,
-        &TextStyle::TICK,
-        at,
-        align,
-        Orientation::Horizontal,
-    );
-    write_png(&chart.finish(), path)
+    chart::render(path, &chart, |plot, area| {
+        for (i, &c) in counts.iter().enumerate() {
+            let (x0, y0) = plot.map_coordinate(&(edges[i], c as f64));
+            let (x1, y1) = plot.map_coordinate(&(edges[i + 1], 0.0));
+            let gap = i32::from(x1 - x0 >= 4);
+            draw::fill_rect(area, (x0, y0, x1 - x0 - gap, y1 - y0), palette(0))?;
+        }
+        let (right, top) = plot.map_coordinate(&(hi + pad, (top * 1.12).max(5.0)));
+        draw::text(
+            area,
+            &note,
+            &TICK,
+            (right - 10, top + 10),
+            draw::TOP_RIGHT,
+            false,
+        )
+    })
 }
 
 #[cfg(test)]
