@@ -400,3 +400,52 @@ fn a_study_directory_in_use_is_refused_with_who_holds_it() {
     lock.unlock().unwrap();
     ok(umwelt(&strs(&with_out(STUDY, &out))));
 }
+
+/// `log` holds the log of `before`, or a complete log that replays.
+fn old_or_replayable(log: &Path, before: &[u8], root: &Path) -> bool {
+    let now = std::fs::read(log).unwrap_or_default();
+    if now == before {
+        return true;
+    }
+    let replayed = root.join("replayed");
+    let _ = std::fs::remove_dir_all(&replayed);
+    umwelt(&["replay", log.to_str().unwrap(), "--out", replayed.to_str().unwrap()])
+        .status
+        .success()
+}
+
+#[test]
+fn a_recorded_run_that_fails_or_is_killed_keeps_the_earlier_log() {
+    let root = tmp("fault-record");
+    let (out, old, reference) = setup(&root);
+    let log = root.join("keep.mcap");
+    let mut first = with_out(OLD, &root.join("first"));
+    first.extend(["--record".into(), log.display().to_string()]);
+    ok(umwelt(&strs(&first)));
+    let before = std::fs::read(&log).unwrap();
+    let mut args = with_out(NEW, &out);
+    args.extend(["--record".into(), log.display().to_string()]);
+    // Writes fail past the size limit: exit 1, the run and the log as they were.
+    failed(&limited(&strs(&args), 100, true), 1);
+    assert_eq!(tree(&out), old);
+    assert_eq!(std::fs::read(&log).unwrap(), before);
+    // Killed at a spread of moments: the old log, or a new one that replays,
+    // and the old run or the new one.
+    let saved = root.join("saved");
+    copy_dir(&out, &saved);
+    let (mut olds, mut news) = (0, 0);
+    for moment in moments(".out.partial-", &["C.npy", "figures/C_reordered.png", "summary.json"]) {
+        let _ = std::fs::remove_dir_all(&out);
+        copy_dir(&saved, &out);
+        std::fs::write(&log, &before).unwrap();
+        kill_at(&strs(&args), &moment, &root);
+        assert!(old_or_replayable(&log, &before, &root), "killed at {moment:?}: the log is neither");
+        if tree(&out) == old {
+            olds += 1;
+        } else {
+            assert!(complete_run(&out, &reference), "killed at {moment:?}");
+            news += 1;
+        }
+    }
+    assert!(olds > 0 && news > 0, "old {olds}, new {news}");
+}
