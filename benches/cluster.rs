@@ -61,14 +61,14 @@ fn eigensolvers(c: &mut Criterion) {
         let affinity = NormalisedAffinity::new(&sim2_like(n).sample(1)).expect("valid matrix");
         if n <= 2000 {
             group.bench_with_input(BenchmarkId::new("dense", n), &affinity, |b, a| {
-                b.iter(|| leading_eigenpairs(black_box(a), 11, 11, Solver::Dense).expect("dense"))
+                b.iter(|| leading_eigenpairs(black_box(a), 11, 11, Solver::Dense).expect("dense"));
             });
             group.bench_with_input(BenchmarkId::new("sparse_auto", n), &affinity, |b, a| {
-                b.iter(|| leading_eigenpairs(black_box(a), 11, 0, Solver::Sparse).expect("sparse"))
+                b.iter(|| leading_eigenpairs(black_box(a), 11, 0, Solver::Sparse).expect("sparse"));
             });
         }
         group.bench_with_input(BenchmarkId::new("sparse_k4", n), &affinity, |b, a| {
-            b.iter(|| leading_eigenpairs(black_box(a), 4, 4, Solver::Sparse).expect("sparse"))
+            b.iter(|| leading_eigenpairs(black_box(a), 4, 4, Solver::Sparse).expect("sparse"));
         });
     }
     group.finish();
@@ -84,7 +84,7 @@ fn whole_call(c: &mut Criterion) {
     group.bench_function("auto/350", |b| {
         b.iter(|| {
             spectral(black_box(&similarity), &SpectralOptions::default()).expect("clustering")
-        })
+        });
     });
     group.finish();
 }
@@ -107,7 +107,7 @@ fn end_to_end(c: &mut Criterion) {
                 .expect("sim2 runs")
                 .findings
                 .memory_size
-        })
+        });
     });
     group.finish();
     let _ = std::fs::remove_dir_all(out);

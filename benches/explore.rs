@@ -9,16 +9,12 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
-use umwelt::config::{Config, Source};
+use umwelt::config::Config;
 use umwelt_explore::{Agent, Algorithm};
 use umwelt_world::{ScanBuffer, SceneBuffer, WorldSpec};
 
 fn sim2() -> WorldSpec<2> {
-    let table = Source::Preset("sim2".into()).load().unwrap();
-    Config::from_table(table)
-        .unwrap()
-        .world_spec::<2>()
-        .unwrap()
+    Config::preset("sim2", &[]).unwrap().world_spec().unwrap()
 }
 
 fn single_agent(c: &mut Criterion) {
@@ -36,21 +32,21 @@ fn single_agent(c: &mut Criterion) {
             let mut acc = 0u128;
             for layout in &agent.plan {
                 sensor.scan(buffer.render(layout), saliency, &mut scratch, |_, s| {
-                    acc ^= s.0
+                    acc ^= s.0;
                 });
             }
             black_box(acc)
-        })
+        });
     });
     group.bench_function("fast", |b| {
         let explorer = agent.explorer(Algorithm::Fast);
-        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})))
+        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
     });
     group.sample_size(10);
     group.throughput(Throughput::Elements(20));
     group.bench_function("literal-20-scenes", |b| {
         let explorer = agent.explorer(Algorithm::Literal);
-        b.iter(|| black_box(explorer.batch(0..20, |_, _, _| {})))
+        b.iter(|| black_box(explorer.batch(0..20, |_, _, _| {})));
     });
     group.finish();
 }
@@ -80,7 +76,7 @@ fn many_agents(c: &mut Criterion) {
                         })
                         .sum::<u32>()
                 })
-            })
+            });
         });
     }
     group.finish();

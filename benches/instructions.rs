@@ -26,7 +26,7 @@
 use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
-use umwelt::config::{Config, Source};
+use umwelt::config::Config;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, SpectralOptions, spectral_affinity};
@@ -36,11 +36,7 @@ use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
 
 /// A simulation-2 agent (the preset, seed 1).
 fn sim2() -> Agent<2> {
-    let table = Source::Preset("sim2".into()).load().unwrap();
-    let spec = Config::from_table(table)
-        .unwrap()
-        .world_spec::<2>()
-        .unwrap();
+    let spec = Config::preset("sim2", &[]).unwrap().world_spec().unwrap();
     Agent::new(spec, 1, 0).unwrap()
 }
 

@@ -20,18 +20,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use criterion::{BatchSize, Criterion, Throughput};
-use umwelt::config::{Config, Source};
+use umwelt::config::Config;
 use umwelt::run::{self, RunOptions};
 use umwelt_explore::{Agent, Algorithm, Counts};
 use umwelt_record::{RecordOptions, RecordStats, Recorder};
 use umwelt_world::WorldSpec;
 
 fn sim2() -> WorldSpec<2> {
-    let table = Source::Preset("sim2".into()).load().unwrap();
-    Config::from_table(table)
-        .unwrap()
-        .world_spec::<2>()
-        .unwrap()
+    Config::preset("sim2", &[]).unwrap().world_spec().unwrap()
 }
 
 /// The batches `umwelt run` explores.
@@ -197,7 +193,7 @@ fn main() {
     let mut group = c.benchmark_group("record/sim2");
     group.throughput(Throughput::Elements(agent.plan.len() as u64));
     group.bench_function("explore", |b| {
-        b.iter(|| black_box(pool.install(|| explore(&agent))))
+        b.iter(|| black_box(pool.install(|| explore(&agent))));
     });
     group.bench_function("explore+record", |b| {
         b.iter_batched(
@@ -208,7 +204,7 @@ fn main() {
                 )
             },
             BatchSize::PerIteration,
-        )
+        );
     });
     group.finish();
     c.final_summary();

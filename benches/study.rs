@@ -40,7 +40,7 @@ fn agents_per_second(c: &mut Criterion) {
                             .expect("the study runs")
                             .rows
                         })
-                    })
+                    });
                 },
             );
             let _ = std::fs::remove_dir_all(&out);

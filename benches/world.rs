@@ -4,15 +4,11 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use umwelt::config::{Config, Source};
+use umwelt::config::Config;
 use umwelt_world::{ScanBuffer, SceneBuffer, World, WorldSpec};
 
 fn spec<const D: usize>(preset: &str) -> WorldSpec<D> {
-    let table = Source::Preset(preset.into()).load().unwrap();
-    Config::from_table(table)
-        .unwrap()
-        .world_spec::<D>()
-        .unwrap()
+    Config::preset(preset, &[]).unwrap().world_spec().unwrap()
 }
 
 fn scenes<const D: usize>(c: &mut Criterion, preset: &str) {
@@ -27,7 +23,7 @@ fn scenes<const D: usize>(c: &mut Criterion, preset: &str) {
             plan.iter()
                 .map(|l| buffer.render(l).values()[0] as u64)
                 .sum::<u64>()
-        })
+        });
     });
     group.bench_function("render+scan", |b| {
         b.iter(|| {
@@ -40,7 +36,7 @@ fn scenes<const D: usize>(c: &mut Criterion, preset: &str) {
                     .scan(scene, world.saliency(), &mut scratch, |_, _| salient += 1);
             }
             salient
-        })
+        });
     });
     group.finish();
 }

@@ -14,7 +14,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use umwelt_world::{Filter, Rational, Saliency, Scale, Sensor, WorldError, WorldSpec};
+pub use umwelt_world::ForDimension;
+use umwelt_world::{
+    DIMENSIONS, Filter, Rational, Saliency, Scale, Sensor, WorldError, WorldSpec, with_dimension,
+};
 
 /// The built-in presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -33,16 +36,6 @@ pub const MAX_CHANGES: usize = 10_000_000;
 pub const MAX_PLACEMENT_TRIES: u32 = 1_000_000;
 /// Most k-means restarts (`cluster.restarts`).
 pub const MAX_RESTARTS: usize = 1_000;
-
-/// Code generic over the world's dimension, called by [`Config::dispatch`]
-/// with `D` = the config's dimension: the one place where a dimension read at
-/// run time becomes a type.
-pub trait ForDimension {
-    /// What the call returns.
-    type Output;
-    /// Runs with the world's dimension `D`.
-    fn call<const D: usize>(self, config: &Config) -> Self::Output;
-}
 
 /// A complete run configuration (see the README's config reference).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -421,6 +414,16 @@ fn at_most<T: PartialOrd + std::fmt::Display>(key: &str, value: T, max: T) -> Re
 }
 
 impl Config {
+    /// A built-in preset with `KEY=VALUE` overrides applied in order (the
+    /// fixture of benchmarks and tests).
+    pub fn preset(name: &str, sets: &[&str]) -> Result<Self> {
+        let mut table = Source::Preset(name.into()).load()?;
+        for assignment in sets {
+            set(&mut table, assignment)?;
+        }
+        Self::from_table(table)
+    }
+
     /// Deserialises a table, naming the key at fault on error.
     pub fn from_table(table: toml::Table) -> Result<Self> {
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
@@ -461,20 +464,16 @@ impl Config {
         Ok(d)
     }
 
-    /// Validates ([`Config::validate`]) and calls `f` with the dimension `D`.
+    /// Validates ([`Config::validate`]) and calls `f` with the world's
+    /// dimension `D` ([`with_dimension`]).
     pub fn dispatch<F: ForDimension<Output = Result<T>>, T>(&self, f: F) -> Result<T> {
-        match self.validate()? {
-            1 => f.call::<1>(self),
-            2 => f.call::<2>(self),
-            3 => f.call::<3>(self),
-            d => unreachable!("Config::dimension admits 1, 2 or 3 axes, not {d}"),
-        }
+        with_dimension(self.validate()?, f).expect("Config::dimension admits 1, 2 or 3 axes")
     }
 
     /// The world's dimension (1, 2 or 3), checked to agree across world, objects and sensor.
     pub fn dimension(&self) -> Result<usize> {
         let d = self.world.shape.len();
-        if !(1..=3).contains(&d) {
+        if !DIMENSIONS.contains(&d) {
             bail!("world.shape: a world has 1, 2 or 3 axes, not {d}");
         }
         for (key, shape) in [

@@ -167,6 +167,7 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
     )?;
     config.dispatch(Pipeline {
         options,
+        config: &config,
         source,
         out,
         budget,
@@ -176,6 +177,7 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
 /// One run, once its dimension is known.
 struct Pipeline<'a> {
     options: &'a RunOptions,
+    config: &'a Config,
     source: Source,
     out: PathBuf,
     budget: Budget,
@@ -183,8 +185,9 @@ struct Pipeline<'a> {
 
 impl ForDimension for Pipeline<'_> {
     type Output = Result<Summary>;
-    fn call<const D: usize>(self, config: &Config) -> Result<Summary> {
-        run_in::<D>(self, config.clone())
+    fn call<const D: usize>(self) -> Result<Summary> {
+        let config = self.config.clone();
+        run_in::<D>(self, config)
     }
 }
 
@@ -208,6 +211,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         source,
         out,
         budget,
+        ..
     } = pipeline;
     let start = Instant::now();
     let mut run = AgentRun::<D>::new(&config, 0)?;

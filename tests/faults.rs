@@ -409,9 +409,14 @@ fn old_or_replayable(log: &Path, before: &[u8], root: &Path) -> bool {
     }
     let replayed = root.join("replayed");
     let _ = std::fs::remove_dir_all(&replayed);
-    umwelt(&["replay", log.to_str().unwrap(), "--out", replayed.to_str().unwrap()])
-        .status
-        .success()
+    umwelt(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        replayed.to_str().unwrap(),
+    ])
+    .status
+    .success()
 }
 
 #[test]
@@ -434,12 +439,18 @@ fn a_recorded_run_that_fails_or_is_killed_keeps_the_earlier_log() {
     let saved = root.join("saved");
     copy_dir(&out, &saved);
     let (mut olds, mut news) = (0, 0);
-    for moment in moments(".out.partial-", &["C.npy", "figures/C_reordered.png", "summary.json"]) {
+    for moment in moments(
+        ".out.partial-",
+        &["C.npy", "figures/C_reordered.png", "summary.json"],
+    ) {
         let _ = std::fs::remove_dir_all(&out);
         copy_dir(&saved, &out);
         std::fs::write(&log, &before).unwrap();
         kill_at(&strs(&args), &moment, &root);
-        assert!(old_or_replayable(&log, &before, &root), "killed at {moment:?}: the log is neither");
+        assert!(
+            old_or_replayable(&log, &before, &root),
+            "killed at {moment:?}: the log is neither"
+        );
         if tree(&out) == old {
             olds += 1;
         } else {

@@ -126,11 +126,12 @@ const KEYS: &[&str] = &[
 
 /// Validates a config as far as a run does before it explores: the keys, the
 /// world (objects drawn) and the memory estimate of the world.
-struct Build;
+struct Build<'a>(&'a Config);
 
-impl ForDimension for Build {
+impl ForDimension for Build<'_> {
     type Output = anyhow::Result<()>;
-    fn call<const D: usize>(self, config: &Config) -> anyhow::Result<()> {
+    fn call<const D: usize>(self) -> anyhow::Result<()> {
+        let config = self.0;
         let budget = umwelt::budget::Budget::new(Some(64 << 20));
         budget.check(
             umwelt::budget::world_bytes(
@@ -184,7 +185,7 @@ proptest! {
         };
         one_line(catch_unwind(|| {
             let (_, config) = resolve(&options)?;
-            config.dispatch(Build)
+            config.dispatch(Build(&config))
         }))?;
     }
 
@@ -207,7 +208,7 @@ proptest! {
         };
         let result = catch_unwind(|| {
             let (_, config) = resolve(&options)?;
-            config.dispatch(Build)
+            config.dispatch(Build(&config))
         });
         let _ = std::fs::remove_file(&path);
         one_line(result)?;

@@ -1,16 +1,12 @@
 //! The paper's setups behave as the paper reports.
 
-use umwelt::config::{Config, Source};
+use umwelt::config::Config;
 use umwelt::metrics::blocks;
 use umwelt_explore::{Agent, Algorithm};
 use umwelt_world::{SceneBuffer, World, WorldSpec};
 
 fn spec<const D: usize>(preset: &str, sets: &[&str]) -> WorldSpec<D> {
-    let mut table = Source::Preset(preset.into()).load().unwrap();
-    for s in sets {
-        umwelt::config::set(&mut table, s).unwrap();
-    }
-    Config::from_table(table)
+    Config::preset(preset, sets)
         .unwrap()
         .world_spec::<D>()
         .unwrap()
@@ -35,11 +31,7 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
 }
 
 fn config(preset: &str, sets: &[&str]) -> Config {
-    let mut table = Source::Preset(preset.into()).load().unwrap();
-    for s in sets {
-        umwelt::config::set(&mut table, s).unwrap();
-    }
-    Config::from_table(table).unwrap()
+    Config::preset(preset, sets).unwrap()
 }
 
 #[test]
@@ -158,19 +150,19 @@ fn sim2_objects_about_0_65_background_about_0_03() {
 
 #[test]
 fn a_3d_world_scans_and_reports_its_salient_positions() {
-    let mut table = Source::Preset("sim1".into()).load().unwrap();
-    for s in [
-        "world.shape=[12, 10, 8]",
-        "objects.shape=[4, 4, 3]",
-        "objects.count=2",
-        "sensor.shape=[3, 3, 3]",
-        "saliency.filter=center-surround",
-        "saliency.threshold=0.3",
-        "scenes.changes=20",
-    ] {
-        umwelt::config::set(&mut table, s).unwrap();
-    }
-    let config = Config::from_table(table).unwrap();
+    let config = Config::preset(
+        "sim1",
+        &[
+            "world.shape=[12, 10, 8]",
+            "objects.shape=[4, 4, 3]",
+            "objects.count=2",
+            "sensor.shape=[3, 3, 3]",
+            "saliency.filter=center-surround",
+            "saliency.threshold=0.3",
+            "scenes.changes=20",
+        ],
+    )
+    .unwrap();
     assert_eq!(config.dimension().unwrap(), 3);
     let spec = config.world_spec::<3>().unwrap();
     let agent = Agent::new(spec, 3, 0).unwrap();

@@ -139,6 +139,7 @@ pub fn log_path(dir: &Path, point: usize, agent: usize) -> PathBuf {
 /// Agent `agent` of sweep point `point`, with the memory it may use, and
 /// the log it writes, if any.
 struct Analysis<'a> {
+    config: &'a Config,
     point: usize,
     agent: usize,
     budget: Budget,
@@ -147,8 +148,9 @@ struct Analysis<'a> {
 
 impl ForDimension for Analysis<'_> {
     type Output = Result<Row>;
-    fn call<const D: usize>(self, config: &Config) -> Result<Row> {
+    fn call<const D: usize>(self) -> Result<Row> {
         let Analysis {
+            config,
             point,
             agent,
             budget,
@@ -220,14 +222,15 @@ pub struct Done {
 pub const MAX_AGENTS: usize = 10_000_000;
 
 /// Checks a world's size against the budget, for a study.
-struct WorldCheck(Budget);
+struct WorldCheck<'a>(&'a Config, Budget);
 
-impl ForDimension for WorldCheck {
+impl ForDimension for WorldCheck<'_> {
     type Output = Result<()>;
-    fn call<const D: usize>(self, config: &Config) -> Result<()> {
+    fn call<const D: usize>(self) -> Result<()> {
+        let config = self.0;
         let threads = rayon::current_num_threads();
         let scenes = config.scenes.changes as u64 + 1;
-        self.0.check(
+        self.1.check(
             world_bytes(
                 &config.world.shape,
                 &config.sensor.shape,
@@ -293,9 +296,8 @@ fn manifest_of(options: &StudyOptions) -> Result<(Manifest, Budget)> {
     // Every point must be a valid config, within the budget, before any agent runs.
     let budget = Budget::new(options.max_memory);
     for point in manifest.points() {
-        manifest
-            .point_config(&point)?
-            .dispatch(WorldCheck(budget))?;
+        let config = manifest.point_config(&point)?;
+        config.dispatch(WorldCheck(&config, budget))?;
     }
     Ok((manifest, budget))
 }
@@ -362,6 +364,7 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
                     .filter(|_| options.record_agents.includes(agent))
                     .map(|dir| log_path(dir, point, agent));
                 configs[point].dispatch(Analysis {
+                    config: &configs[point],
                     point,
                     agent,
                     budget,

@@ -77,6 +77,7 @@ pub fn statistics(manifest: &Manifest, rows: &[Row]) -> Vec<Vec<Option<Stat>>> {
         .collect()
 }
 
+/// `summary.csv`: per sweep point and metric, `n`, `mean`, `std` and the 95 % interval.
 pub fn summary_csv(
     manifest: &Manifest,
     points: &[Vec<usize>],

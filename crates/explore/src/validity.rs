@@ -282,7 +282,7 @@ impl Matcher {
         let sensed = &mut self.sensed;
         sensed.clear();
         sensor.scan(scene, saliency, &mut self.scan, |p, state| {
-            sensed.push((p as u32, state))
+            sensed.push((p as u32, state));
         });
     }
 

@@ -344,9 +344,9 @@ impl Key {
                 for e in entries {
                     entry(area, e, at)?;
                     if below {
-                        at.0 += entry_width(e) + 24
+                        at.0 += entry_width(e) + 24;
                     } else {
-                        at.1 += ROW
+                        at.1 += ROW;
                     }
                 }
                 return Ok(());

@@ -75,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         match message.channel.topic.as_str() {
             "/scene/image" if message.sequence == scene => image = Some(RawImage::decode(data)?),
             "/scene/annotations" if message.sequence == scene => {
-                annotations = Some(ImageAnnotations::decode(data)?)
+                annotations = Some(ImageAnnotations::decode(data)?);
             }
             "/scene/stats" => {
                 let s = SceneStats::decode(data)?;

@@ -699,7 +699,7 @@ impl<const D: usize> Recorder<D> {
                 time,
                 sequence: index as u32,
                 data,
-            })
+            });
         };
         if layout.environment == index {
             let environment = schema::Environment {

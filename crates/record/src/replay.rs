@@ -8,7 +8,7 @@ use std::time::Duration;
 use ndarray::Array2;
 use thiserror::Error;
 use umwelt_explore::{Counts, Entry, Matcher, Memory, Tally, Validity};
-use umwelt_world::{Grid, Rational, Saliency, Scale, Sensor, volume};
+use umwelt_world::{ForDimension, Grid, Rational, Saliency, Scale, Sensor, volume, with_dimension};
 
 use crate::read::{Contents, Damage, walk};
 use crate::schema;
@@ -157,13 +157,21 @@ pub fn replay(path: &Path) -> Result<Replay, ReplayError> {
 /// Rebuilds the counts in the logged world's dimension.
 fn rebuild(contents: &Contents) -> Result<Replay, Damage> {
     let world = contents.world.as_ref().ok_or(Damage::Missing("/world"))?;
-    match world.dimension {
-        1 => rebuild_in::<1>(contents),
-        2 => rebuild_in::<2>(contents),
-        3 => rebuild_in::<3>(contents),
-        d => Err(invalid(format!(
+    let d = world.dimension as usize;
+    with_dimension(d, Rebuild(contents)).unwrap_or_else(|| {
+        Err(invalid(format!(
             "the world has {d} axes; replay handles 1, 2 or 3"
-        ))),
+        )))
+    })
+}
+
+/// [`rebuild_in`] for the dimension of the logged world.
+struct Rebuild<'a>(&'a Contents);
+
+impl ForDimension for Rebuild<'_> {
+    type Output = Result<Replay, Damage>;
+    fn call<const D: usize>(self) -> Self::Output {
+        rebuild_in::<D>(self.0)
     }
 }
 

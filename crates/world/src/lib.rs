@@ -30,6 +30,7 @@
 //! assert!(salient.iter().any(|&s| s));
 //! ```
 
+mod dimension;
 mod error;
 mod grid;
 mod saliency;
@@ -37,6 +38,7 @@ mod scene;
 mod sensor;
 mod stream;
 
+pub use dimension::{DIMENSIONS, ForDimension, with_dimension};
 pub use error::WorldError;
 pub use grid::{Grid, boxes_overlap, strides, unravel, volume};
 pub use saliency::{Filter, Rational, Saliency, Scale};

@@ -369,7 +369,7 @@ impl<const D: usize> Sensor<D> {
     pub fn salient_map(&self, grid: &Grid<D>, saliency: &Saliency) -> Vec<bool> {
         let mut map = vec![false; self.len()];
         self.scan(grid, saliency, &mut ScanBuffer::default(), |index, _| {
-            map[index] = true
+            map[index] = true;
         });
         map
     }

@@ -516,7 +516,7 @@ fn every_size_a_log_states_must_agree_and_is_checked_before_it_sizes_anything() 
         ),
         (
             edited("/world", |w: &mut World| {
-                w.shape = vec![1 << 31, 1 << 31, 1 << 31]
+                w.shape = vec![1 << 31, 1 << 31, 1 << 31];
             }),
             "/world shape has 3 numbers, not 2".into(),
         ),
@@ -555,7 +555,7 @@ fn every_size_a_log_states_must_agree_and_is_checked_before_it_sizes_anything() 
         (
             edited("/environment", |e: &mut Environment| {
                 if e.id > 0 {
-                    e.values.push(1)
+                    e.values.push(1);
                 }
             }),
             "environment ".into(),
@@ -563,7 +563,7 @@ fn every_size_a_log_states_must_agree_and_is_checked_before_it_sizes_anything() 
         (
             edited("/scene/stats", |s: &mut SceneStats| {
                 if s.index == 5 {
-                    s.salient_readings += 1
+                    s.salient_readings += 1;
                 }
             }),
             "/scene/stats of scene 5 states".into(),
