@@ -30,7 +30,7 @@ use umwelt_cluster::{
 };
 use umwelt_explore::{Agent, Algorithm, Counts, ExploreError, snapshots};
 use umwelt_record::Recorder;
-use umwelt_world::MIXED;
+use umwelt_world::Truth;
 
 use crate::config::{ClusterCount, Config, key_error, world_error};
 use crate::metrics::{Blocks, blocks, group_mean};
@@ -40,8 +40,8 @@ use crate::profile::{Stage, Timing};
 pub struct AgentRun<const D: usize> {
     /// The agent: its world, scene plan and memory.
     pub agent: Agent<D>,
-    /// The ground truth of each memory entry: object index, −1 background, −2 mixed.
-    pub truth: Vec<i16>,
+    /// The ground truth of each memory entry.
+    pub truth: Vec<Truth>,
     /// Wall seconds per stage.
     pub timing: Timing,
 }
@@ -60,8 +60,9 @@ pub struct Findings {
     pub eigenvalues: Vec<f64>,
     /// The cluster of each memory entry.
     pub labels: Vec<usize>,
-    /// The ground truth of each entry: object index, −1 background, −2 mixed.
-    pub truth: Vec<i16>,
+    /// The ground truth of each entry (written as its code: object index, −1
+    /// background, −2 mixed).
+    pub truth: Vec<Truth>,
     /// Metrics against the ground truth.
     pub metrics: Metrics,
 }
@@ -170,12 +171,12 @@ impl<const D: usize> AgentRun<D> {
 }
 
 /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
-/// clustering against the truth (object index, −1 background, −2 mixed) of
+/// clustering against the truth of
 /// a world with `objects` objects.
 pub fn cluster(
     config: &Config,
     c: &Array2<f64>,
-    truth: &[i16],
+    truth: &[Truth],
     objects: usize,
 ) -> Result<(umwelt_cluster::Clustering, Metrics)> {
     let options = SpectralOptions {
@@ -192,14 +193,15 @@ pub fn cluster(
         .and_then(|affinity| spectral_affinity(&affinity, &options))
         .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
     // The ARI and recovery are judged over non-mixed entries.
-    let scored: Vec<usize> = (0..truth.len()).filter(|&i| truth[i] != MIXED).collect();
-    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
-    let class = |t: i16| if t < 0 { objects } else { t as usize };
-    let scored_truth: Vec<usize> = scored.iter().map(|&i| class(truth[i])).collect();
-    let object_truth: Vec<Option<usize>> = scored
-        .iter()
-        .map(|&i| usize::try_from(truth[i]).ok())
+    let scored: Vec<usize> = (0..truth.len())
+        .filter(|&i| truth[i] != Truth::Mixed)
         .collect();
+    let scored_labels: Vec<usize> = scored.iter().map(|&i| clustering.labels[i]).collect();
+    let scored_truth: Vec<usize> = scored
+        .iter()
+        .map(|&i| truth[i].object().unwrap_or(objects))
+        .collect();
+    let object_truth: Vec<Option<usize>> = scored.iter().map(|&i| truth[i].object()).collect();
     let metrics = Metrics {
         blocks: blocks(c, truth, objects),
         ari: adjusted_rand_index(&scored_truth, &scored_labels),

@@ -4,15 +4,16 @@
 //! ```
 //! use ndarray::arr2;
 //! use umwelt::metrics::blocks;
+//! use umwelt::world::Truth;
 //! let c = arr2(&[[1.0, 1.0, 0.2], [1.0, 1.0, 0.3], [0.2, 0.3, 1.0]]);
-//! let b = blocks(&c, &[0, 0, -1], 1);
+//! let b = blocks(&c, &[Truth::Object(0), Truth::Object(0), Truth::Background], 1);
 //! assert_eq!(b.object_blocks, vec![Some(1.0)]);
 //! assert_eq!(b.background_block, None); // one background entry: no off-diagonal pair
 //! ```
 
 use ndarray::Array2;
 use serde::Serialize;
-use umwelt_world::BACKGROUND;
+use umwelt_world::Truth;
 
 /// Mean of C over each true block's off-diagonal pairs.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -43,12 +44,12 @@ pub fn group_mean<L: PartialEq>(c: &Array2<f64>, labels: &[L], label: &L) -> Opt
     })
 }
 
-/// Block means of `c` for `objects` objects under `truth` (object index, −1 background, −2 mixed).
-pub fn blocks(c: &Array2<f64>, truth: &[i16], objects: usize) -> Blocks {
+/// Block means of `c` for `objects` objects under `truth`.
+pub fn blocks(c: &Array2<f64>, truth: &[Truth], objects: usize) -> Blocks {
     Blocks {
-        object_blocks: (0..objects as i16)
-            .map(|k| group_mean(c, truth, &k))
+        object_blocks: (0..objects)
+            .map(|k| group_mean(c, truth, &Truth::Object(k)))
             .collect(),
-        background_block: group_mean(c, truth, &BACKGROUND),
+        background_block: group_mean(c, truth, &Truth::Background),
     }
 }

@@ -171,11 +171,11 @@ impl Timing {
             return;
         }
         for (stage, time) in [
-            (Stage::World, stages.render),
+            (Stage::World, stages.world),
             (Stage::Scan, stages.scan),
             (Stage::Match, stages.matching),
             (Stage::Count, stages.count),
-            (Stage::Record, stages.observe),
+            (Stage::Record, stages.record),
         ] {
             self[stage] += wall * time.as_secs_f64() / busy;
         }

@@ -314,7 +314,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         let column = |v: &[i64]| Array1::from_vec(v.to_vec());
         write_npy(
             &dir.join("truth.npy"),
-            &Array1::from_iter(truth.iter().map(|&t| i32::from(t))),
+            &Array1::from_iter(truth.iter().map(|t| t.code())),
         )?;
         let label_column: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
         write_npy(&dir.join("labels.npy"), &column(&label_column))?;

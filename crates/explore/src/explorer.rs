@@ -35,7 +35,7 @@
 use std::ops::{Add, Range};
 
 use rayon::prelude::*;
-use umwelt_world::{Grid, Layout, SceneBuffer, World, WorldSpec};
+use umwelt_world::{Grid, Layout, SceneBuffer, Truth, World, WorldSpec};
 
 use crate::stages::Lap;
 use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Validity, literal};
@@ -80,10 +80,9 @@ impl<const D: usize> Agent<D> {
         SceneBuffer::new(&self.world).render(&self.plan[0]).clone()
     }
 
-    /// The ground truth of each entry in the first scene: the object index if
-    /// all its cells lay on that object, `BACKGROUND` (−1) if all lay on
-    /// background, `MIXED` (−2) otherwise.
-    pub fn truth(&self) -> Vec<i16> {
+    /// The ground truth of each entry in the first scene: the object all its
+    /// cells lay on, the background, or mixed.
+    pub fn truth(&self) -> Vec<Truth> {
         let owners = self.world.owners(&self.plan[0]);
         self.memory
             .entries()
@@ -158,7 +157,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
         stages.matching += lap.next();
         for index in scenes {
             let scene = buffer.render(&self.plan[index]);
-            stages.render += lap.next();
+            stages.world += lap.next();
             match &mut matcher {
                 Some(m) => {
                     m.sense(sensor, saliency, scene);
@@ -171,7 +170,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
             tally.add(&validity);
             stages.count += lap.next();
             observe(index, scene, &validity);
-            stages.observe += lap.next();
+            stages.record += lap.next();
         }
         let counts = tally.counts();
         stages.count += lap.next();

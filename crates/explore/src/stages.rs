@@ -21,23 +21,26 @@ use std::time::{Duration, Instant};
 /// Thread time spent in each stage of the scene loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stages {
-    /// Rendering each scene from its layout (the world's part).
-    pub render: Duration,
+    /// Rendering each scene from its layout: the scene loop's part of stage
+    /// `world`.
+    pub world: Duration,
     /// Reading the sensor: filter responses everywhere and the states of the
     /// salient positions (fast path only; the literal check reads as it goes).
     pub scan: Duration,
-    /// Deciding every transition's validity from what was sensed.
+    /// Deciding every transition's validity from what was sensed: stage
+    /// `match`.
     pub matching: Duration,
     /// Adding the scene's validity to the counts.
     pub count: Duration,
-    /// The batch's observer (e.g. a recorder encoding the scene's messages).
-    pub observe: Duration,
+    /// The batch's observer (e.g. a recorder encoding the scene's messages):
+    /// stage `record`.
+    pub record: Duration,
 }
 
 impl Stages {
     /// The sum over stages.
     pub fn total(&self) -> Duration {
-        self.render + self.scan + self.matching + self.count + self.observe
+        self.world + self.scan + self.matching + self.count + self.record
     }
 }
 
@@ -46,8 +49,8 @@ impl Stages {
     /// real observer, its slot is only the scene loop's bookkeeping.
     pub fn without_observer(self) -> Self {
         Self {
-            count: self.count + self.observe,
-            observe: Duration::ZERO,
+            count: self.count + self.record,
+            record: Duration::ZERO,
             ..self
         }
     }
@@ -55,11 +58,11 @@ impl Stages {
 
 impl AddAssign for Stages {
     fn add_assign(&mut self, other: Self) {
-        self.render += other.render;
+        self.world += other.world;
         self.scan += other.scan;
         self.matching += other.matching;
         self.count += other.count;
-        self.observe += other.observe;
+        self.record += other.record;
     }
 }
 

@@ -42,6 +42,6 @@ pub use dimension::{DIMENSIONS, ForDimension, with_dimension};
 pub use error::WorldError;
 pub use grid::{Grid, boxes_overlap, strides, unravel, volume};
 pub use saliency::{Filter, Rational, Saliency, Scale};
-pub use scene::{BACKGROUND, Layout, MIXED, SceneBuffer, World, WorldSpec};
+pub use scene::{Layout, SceneBuffer, Truth, World, WorldSpec};
 pub use sensor::{Motor, ScanBuffer, Sensor, State};
 pub use stream::{Purpose, mix, stream};

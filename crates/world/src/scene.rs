@@ -33,10 +33,44 @@ use rand::{Rng, RngExt};
 use crate::grid::{boxes_overlap, volume};
 use crate::{Grid, Purpose, Saliency, Sensor, WorldError, stream};
 
-/// Owner of an element or entry that lies on no object.
-pub const BACKGROUND: i16 = -1;
-/// Owner of a sensor position whose cells lie on more than one owner.
-pub const MIXED: i16 = -2;
+/// What a sensor position's cells lie on in a scene: the ground truth that
+/// the agent's clusters are measured against (the experimenter's view, never
+/// the agent's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Truth {
+    /// Every cell lies on this object (its index).
+    Object(usize),
+    /// Every cell lies on the background.
+    Background,
+    /// The cells lie on more than one owner.
+    Mixed,
+}
+
+impl Truth {
+    /// Its code in `truth.npy` and `summary.json`: the object index, −1 for
+    /// the background, −2 for mixed.
+    pub fn code(self) -> i32 {
+        match self {
+            Truth::Object(k) => k as i32,
+            Truth::Background => -1,
+            Truth::Mixed => -2,
+        }
+    }
+
+    /// The object, if it is one.
+    pub fn object(self) -> Option<usize> {
+        match self {
+            Truth::Object(k) => Some(k),
+            _ => None,
+        }
+    }
+}
+
+impl serde::Serialize for Truth {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_i32(self.code())
+    }
+}
 
 /// Everything that defines a world of dimension `D`.
 #[derive(Clone, Debug, PartialEq)]
@@ -234,7 +268,8 @@ impl<const D: usize> World<D> {
         draw_grid(&mut rng, self.spec.shape, self.spec.values)
     }
 
-    /// Which object lies on top of each element (row-major), [`BACKGROUND`] elsewhere.
+    /// Which object lies on top of each element (row-major): its index + 1, 0
+    /// for the background.
     pub fn owners(&self, layout: &Layout<D>) -> Grid<D> {
         // Owners are stored as object index + 1 (0 = background) to reuse `Grid`.
         let mut owners = Grid::filled(self.spec.shape, 0);
@@ -246,9 +281,9 @@ impl<const D: usize> World<D> {
     }
 
     /// The owner of sensor position `index` under `owners` (from [`World::owners`]):
-    /// the object index if all its cells lie on that object, [`BACKGROUND`] if all
-    /// lie on background, [`MIXED`] otherwise.
-    pub fn owner_of_position(&self, owners: &Grid<D>, index: usize) -> i16 {
+    /// the object if all its cells lie on it, the background if all lie on
+    /// background, mixed otherwise.
+    pub fn owner_of_position(&self, owners: &Grid<D>, index: usize) -> Truth {
         let base = self.sensor.base(index);
         let mut cells = self
             .sensor
@@ -256,10 +291,10 @@ impl<const D: usize> World<D> {
             .iter()
             .map(|&o| owners.values()[base + o]);
         let first = cells.next().unwrap_or(0);
-        if cells.all(|c| c == first) {
-            i16::from(first) - 1
-        } else {
-            MIXED
+        match (cells.all(|c| c == first), first) {
+            (false, _) => Truth::Mixed,
+            (true, 0) => Truth::Background,
+            (true, owner) => Truth::Object(usize::from(owner) - 1),
         }
     }
 }
@@ -390,11 +425,11 @@ mod tests {
             paste_order: vec![0],
         };
         let owners = world.owners(&layout);
-        assert_eq!(world.owner_of_position(&owners, 10), 0);
-        assert_eq!(world.owner_of_position(&owners, 12), 0);
-        assert_eq!(world.owner_of_position(&owners, 13), MIXED);
-        assert_eq!(world.owner_of_position(&owners, 9), MIXED);
-        assert_eq!(world.owner_of_position(&owners, 7), BACKGROUND);
+        assert_eq!(world.owner_of_position(&owners, 10), Truth::Object(0));
+        assert_eq!(world.owner_of_position(&owners, 12), Truth::Object(0));
+        assert_eq!(world.owner_of_position(&owners, 13), Truth::Mixed);
+        assert_eq!(world.owner_of_position(&owners, 9), Truth::Mixed);
+        assert_eq!(world.owner_of_position(&owners, 7), Truth::Background);
     }
 
     #[test]
