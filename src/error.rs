@@ -45,6 +45,23 @@ impl<T, E: Into<anyhow::Error>> AtRunTime<T> for Result<T, E> {
     }
 }
 
+/// `error` as bad input when `bad_input`, else as a failure at run time (for
+/// errors that know which they are, such as the recorder's).
+pub fn classified(error: impl Into<anyhow::Error>, bad_input: bool) -> anyhow::Error {
+    let error = error.into();
+    if bad_input {
+        error
+    } else {
+        anyhow::Error::new(RunTimeFailure(error))
+    }
+}
+
+/// A recorder's error, bad input or a failure at run time as it says.
+pub fn record_error(error: umwelt_record::RecordError) -> anyhow::Error {
+    let bad_input = error.is_bad_input();
+    classified(error, bad_input)
+}
+
 /// The exit code of an error: 1 for a failure at run time, 2 for bad input.
 pub fn exit_code(error: &anyhow::Error) -> u8 {
     if error.chain().any(|cause| cause.is::<RunTimeFailure>()) {

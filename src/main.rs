@@ -21,7 +21,14 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 /// explores simulated worlds and discovers objects as networks of transitions
 /// that stay valid from scene to scene.
 #[derive(Parser)]
-#[command(version, about, long_about = None)]
+#[command(
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit codes: 0 success; 1 a failure at run time (an output that cannot be written, a log \
+that cannot be finished, a replay whose counts disagree); 2 bad input (arguments, configs, paths, a run \
+over its memory budget, a damaged or foreign log). Errors are one line on stderr."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -33,7 +33,7 @@ use umwelt_record::{RecordStats, Recorder};
 use crate::agent::{AgentRun, Findings};
 use crate::budget::{Budget, memory_bytes, run_pair_bytes, world_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
-use crate::error::AtRunTime;
+use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
 use crate::panels::{Panels, draw};
 use crate::profile::{Stage, Timing, peak_rss_bytes, progress_bar};
@@ -238,7 +238,8 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         Some(path) => Some(run.timing.time(Stage::Record, || {
             let record = config.record.options()?;
             let json = serde_json::to_string(&config)?;
-            Recorder::with_options(path, &json, config.seed, &run.agent, record).at_run_time()
+            Recorder::with_options(path, &json, config.seed, &run.agent, record)
+                .map_err(record_error)
         })?),
         None => None,
     };
@@ -355,7 +356,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         let stats = summary
             .timing
             .time(Stage::Record, || recorder.finish(counts, &json))
-            .at_run_time()?;
+            .map_err(record_error)?;
         summary.record = Some(stats);
     }
     summary.peak_rss_bytes = peak_rss_bytes();

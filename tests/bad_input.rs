@@ -76,11 +76,36 @@ fn fixtures() -> &'static Path {
         std::fs::write(dir.join("flip.mcap"), flipped).unwrap();
         std::fs::write(dir.join("empty.mcap"), b"").unwrap();
         std::fs::write(dir.join("text.mcap"), b"not a log\n").unwrap();
+        std::fs::write(dir.join("foreign.mcap"), foreign_mcap()).unwrap();
         std::fs::write(dir.join("file"), b"a plain file\n").unwrap();
         copy_dir(&dir.join("prev"), &dir.join("stray"));
         std::fs::create_dir(dir.join("stray").join("order.npy.tmp")).unwrap();
         dir
     })
+}
+
+/// A valid MCAP file that is no umwelt log: one JSON message on `/pose`.
+fn foreign_mcap() -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::Writer::new(&mut out).unwrap();
+    let schema = writer
+        .add_schema("other.Pose", "jsonschema", b"{}")
+        .unwrap();
+    let channel = writer
+        .add_channel(schema, "/pose", "json", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    writer
+        .write_to_known_channel(&header, br#"{"x": 1}"#)
+        .unwrap();
+    writer.finish().unwrap();
+    drop(writer);
+    out.into_inner()
 }
 
 fn expand(arg: &str, tmp: &Path) -> String {
@@ -97,6 +122,7 @@ fn expand(arg: &str, tmp: &Path) -> String {
         .replace("{flip}", &path("flip.mcap"))
         .replace("{empty}", &path("empty.mcap"))
         .replace("{text}", &path("text.mcap"))
+        .replace("{foreign}", &path("foreign.mcap"))
         .replace("{file}", &path("file"))
         .replace("{stray}", &path("stray"))
 }

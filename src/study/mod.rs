@@ -48,7 +48,7 @@ pub use sweep::{Manifest, Sweep};
 use crate::agent::AgentRun;
 use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes, world_bytes};
 use crate::config::{Config, ForDimension, world_error};
-use crate::error::AtRunTime;
+use crate::error::{AtRunTime, record_error};
 use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
 use crate::profile::{Stage, peak_rss_bytes, progress_bar};
 use crate::run::{RunOptions, resolve};
@@ -171,8 +171,8 @@ impl ForDimension for Analysis<'_> {
                 let config_json = serde_json::to_string(config)?;
                 let id = ((point as u64) << 32) | agent as u64;
                 Recorder::with_options(path, &config_json, config.seed, &run.agent, record)
+                    .map_err(record_error)
                     .with_context(|| format!("agent {id:#x}"))
-                    .at_run_time()
             })?),
             None => None,
         };
@@ -192,7 +192,7 @@ impl ForDimension for Analysis<'_> {
             let json = serde_json::to_string(&findings)?;
             run.timing
                 .time(Stage::Record, || recorder.finish(counts, &json))
-                .at_run_time()?;
+                .map_err(record_error)?;
         }
         run.timing.total = start.elapsed().as_secs_f64();
         Ok(Row::new(
