@@ -251,3 +251,13 @@ fn valid_log() -> &'static [u8] {
         std::fs::read(path).unwrap()
     })
 }
+
+/// The fuzzed log is a valid one to start from: it replays and agrees.
+#[test]
+fn the_log_to_mutate_replays() {
+    let path = tmpdir().join("unmutated.mcap");
+    std::fs::write(&path, valid_log()).unwrap();
+    let replayed = umwelt_record::replay(&path).unwrap();
+    assert!(replayed.agrees());
+    assert_eq!(replayed.scenes, 7);
+}
