@@ -63,8 +63,11 @@ pub struct SpectralOptions {
     pub seed: u64,
     /// Number of k-means runs; the one of least inertia is kept. Default: 10.
     pub restarts: usize,
-    /// Upper bound of `k` for [`K::Auto`], which computes the
-    /// `min(max_k + 1, n)` leading eigenvalues. Default: 10.
+    /// The first ceiling of `k` for [`K::Auto`], which computes the
+    /// `min(max_k + 1, n)` leading eigenvalues; when their largest gap falls
+    /// at the ceiling itself (`k = max_k`), more clusters may lie beyond it,
+    /// so the search doubles `max_k` (up to `n − 1`) until the gap falls
+    /// below it. Default: 10.
     pub max_k: usize,
     /// The eigensolver; `None` picks one by size ([`Solver::for_affinity`]).
     /// Default: `None`.
@@ -161,9 +164,18 @@ pub fn spectral_affinity(
         }
         K::Auto => {
             // The eigenvalues first; eigenvectors once k is known, unless the
-            // solver already made enough of them accurate.
-            let pairs = leading_eigenpairs(affinity, opts.max_k.saturating_add(1), 0, solver)?;
-            let k = eigengap(&pairs.values);
+            // solver already made enough of them accurate. The search grows
+            // while it looks truncated (see [`truncated`]): its ceiling
+            // doubles, up to n - 1.
+            let mut max_k = opts.max_k;
+            let (k, pairs) = loop {
+                let pairs = leading_eigenpairs(affinity, max_k.saturating_add(1), 0, solver)?;
+                let k = eigengap(&pairs.values);
+                if !truncated(&pairs.values, k) || max_k.saturating_add(1) >= n {
+                    break (k, pairs);
+                }
+                max_k = max_k.saturating_mul(2).min(n - 1);
+            };
             let eigenvalues = pairs.values.clone();
             let pairs = if pairs.accurate >= k {
                 pairs
@@ -225,6 +237,26 @@ pub fn eigengap(values: &[f64]) -> usize {
         }
     }
     best.0
+}
+
+/// Whether an eigengap search over `values` (descending) that chose `k` may
+/// have stopped short of a larger gap: a gap beyond the last value computed
+/// can be at most that value (the fall from it to 0, the spectrum beyond
+/// taken as non-negative), so the search is complete when the last value is
+/// no larger than the gap chosen, and truncated otherwise.
+///
+/// ```
+/// use umwelt_cluster::spectral::truncated;
+/// // Four clusters, then noise: no later gap can beat the one found.
+/// assert!(!truncated(&[1.0, 0.94, 0.94, 0.48, 0.05, 0.04], 4));
+/// // A plateau of clusters running past the last value computed.
+/// assert!(truncated(&[1.0, 0.88, 0.88, 0.88, 0.88], 1));
+/// ```
+pub fn truncated(values: &[f64], k: usize) -> bool {
+    match (values.get(k.wrapping_sub(1)), values.get(k), values.last()) {
+        (Some(&at), Some(&after), Some(&last)) => last > at - after,
+        _ => false,
+    }
 }
 
 #[cfg(test)]

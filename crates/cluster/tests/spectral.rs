@@ -447,3 +447,37 @@ fn sparse_solver_finds_repeated_eigenvalues() {
     let truth: Vec<usize> = (0..120).map(|i| i / 40).collect();
     assert_eq!(c.labels, truth);
 }
+
+/// Thirteen clusters (twelve objects and a background) lie beyond the first
+/// ceiling of the eigengap search (10): the search grows until it finds them.
+#[test]
+fn auto_k_finds_more_clusters_than_its_first_ceiling() {
+    let mut sizes = vec![40; 12];
+    sizes.push(200);
+    let mut intra = vec![0.65; 12];
+    intra.push(0.03);
+    let blocks = PlantedBlocks::dense(sizes, intra, 0.005);
+    let truth: Vec<Option<usize>> = blocks
+        .labels()
+        .iter()
+        .map(|&b| (b < 12).then_some(b))
+        .collect();
+    for seed in 0..3 {
+        let c = spectral(&blocks.sample(seed), &SpectralOptions::default()).unwrap();
+        sane(&c, blocks.n());
+        assert_eq!(c.k, 13, "seed {seed}: eigenvalues {:?}", c.eigenvalues);
+        assert!(
+            c.eigenvalues.len() > 11,
+            "the search went past its first ceiling"
+        );
+        assert_eq!(adjusted_rand_index(&c.labels, &blocks.labels()), 1.0);
+        assert_eq!(objects_recovered(&truth, &c.labels), 12);
+    }
+    // With the ceiling given as 20, the same k from one search.
+    let options = SpectralOptions {
+        max_k: 20,
+        ..SpectralOptions::default()
+    };
+    let c = spectral(&blocks.sample(0), &options).unwrap();
+    assert_eq!((c.k, c.eigenvalues.len()), (13, 21));
+}
