@@ -21,6 +21,8 @@
 
 use anyhow::{Result, anyhow, bail};
 
+use crate::config::Config;
+
 /// The memory a run may use, and where that limit comes from.
 #[derive(Clone, Copy, Debug)]
 pub struct Budget {
@@ -61,6 +63,23 @@ impl Budget {
             bail!("{} needs about {}, but {limit}", what(), human(bytes));
         }
         Ok(())
+    }
+}
+
+impl Budget {
+    /// Checks [`world_bytes`] of `config` with the current worker threads.
+    pub fn check_world(&self, config: &Config) -> Result<()> {
+        let threads = rayon::current_num_threads();
+        let scenes = config.scenes.changes as u64 + 1;
+        let (shape, sensor) = (&config.world.shape, &config.sensor.shape);
+        self.check(
+            world_bytes(shape, sensor, config.objects.count, scenes, threads),
+            || {
+                format!(
+                    "world.shape {shape:?} with sensor.shape {sensor:?} over {scenes} scenes on {threads} threads"
+                )
+            },
+        )
     }
 }
 

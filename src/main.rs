@@ -182,14 +182,20 @@ enum AlgorithmArg {
     Literal,
 }
 
-fn threads(n: Option<usize>) -> anyhow::Result<()> {
-    if let Some(n) = n {
+/// Sets the worker threads and starts the trace, if asked for: the trace is
+/// written when the guard returned drops.
+fn start(common: &Common) -> anyhow::Result<Option<umwelt::profile::FlushGuard>> {
+    if let Some(n) = common.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
             .at_run_time()?;
     }
-    Ok(())
+    common
+        .trace
+        .as_deref()
+        .map(umwelt::profile::trace)
+        .transpose()
 }
 
 /// A few lines for a person: what was found and where the files are.
@@ -333,12 +339,7 @@ fn main() -> ExitCode {
             algorithm,
             record,
             profile,
-        } => threads(common.threads).and_then(|()| {
-            let _trace = common
-                .trace
-                .as_deref()
-                .map(umwelt::profile::trace)
-                .transpose()?;
+        } => start(&common).and_then(|_trace| {
             let mut sets = common.sets;
             sets.extend(k.map(|k| format!("cluster.k={k}")));
             let several = configs.len() > 1;
@@ -385,12 +386,7 @@ fn main() -> ExitCode {
             resume,
             record,
             record_agents,
-        } => threads(common.threads).and_then(|()| {
-            let _trace = common
-                .trace
-                .as_deref()
-                .map(umwelt::profile::trace)
-                .transpose()?;
+        } => start(&common).and_then(|_trace| {
             let done = study(&StudyOptions {
                 source: config,
                 agents,

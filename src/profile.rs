@@ -41,7 +41,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
-use tracing_chrome::{ChromeLayerBuilder, FlushGuard, TraceStyle};
+pub use tracing_chrome::FlushGuard;
+use tracing_chrome::{ChromeLayerBuilder, TraceStyle};
 use tracing_subscriber::prelude::*;
 use umwelt_explore::Stages;
 

@@ -31,7 +31,7 @@ use umwelt_explore::{Algorithm, split};
 use umwelt_record::{RecordStats, Recorder};
 
 use crate::agent::{AgentRun, Findings};
-use crate::budget::{Budget, memory_bytes, run_pair_bytes, world_bytes};
+use crate::budget::{Budget, memory_bytes, run_pair_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
@@ -148,23 +148,7 @@ pub fn run(options: &RunOptions) -> Result<Summary> {
         check_log(log, &out)?;
     }
     let budget = Budget::new(options.max_memory);
-    let threads = rayon::current_num_threads();
-    let scenes = config.scenes.changes as u64 + 1;
-    budget.check(
-        world_bytes(
-            &config.world.shape,
-            &config.sensor.shape,
-            config.objects.count,
-            scenes,
-            threads,
-        ),
-        || {
-            format!(
-                "world.shape {:?} with sensor.shape {:?} over {scenes} scenes on {threads} threads",
-                config.world.shape, config.sensor.shape
-            )
-        },
-    )?;
+    budget.check_world(&config)?;
     config.dispatch(Pipeline {
         options,
         config: &config,

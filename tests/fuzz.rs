@@ -132,17 +132,7 @@ impl ForDimension for Build<'_> {
     type Output = anyhow::Result<()>;
     fn call<const D: usize>(self) -> anyhow::Result<()> {
         let config = self.0;
-        let budget = umwelt::budget::Budget::new(Some(64 << 20));
-        budget.check(
-            umwelt::budget::world_bytes(
-                &config.world.shape,
-                &config.sensor.shape,
-                config.objects.count,
-                config.scenes.changes as u64 + 1,
-                1,
-            ),
-            || "the world".into(),
-        )?;
+        umwelt::budget::Budget::new(Some(64 << 20)).check_world(config)?;
         umwelt::world::World::new(config.world_spec::<D>()?, config.seed, 0)?;
         Ok(())
     }

@@ -46,7 +46,7 @@ pub use stats::{Stat, stat};
 pub use sweep::{Manifest, Sweep};
 
 use crate::agent::AgentRun;
-use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes, world_bytes};
+use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes};
 use crate::config::{Config, ForDimension, world_error};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
@@ -228,23 +228,7 @@ impl ForDimension for WorldCheck<'_> {
     type Output = Result<()>;
     fn call<const D: usize>(self) -> Result<()> {
         let config = self.0;
-        let threads = rayon::current_num_threads();
-        let scenes = config.scenes.changes as u64 + 1;
-        self.1.check(
-            world_bytes(
-                &config.world.shape,
-                &config.sensor.shape,
-                config.objects.count,
-                scenes,
-                threads,
-            ),
-            || {
-                format!(
-                    "world.shape {:?} with sensor.shape {:?} over {scenes} scenes on {threads} threads",
-                    config.world.shape, config.sensor.shape
-                )
-            },
-        )?;
+        self.1.check_world(config)?;
         umwelt_world::World::new(config.world_spec::<D>()?, config.seed, 0)
             .map(drop)
             .map_err(world_error)
