@@ -52,6 +52,7 @@ use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
 use faer::linalg::matmul::matmul;
+use faer::matrix_free::LinOp;
 use faer::{Accum, ColMut, Mat, MatRef, Par};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -355,10 +356,10 @@ fn block_lanczos(op: &Operator, count: usize, tight: usize) -> Option<Spectrum> 
                 break;
             }
             let new = new.as_ref().subcols(0, take);
-            let images = op.apply_block(new);
             q.as_mut().subcols_mut(d, take).copy_from(new);
-            aq.as_mut().subcols_mut(d, take).copy_from(&images);
-            next = images;
+            let images = aq.as_mut().subcols_mut(d, take);
+            op.apply(images, new, Par::Seq, MemStack::new(&mut []));
+            next = aq.as_ref().subcols(d, take).to_owned();
             d += take;
         }
         // Rayleigh–Ritz on the basis.

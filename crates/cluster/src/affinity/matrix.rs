@@ -1,0 +1,241 @@
+//! The two forms in which the affinity `A` and then `L` are held: symmetric,
+//! with an empty diagonal, as CSR ([`SymmetricCsr`]) or as one dense array
+//! ([`SymmetricDense`]). Each gives its rows, its product with a block of
+//! vectors, its restriction to a set of entries, its scaling
+//! `A_ij ← s_i s_j A_ij`, and the other form.
+//!
+//! The two forms hold the same matrix bit for bit: the CSR form stores the
+//! non-zero entries, the dense form every entry, zeros included. Both are
+//! crate-private; [`NormalisedAffinity`](super::NormalisedAffinity) is built
+//! on them.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+/// A symmetric matrix with an empty diagonal in compressed sparse row form.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SymmetricCsr {
+    /// Row start offsets into `indices` and `values` (`n + 1` of them).
+    pub(super) indptr: Vec<usize>,
+    /// Column of every stored value, sorted within a row.
+    pub(super) indices: Vec<usize>,
+    /// The stored values.
+    pub(super) values: Vec<f64>,
+}
+
+impl SymmetricCsr {
+    /// Order of the matrix.
+    pub(super) fn n(&self) -> usize {
+        self.indptr.len() - 1
+    }
+
+    /// The columns and values stored in row `i`.
+    pub(super) fn row(&self, i: usize) -> (&[usize], &[f64]) {
+        let row = self.indptr[i]..self.indptr[i + 1];
+        (&self.indices[row.clone()], &self.values[row])
+    }
+
+    /// `out = M X` for a block of column vectors `X`. The block is processed
+    /// row by row (row-major copies of `X` and of the result), so the matrix
+    /// is read once per block rather than once per vector.
+    pub(super) fn apply(&self, mut out: MatMut<'_, f64>, x: MatRef<'_, f64>) {
+        let (n, b) = (x.nrows(), x.ncols());
+        let mut rows = vec![0.0; n * b];
+        for j in 0..b {
+            for i in 0..n {
+                rows[i * b + j] = x[(i, j)];
+            }
+        }
+        let mut product = vec![0.0; n * b];
+        for (i, acc) in product.chunks_exact_mut(b.max(1)).enumerate().take(n) {
+            let (columns, values) = self.row(i);
+            for (&v, &j) in values.iter().zip(columns) {
+                for (a, x) in acc.iter_mut().zip(&rows[j * b..(j + 1) * b]) {
+                    *a += v * x;
+                }
+            }
+        }
+        for j in 0..b {
+            for i in 0..n {
+                out[(i, j)] = product[i * b + j];
+            }
+        }
+    }
+
+    /// The matrix restricted to `members` (ascending), in their local indices.
+    pub(super) fn restrict(&self, members: &[usize]) -> Self {
+        let mut local = vec![usize::MAX; self.n()];
+        for (l, &g) in members.iter().enumerate() {
+            local[g] = l;
+        }
+        let mut indptr = Vec::with_capacity(members.len() + 1);
+        indptr.push(0);
+        let mut indices = Vec::new();
+        let mut values = Vec::new();
+        for &g in members {
+            let (columns, row) = self.row(g);
+            // `local` is increasing on the members, so columns stay sorted.
+            indices.extend(columns.iter().map(|&j| local[j]));
+            values.extend_from_slice(row);
+            indptr.push(indices.len());
+        }
+        Self {
+            indptr,
+            indices,
+            values,
+        }
+    }
+
+    /// `M_ij ← scale_i scale_j M_ij` for every stored value. The product
+    /// `scale_i scale_j` is commutative, so the matrix stays exactly
+    /// symmetric.
+    pub(super) fn scale(&mut self, scale: &[f64]) {
+        for (i, w) in self.indptr.windows(2).enumerate() {
+            let row = w[0]..w[1];
+            let si = scale[i];
+            for (v, &j) in self.values[row.clone()].iter_mut().zip(&self.indices[row]) {
+                *v *= si * scale[j];
+            }
+        }
+    }
+
+    /// The matrix as a dense one.
+    pub(super) fn to_dense(&self) -> SymmetricDense {
+        let n = self.n();
+        let mut values = vec![0.0; n * n];
+        for (i, row) in values.chunks_exact_mut(n).enumerate() {
+            let (columns, stored) = self.row(i);
+            for (&j, &v) in columns.iter().zip(stored) {
+                row[j] = v;
+            }
+        }
+        SymmetricDense { n, values }
+    }
+}
+
+/// A symmetric matrix with an empty diagonal as a dense `n × n` array,
+/// column-major, which for a symmetric matrix is also row-major: row `i` is
+/// column `i`, contiguous.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SymmetricDense {
+    /// Order of the matrix.
+    pub(super) n: usize,
+    /// The `n²` entries.
+    pub(super) values: Vec<f64>,
+}
+
+impl SymmetricDense {
+    /// Row (and column) `i`.
+    pub(super) fn row(&self, i: usize) -> &[f64] {
+        &self.values[i * self.n..(i + 1) * self.n]
+    }
+
+    /// The matrix as a faer matrix.
+    pub(crate) fn view(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.values, self.n, self.n)
+    }
+
+    /// `out = M X` for a block of column vectors `X`: one GEMM.
+    pub(super) fn apply(&self, out: MatMut<'_, f64>, x: MatRef<'_, f64>, par: Par) {
+        matmul(out, Accum::Replace, self.view(), x, 1.0, par);
+    }
+
+    /// The matrix restricted to `members` (ascending), in their local indices.
+    pub(super) fn restrict(&self, members: &[usize]) -> Self {
+        let mut values = Vec::with_capacity(members.len() * members.len());
+        for &g in members {
+            let row = self.row(g);
+            values.extend(members.iter().map(|&h| row[h]));
+        }
+        Self {
+            n: members.len(),
+            values,
+        }
+    }
+
+    /// `M_ij ← scale_i scale_j M_ij` for every positive entry; the others
+    /// become 0 (the dense form of the CSR one's missing entries), even
+    /// where `scale_i scale_j` overflows (and `0 · ∞` would be NaN).
+    pub(super) fn scale(&mut self, scale: &[f64]) {
+        for (row, &si) in self.values.chunks_exact_mut(self.n).zip(scale) {
+            for (v, &sj) in row.iter_mut().zip(scale) {
+                let scaled = *v * (si * sj);
+                *v = if *v > 0.0 { scaled } else { 0.0 };
+            }
+        }
+    }
+
+    /// The non-zero entries as CSR. An entry of `L` whose value underflowed
+    /// to 0 is left out: it adds `0 · x` to a product, which changes no sum
+    /// of finite terms.
+    pub(super) fn to_csr(&self) -> SymmetricCsr {
+        let mut indptr = Vec::with_capacity(self.n + 1);
+        indptr.push(0);
+        let mut indices = Vec::new();
+        let mut values = Vec::new();
+        for row in self.values.chunks_exact(self.n) {
+            for (j, &v) in row.iter().enumerate() {
+                if v != 0.0 {
+                    indices.push(j);
+                    values.push(v);
+                }
+            }
+            indptr.push(indices.len());
+        }
+        SymmetricCsr {
+            indptr,
+            indices,
+            values,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    /// A path 0 - 1 - 2 (weights 1, 2) and a pair 3 - 4 (weight 3), as CSR.
+    fn two_components() -> SymmetricCsr {
+        SymmetricCsr {
+            indptr: vec![0, 1, 3, 4, 5, 6],
+            indices: vec![1, 0, 2, 1, 4, 3],
+            values: vec![1.0, 1.0, 2.0, 2.0, 3.0, 3.0],
+        }
+    }
+
+    #[test]
+    fn forms_convert_both_ways_and_apply_the_same_matrix() {
+        let csr = two_components();
+        let dense = csr.to_dense();
+        assert_eq!(dense.row(1), &[1.0, 0.0, 2.0, 0.0, 0.0]);
+        assert_eq!(dense.to_csr(), csr);
+        let x = Mat::from_fn(5, 3, |i, j| (i + 5 * j) as f64 - 6.0);
+        let expected = dense.view() * &x;
+        let (mut from_csr, mut from_dense) = (Mat::zeros(5, 3), Mat::zeros(5, 3));
+        csr.apply(from_csr.as_mut(), x.as_ref());
+        dense.apply(from_dense.as_mut(), x.as_ref(), Par::Seq);
+        assert_eq!(from_csr, expected);
+        assert_eq!(from_dense, expected);
+    }
+
+    #[test]
+    fn restriction_and_scaling_agree_between_forms() {
+        let matrix = two_components();
+        for members in [&[0, 1, 2][..], &[3, 4]] {
+            let mut csr = matrix.restrict(members);
+            let mut dense = matrix.to_dense().restrict(members);
+            assert_eq!(csr.to_dense(), dense);
+            assert_eq!(dense.to_csr(), csr);
+            let scale = [0.5, 0.25, 2.0];
+            csr.scale(&scale[..members.len()]);
+            dense.scale(&scale[..members.len()]);
+            assert_eq!(csr.to_dense(), dense);
+        }
+        let mut path = matrix.restrict(&[0, 1, 2]);
+        assert_eq!(path.row(1), (&[0, 2][..], &[1.0, 2.0][..]));
+        path.scale(&[0.5, 0.25, 2.0]);
+        assert_eq!(path.to_dense().row(1), &[0.125, 0.0, 1.0]);
+        assert_eq!(matrix.restrict(&[3, 4]).row(0), (&[1][..], &[3.0][..]));
+    }
+}
