@@ -503,7 +503,139 @@ fn orient(v: &mut [f64]) {
 mod tests {
     use super::*;
     use crate::synthetic::PlantedBlocks;
+    use faer::dyn_stack::StackReq;
+    use faer::matrix_free::eigen::{
+        PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch,
+    };
+    use faer::{Col, MatMut};
+    use proptest::prelude::*;
     use sprs::TriMat;
+
+    /// `L + I`, whose spectrum lies in `[0, 2]`: faer's Lanczos finds the
+    /// eigenvalues of largest magnitude, which for `L + I` are the largest
+    /// of `L` (shifted by 1).
+    #[derive(Debug)]
+    struct Shifted<'a>(&'a Operator);
+
+    impl LinOp<f64> for Shifted<'_> {
+        fn apply_scratch(&self, rhs_ncols: usize, par: Par) -> StackReq {
+            self.0.apply_scratch(rhs_ncols, par)
+        }
+
+        fn nrows(&self) -> usize {
+            self.0.nrows()
+        }
+
+        fn ncols(&self) -> usize {
+            self.0.ncols()
+        }
+
+        fn apply(
+            &self,
+            mut out: MatMut<'_, f64>,
+            rhs: MatRef<'_, f64>,
+            par: Par,
+            stack: &mut MemStack,
+        ) {
+            self.0.apply(out.as_mut(), rhs, par, stack);
+            out += rhs;
+        }
+
+        fn conj_apply(
+            &self,
+            out: MatMut<'_, f64>,
+            rhs: MatRef<'_, f64>,
+            par: Par,
+            stack: &mut MemStack,
+        ) {
+            self.apply(out, rhs, par, stack);
+        }
+    }
+
+    /// Residual up to which faer's Lanczos locks an eigenpair of `L + I`.
+    const ORACLE_TOLERANCE: f64 = 1e-12;
+
+    /// The oracle: the `count` largest eigenvalues of `op` (descending), by
+    /// faer's matrix-free (single-vector, Krylov–Schur restarted) Lanczos
+    /// on `L + I`, from a random start. `op` must have more than 64 entries
+    /// (faer's smallest basis).
+    fn faer_leading(op: &Operator, count: usize) -> Vec<f64> {
+        let n = op.n();
+        let shifted = Shifted(op);
+        let params = PartialEigenParams::default();
+        let mut mem = MemBuffer::new(partial_self_adjoint_eigen_scratch(
+            &shifted,
+            count,
+            Par::Seq,
+            params,
+        ));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let start = Col::from_fn(n, |_| rng.random_range(-1.0..1.0));
+        let mut vectors = Mat::zeros(n, count);
+        let mut values = vec![0.0; count];
+        let info = partial_self_adjoint_eigen(
+            vectors.as_mut(),
+            &mut values,
+            &shifted,
+            start.as_ref(),
+            ORACLE_TOLERANCE,
+            Par::Seq,
+            MemStack::new(&mut mem),
+            params,
+        );
+        assert_eq!(
+            info.n_converged_eigen, count,
+            "faer's Lanczos did not converge"
+        );
+        values.iter().map(|v| v - 1.0).collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+
+        /// The block Lanczos's leading eigenvalues are faer's, within the
+        /// sum of the two solvers' residual tolerances (a Ritz value with
+        /// residual `r` lies within `r` of an eigenvalue), on planted-block
+        /// matrices like simulation 2's C: three to five objects, the last
+        /// sometimes a weak background, every pair stored (a dense operator)
+        /// or a few partners per entry (CSR, unless the component is small
+        /// enough to store a quarter of its pairs).
+        #[test]
+        fn block_lanczos_matches_faers_lanczos(
+            sizes in proptest::collection::vec(20usize..110, 3..=5),
+            intra in proptest::collection::vec(0.3f64..0.9, 5),
+            background: bool,
+            inter in 0.001f64..0.02,
+            sparse in proptest::option::of((6usize..24, 1usize..4)),
+            count in 1usize..=10,
+            seed: u64,
+        ) {
+            let mut intra = intra[..sizes.len()].to_vec();
+            if background {
+                intra[sizes.len() - 1] = 0.03;
+            }
+            let blocks = PlantedBlocks {
+                intra_degree: sparse.map(|(intra, _)| intra),
+                inter_degree: sparse.map(|(_, inter)| inter),
+                ..PlantedBlocks::dense(sizes, intra, inter)
+            };
+            let affinity = NormalisedAffinity::new(&blocks.sample(seed)).unwrap();
+            let largest = (0..affinity.components().len())
+                .max_by_key(|&c| affinity.components()[c].len())
+                .unwrap();
+            let op = affinity.component_operator(largest);
+            prop_assume!(op.n() > 64);
+            let lanczos = block_lanczos(&op, count, count).unwrap();
+            prop_assert_eq!(lanczos.accurate, count);
+            let oracle = faer_leading(&op, count);
+            for (j, (b, f)) in lanczos.values.iter().zip(&oracle).enumerate() {
+                prop_assert!(
+                    (b - f).abs() <= RESIDUAL_TOLERANCE + ORACLE_TOLERANCE + 1e-14,
+                    "eigenvalue {}: block Lanczos {} against faer {}", j, b, f
+                );
+            }
+        }
+    }
 
     #[test]
     fn components_are_merged_in_order() {
