@@ -591,7 +591,14 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(32))]
+        // A fixed seed and a bound on shrinking: faer's Lanczos may not return
+        // on the degenerate inputs that shrinking a failure walks towards.
+        #![proptest_config(ProptestConfig {
+            cases: 32,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed),
+            max_shrink_time: 20_000,
+            ..ProptestConfig::default()
+        })]
 
         /// The block Lanczos's leading eigenvalues are faer's, within the
         /// sum of the two solvers' residual tolerances (a Ritz value with

@@ -177,7 +177,12 @@ proptest! {
         prop_assert!(c.inertia.is_finite() && c.inertia >= 0.0);
         prop_assert!(c.eigenvalues.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-9));
         if k == 0 {
-            prop_assert!(c.k <= 10);
+            // Past the first ceiling (10) only when the search grew, and it
+            // stops complete or at n eigenvalues.
+            prop_assert!(c.k <= 10 || c.eigenvalues.len() > 11);
+            prop_assert!(
+                !umwelt_cluster::spectral::truncated(&c.eigenvalues, c.k) || c.eigenvalues.len() >= n
+            );
         }
         prop_assert_eq!(&spectral(&s, &opts).unwrap(), &c);
     }
