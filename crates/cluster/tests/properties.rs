@@ -181,7 +181,7 @@ proptest! {
             // stops complete or at n eigenvalues.
             prop_assert!(c.k <= 10 || c.eigenvalues.len() > 11);
             prop_assert!(
-                !umwelt_cluster::spectral::truncated(&c.eigenvalues, c.k) || c.eigenvalues.len() >= n
+                !spectral::truncated(&c.eigenvalues, c.k) || c.eigenvalues.len() >= n
             );
         }
         prop_assert_eq!(&spectral(&s, &opts).unwrap(), &c);
