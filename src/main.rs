@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use umwelt::config::{Config, PRESETS};
-use umwelt::error::{AtRunTime, exit_code, one_line};
+use umwelt::error::{AtRunTime, classified, exit_code, one_line};
 use umwelt::explore::Algorithm;
 use umwelt::output::{StagedDir, check_replaceable, write_npy};
 use umwelt::run::{RunOptions, Summary, run};
@@ -237,16 +237,15 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("replay-{stem}")));
     let owns = |name: &str| matches!(name, "counts.npy" | "C.npy");
     check_replaceable(&out, owns)?;
-    if !log.is_file() {
-        anyhow::bail!("cannot read the log {}: no such file", log.display());
-    }
-    let replayed = match umwelt_record::replay(log) {
-        Ok(replayed) => replayed,
-        Err(e) if e.is_bad_input() => anyhow::bail!("{}: {e}", log.display()),
-        Err(e) => {
-            return Err(anyhow::anyhow!("{}: {e}", log.display())).at_run_time();
-        }
-    };
+    let replayed = umwelt_record::replay(log).map_err(|e| {
+        let bad_input = e.is_bad_input();
+        // A read error names the log; damage is named here.
+        let text = match e {
+            umwelt_record::ReplayError::Read { .. } => e.to_string(),
+            _ => format!("{}: {e}", log.display()),
+        };
+        classified(anyhow::anyhow!(text), bad_input)
+    })?;
     let staged = StagedDir::new(&out, owns)?;
     write_npy(
         &staged.path().join("counts.npy"),

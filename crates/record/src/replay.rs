@@ -40,11 +40,15 @@ pub enum ReplayError {
 }
 
 impl ReplayError {
-    /// Whether the log itself is at fault (cut, corrupt, inconsistent, or not
-    /// an umwelt log): bad input, exit code 2 on a command line. A log that
-    /// cannot be read at all is a failure at run time (exit code 1).
+    /// Whether the caller's input is at fault (a log that is cut, corrupt,
+    /// inconsistent or not an umwelt log, or a path with no file): bad input,
+    /// exit code 2 on a command line. A log that exists but cannot be read is
+    /// a failure at run time (exit code 1).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, ReplayError::Damaged { .. })
+        match self {
+            ReplayError::Damaged { .. } => true,
+            ReplayError::Read { source, .. } => source.kind() == io::ErrorKind::NotFound,
+        }
     }
 
     /// How many complete scenes (`/scene` and `/outcomes`) a damaged log still holds.
