@@ -30,31 +30,24 @@ fn sim2() -> WorldSpec<2> {
     Config::preset("sim2", &[]).unwrap().world_spec().unwrap()
 }
 
-/// The batches `umwelt run` explores.
-fn batches(scenes: usize) -> Vec<std::ops::Range<usize>> {
-    run::batches(scenes, &run::snapshot_ends(scenes))
-}
-
 fn explore(agent: &Agent<2>) -> Counts {
     let explorer = agent.explorer(Algorithm::Fast);
-    let mut counts = Counts::zeros(agent.memory.len());
-    for c in &explorer.explore(&batches(agent.plan.len()), &|_| {}).counts {
-        counts.merge(c);
-    }
-    counts
+    let scenes = agent.plan.len();
+    let ends = run::snapshot_ends(scenes);
+    let mut explored = explorer.explore(&run::batches(scenes, &ends), &ends, &|_| {});
+    explored.counts.pop().expect("the counts after every scene")
 }
 
 fn explore_and_record(agent: &Agent<2>, path: &Path, options: RecordOptions) -> RecordStats {
     let recorder =
         Recorder::with_options(path, r#"{"preset": "sim2"}"#, 1, agent, options).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
-    let mut counts = Counts::zeros(agent.memory.len());
-    let explored = explorer.explore_with(&batches(agent.plan.len()), &|_| {}, |r| {
+    let scenes = agent.plan.len();
+    let ends = run::snapshot_ends(scenes);
+    let mut explored = explorer.explore_with(&run::batches(scenes, &ends), &ends, &|_| {}, |r| {
         recorder.observer(r)
     });
-    for c in &explored.counts {
-        counts.merge(c);
-    }
+    let counts = explored.counts.pop().expect("the counts after every scene");
     recorder.finish(&counts, "{}").unwrap()
 }
 

@@ -13,28 +13,32 @@
 //! let mut run = AgentRun::<1>::new(&config, 0).unwrap();
 //! let scenes = run.agent.plan.len();
 //! let history = run.explore(&[0..scenes], &[scenes], Algorithm::Fast, &|_| {}, None);
-//! let c = run.merged(&history);
-//! let found = run.cluster(&config, &c).unwrap();
+//! let found = run.cluster(&config, &history[0].1).unwrap();
 //! assert_eq!(found.memory_size, run.agent.memory.len());
 //! assert_eq!(found.scenes, 21);
 //! ```
 
 use std::ops::Range;
+use std::time::Instant;
 
 use anyhow::Result;
-use ndarray::Array2;
 use serde::Serialize;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
     K, SpectralOptions, adjusted_rand_index, objects_recovered, spectral_affinity,
 };
-use umwelt_explore::{Agent, Algorithm, Counts, ExploreError, snapshots};
+use umwelt_explore::{Agent, Algorithm, Counts, ExploreError};
 use umwelt_record::Recorder;
 use umwelt_world::Truth;
 
 use crate::config::{ClusterCount, Config, key_error, world_error};
 use crate::metrics::{Blocks, blocks, group_mean};
 use crate::profile::{Stage, Timing};
+
+/// From this many memory entries on, a memory is large: `umwelt run` writes
+/// no `n × n` file that the others derive (`C.npy` from `counts.npy`, `T.npy`
+/// from `memory.npy`).
+pub const LARGE: usize = 5000;
 
 /// An agent and the time its pipeline has taken so far.
 pub struct AgentRun<const D: usize> {
@@ -113,50 +117,35 @@ impl<const D: usize> AgentRun<D> {
         progress: &(dyn Fn(usize) + Sync),
         recorder: Option<&Recorder<D>>,
     ) -> Vec<(usize, Counts)> {
-        let agent = &self.agent;
+        let _span = tracing::info_span!("explore").entered();
         let threads = rayon::current_num_threads().min(batches.len());
-        let explored = self.timing.time_exploration(threads, || {
-            let explorer = agent.explorer(algorithm);
-            match recorder {
-                Some(recorder) => {
-                    let explored =
-                        explorer.explore_with(batches, progress, |range| recorder.observer(range));
-                    (explored.counts, explored.stages)
-                }
-                // Without a recorder the observer's slot is the loop's bookkeeping.
-                None => {
-                    let explored = explorer.explore(batches, progress);
-                    (explored.counts, explored.stages.without_observer())
-                }
+        let clock = Instant::now();
+        let explorer = self.agent.explorer(algorithm);
+        let explored = match recorder {
+            Some(recorder) => {
+                explorer.explore_with(batches, ends, progress, |range| recorder.observer(range))
             }
-        });
-        self.timing.time(Stage::Merge, || {
-            let mut counts = explored;
-            if counts.len() == 1 && ends.len() == 1 {
-                // One batch is its own total: nothing to add up.
-                vec![(ends[0], counts.pop().expect("one batch"))]
-            } else {
-                ends.iter()
-                    .copied()
-                    .zip(snapshots(batches, &counts, ends))
-                    .collect()
-            }
-        })
+            None => explorer.explore(batches, ends, progress),
+        };
+        let stages = match recorder {
+            Some(_) => explored.stages,
+            // Without a recorder the observer's slot is the loop's bookkeeping.
+            None => explored.stages.without_observer(),
+        };
+        let wall = clock.elapsed().saturating_sub(explored.merge);
+        self.timing
+            .add_exploration(wall.as_secs_f64(), &stages, threads);
+        self.timing[Stage::Merge] += explored.merge.as_secs_f64();
+        ends.iter().copied().zip(explored.counts).collect()
     }
 
-    /// C after the last end of `history` (stage `merge`).
-    pub fn merged(&mut self, history: &[(usize, Counts)]) -> Array2<f64> {
-        let last = &history.last().expect("at least one scene").1;
-        self.timing.time(Stage::Merge, || last.probability())
-    }
-
-    /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
-    /// clusters against the truth (stage `cluster`).
-    pub fn cluster(&mut self, config: &Config, c: &Array2<f64>) -> Result<Findings> {
+    /// Clusters C from `counts` (`config.cluster`, seeded by `config.seed`)
+    /// and measures the clusters against the truth (stage `cluster`).
+    pub fn cluster(&mut self, config: &Config, counts: &Counts) -> Result<Findings> {
         let (truth, objects) = (&self.truth, self.agent.world.objects().len());
         let scenes = self.agent.plan.len();
         self.timing.time(Stage::Cluster, || {
-            let (clustering, metrics) = cluster(config, c, truth, objects)?;
+            let (clustering, metrics) = cluster(config, counts, truth, objects)?;
             Ok(Findings {
                 memory_size: truth.len(),
                 scenes,
@@ -175,7 +164,7 @@ impl<const D: usize> AgentRun<D> {
 /// a world with `objects` objects.
 pub fn cluster(
     config: &Config,
-    c: &Array2<f64>,
+    counts: &Counts,
     truth: &[Truth],
     objects: usize,
 ) -> Result<(umwelt_cluster::Clustering, Metrics)> {
@@ -189,6 +178,7 @@ pub fn cluster(
         max_k: config.cluster.max_k,
         solver: None,
     };
+    let c = counts.probability();
     let clustering = NormalisedAffinity::from_dense(c.view())
         .and_then(|affinity| spectral_affinity(&affinity, &options))
         .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
@@ -203,11 +193,11 @@ pub fn cluster(
         .collect();
     let object_truth: Vec<Option<usize>> = scored.iter().map(|&i| truth[i].object()).collect();
     let metrics = Metrics {
-        blocks: blocks(c, truth, objects),
+        blocks: blocks(counts, truth, objects),
         ari: adjusted_rand_index(&scored_truth, &scored_labels),
         objects_recovered: objects_recovered(&object_truth, &scored_labels),
         cluster_means: (0..clustering.k)
-            .map(|k| group_mean(c, &clustering.labels, &k).unwrap_or(0.0))
+            .map(|k| group_mean(counts, &clustering.labels, &k).unwrap_or(0.0))
             .collect(),
     };
     Ok((clustering, metrics))

@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use umwelt::config::{Config, PRESETS};
 use umwelt::error::{AtRunTime, classified, exit_code, one_line};
 use umwelt::explore::Algorithm;
-use umwelt::output::{StagedDir, check_replaceable, write_npy};
+use umwelt::output::{StagedDir, check_replaceable, write_counts, write_npy};
 use umwelt::run::{RunOptions, Summary, run};
 use umwelt::study::{RecordAgents, StudyOptions, merge, study};
 
@@ -247,7 +247,7 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
         classified(anyhow::anyhow!(text), bad_input)
     })?;
     let staged = StagedDir::new(&out, owns)?;
-    write_npy(
+    write_counts(
         &staged.path().join("counts.npy"),
         replayed.from_outcomes.valid(),
     )?;

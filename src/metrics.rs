@@ -1,18 +1,22 @@
 //! Block means of C against the ground truth (the experimenter's view), and
 //! the means of any grouping of its entries.
 //!
+//! The means are taken over `C = counts / scenes`, computed row by row from
+//! the counts: no `n × n` matrix of C is built.
+//!
 //! ```
 //! use ndarray::arr2;
+//! use umwelt::explore::Counts;
 //! use umwelt::metrics::blocks;
 //! use umwelt::world::Truth;
-//! let c = arr2(&[[1.0, 1.0, 0.2], [1.0, 1.0, 0.3], [0.2, 0.3, 1.0]]);
-//! let b = blocks(&c, &[Truth::Object(0), Truth::Object(0), Truth::Background], 1);
+//! let counts = Counts::from_parts(10, arr2(&[[10, 10, 2], [10, 10, 3], [2, 3, 10]]));
+//! let b = blocks(&counts, &[Truth::Object(0), Truth::Object(0), Truth::Background], 1);
 //! assert_eq!(b.object_blocks, vec![Some(1.0)]);
 //! assert_eq!(b.background_block, None); // one background entry: no off-diagonal pair
 //! ```
 
-use ndarray::Array2;
 use serde::Serialize;
+use umwelt_explore::Counts;
 use umwelt_world::Truth;
 
 /// Mean of C over each true block's off-diagonal pairs.
@@ -25,31 +29,31 @@ pub struct Blocks {
     pub background_block: Option<f64>,
 }
 
-/// Mean of `c` over the off-diagonal pairs of the entries labelled `label`
+/// Mean of C over the off-diagonal pairs of the entries labelled `label`
 /// (row by row, in index order), or `None` if there are fewer than two.
-pub fn group_mean<L: PartialEq>(c: &Array2<f64>, labels: &[L], label: &L) -> Option<f64> {
+pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Option<f64> {
     let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
-        let sum = members
-            .iter()
-            .flat_map(|&i| {
-                members
-                    .iter()
-                    .filter(move |&&j| j != i)
-                    .map(move |&j| c[[i, j]])
-            })
-            .fold(0.0, |sum, x| sum + x);
+        let mut row = vec![0.0; counts.len()];
+        let mut sum = 0.0;
+        for &i in &members {
+            counts.probability_row(i, &mut row);
+            sum = members
+                .iter()
+                .filter(|&&j| j != i)
+                .fold(sum, |sum, &j| sum + row[j]);
+        }
         sum / pairs as f64
     })
 }
 
-/// Block means of `c` for `objects` objects under `truth`.
-pub fn blocks(c: &Array2<f64>, truth: &[Truth], objects: usize) -> Blocks {
+/// Block means of C for `objects` objects under `truth`.
+pub fn blocks(counts: &Counts, truth: &[Truth], objects: usize) -> Blocks {
     Blocks {
         object_blocks: (0..objects)
-            .map(|k| group_mean(c, truth, &Truth::Object(k)))
+            .map(|k| group_mean(counts, truth, &Truth::Object(k)))
             .collect(),
-        background_block: group_mean(c, truth, &Truth::Background),
+        background_block: group_mean(counts, truth, &Truth::Background),
     }
 }

@@ -20,6 +20,7 @@
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use umwelt_explore::CountMatrix;
 
 use anyhow::{Context, Result, bail};
 use ndarray::{ArrayBase, Data, Dimension};
@@ -96,6 +97,15 @@ where
     D: Dimension,
 {
     atomically(path, |w| Ok(array.write_npy(w)?))
+}
+
+/// Writes counts as `.npy` in the type that holds them (`u1`, `u2` or `u4`).
+pub fn write_counts(path: &Path, counts: &CountMatrix) -> Result<()> {
+    match counts {
+        CountMatrix::U8(a) => write_npy(path, a),
+        CountMatrix::U16(a) => write_npy(path, a),
+        CountMatrix::U32(a) => write_npy(path, a),
+    }
 }
 
 /// Writes a text file.

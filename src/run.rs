@@ -25,16 +25,15 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use ndarray::{Array1, Array2, Array3, ArrayD, IxDyn};
 use serde::Serialize;
-use umwelt_cluster::affinity::sparse_from_dense;
-use umwelt_cluster::order_by_cluster;
+use umwelt_cluster::order_by_means;
 use umwelt_explore::{Algorithm, split};
 use umwelt_record::{RecordStats, Recorder};
 
-use crate::agent::{AgentRun, Findings};
+use crate::agent::{AgentRun, Findings, LARGE};
 use crate::budget::{Budget, memory_bytes, run_pair_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
 use crate::error::{AtRunTime, record_error};
-use crate::output::{StagedDir, check_replaceable, write_json, write_npy};
+use crate::output::{StagedDir, check_replaceable, write_counts, write_json, write_npy};
 use crate::panels::{Panels, draw};
 use crate::profile::{Stage, Timing, peak_rss_bytes, progress_bar};
 
@@ -238,15 +237,10 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         recorder.as_ref(),
     );
     bar.finish_and_clear();
-    let c = run.merged(&history);
     let counts = &history.last().expect("at least one scene").1;
-    let findings = run.cluster(&config, &c)?;
+    let findings = run.cluster(&config, counts)?;
     let labels = &findings.labels;
-    // C is symmetric by construction: `(i, j)` and `(j, i)` hold in the same
-    // scenes (their offset sets meet).
-    let order = run.timing.time(Stage::Cluster, || {
-        order_by_cluster(&sparse_from_dense(c.view()), labels)
-    });
+    let order = order_by_means(labels, &findings.metrics.cluster_means);
 
     let staged = StagedDir::new(&out, run_output)?;
     let dir = staged.path();
@@ -276,12 +270,15 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
                 world.sensor().salient_map(&first, world.saliency()),
             )?,
         )?;
-        write_npy(&dir.join("C.npy"), &c)?;
-        write_npy(&dir.join("counts.npy"), counts.valid())?;
-        write_npy(
-            &dir.join("T.npy"),
-            &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
-        )?;
+        write_counts(&dir.join("counts.npy"), counts.valid())?;
+        // C and T follow from the counts and the memory: written below `LARGE` entries only.
+        if n < LARGE {
+            write_npy(&dir.join("C.npy"), &counts.probability())?;
+            write_npy(
+                &dir.join("T.npy"),
+                &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
+            )?;
+        }
         let cells = world.sensor().cell_count();
         let mut entries = Array2::<i32>::zeros((n, D + cells));
         for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {

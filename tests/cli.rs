@@ -53,7 +53,8 @@ fn run_writes_every_output() {
     let n = summary["memory_size"].as_u64().unwrap() as usize;
     assert_eq!(summary["scenes"], 11);
     let c: ndarray::Array2<f64> = ndarray_npy::read_npy(dir.join("C.npy")).unwrap();
-    let counts: ndarray::Array2<u32> = ndarray_npy::read_npy(dir.join("counts.npy")).unwrap();
+    // Eleven scenes: the counts are bytes.
+    let counts: ndarray::Array2<u8> = ndarray_npy::read_npy(dir.join("counts.npy")).unwrap();
     let t: ndarray::Array3<i32> = ndarray_npy::read_npy(dir.join("T.npy")).unwrap();
     let memory: ndarray::Array2<i32> = ndarray_npy::read_npy(dir.join("memory.npy")).unwrap();
     let truth: ndarray::Array1<i32> = ndarray_npy::read_npy(dir.join("truth.npy")).unwrap();

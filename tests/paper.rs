@@ -18,15 +18,15 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     let objects = spec.objects.len();
     let agent = Agent::new(spec, seed, 0).unwrap();
     let scenes = agent.plan.len();
-    let c = agent
+    let counts = agent
         .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {})
-        .probability();
+        .batch(0..scenes, |_, _, _| {});
+    let c = counts.probability();
     assert_eq!(c, c.t(), "C is symmetric by construction");
     let mut config = config.clone();
     config.seed = seed;
     let (clustering, metrics) =
-        umwelt::agent::cluster(&config, &c, &agent.truth(), objects).unwrap();
+        umwelt::agent::cluster(&config, &counts, &agent.truth(), objects).unwrap();
     (clustering.k, metrics.ari, metrics.objects_recovered)
 }
 
@@ -65,11 +65,10 @@ fn sim2_clusters_are_the_three_objects_and_the_background() {
 fn agent_blocks<const D: usize>(spec: &WorldSpec<D>, seed: u64) -> umwelt::metrics::Blocks {
     let agent = Agent::new(spec.clone(), seed, 0).unwrap();
     let scenes = agent.plan.len();
-    let c = agent
+    let counts = agent
         .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {})
-        .probability();
-    blocks(&c, &agent.truth(), spec.objects.len())
+        .batch(0..scenes, |_, _, _| {});
+    blocks(&counts, &agent.truth(), spec.objects.len())
 }
 
 fn mean(values: &[f64]) -> f64 {

@@ -185,10 +185,9 @@ impl ForDimension for Analysis<'_> {
             &|_| {},
             recorder.as_ref(),
         );
-        let c = run.merged(&history);
-        let findings = run.cluster(config, &c)?;
+        let counts = &history.last().expect("every scene").1;
+        let findings = run.cluster(config, counts)?;
         if let Some(recorder) = recorder {
-            let counts = &history.last().expect("every scene").1;
             let json = serde_json::to_string(&findings)?;
             run.timing
                 .time(Stage::Record, || recorder.finish(counts, &json))

@@ -48,5 +48,5 @@ pub mod synthetic;
 pub use eigen::Solver;
 pub use error::ClusterError;
 pub use metrics::{adjusted_rand_index, cluster_means, objects_recovered};
-pub use reorder::{order_by_cluster, permute};
+pub use reorder::{order_by_cluster, order_by_means, permute};
 pub use spectral::{Clustering, K, SpectralOptions, eigengap, spectral, spectral_affinity};

@@ -29,7 +29,21 @@ use sprs::{CsMat, TriMat};
 /// If the matrix is not square with one row per label.
 pub fn order_by_cluster(similarity: &CsMat<f64>, labels: &[usize]) -> Vec<usize> {
     let k = labels.iter().max().map_or(0, |&m| m + 1);
-    let means = cluster_means(similarity, labels, k);
+    order_by_means(labels, &cluster_means(similarity, labels, k))
+}
+
+/// [`order_by_cluster`] given the clusters' means (`means[c]` for cluster
+/// `c`), for a caller that has them without a sparse matrix.
+///
+/// ```
+/// use umwelt_cluster::order_by_means;
+/// assert_eq!(order_by_means(&[0, 1, 0, 1], &[0.1, 0.9]), vec![1, 3, 0, 2]);
+/// ```
+///
+/// # Panics
+/// If a label has no mean.
+pub fn order_by_means(labels: &[usize], means: &[f64]) -> Vec<usize> {
+    let k = means.len();
     let mut clusters: Vec<usize> = (0..k).collect();
     clusters.sort_by(|&a, &b| means[b].total_cmp(&means[a]).then(a.cmp(&b)));
     let mut rank = vec![0; k];

@@ -24,37 +24,190 @@
 //! tally.add(&v);
 //! let counts = tally.counts();
 //! assert_eq!(counts.scenes(), 2);
-//! assert_eq!(counts.valid()[[0, 1]], 2);
-//! assert_eq!(counts.valid()[[1, 0]], 0);
-//! let mut total = Counts::zeros(3);
+//! assert_eq!(counts.valid().get(0, 1), 2);
+//! assert_eq!(counts.valid().get(1, 0), 0);
+//! // Ten scenes fit in bytes.
+//! assert_eq!(counts.valid().element_bytes(), 1);
+//! let mut total = Counts::zeros(3, 4);
 //! total.merge(&counts);
 //! total.merge(&counts);
 //! assert_eq!(total.probability()[[2, 2]], 1.0);
 //! ```
 
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
+use rayon::prelude::*;
 
 use crate::{Validity, ones};
 
-/// Scenes in which each transition was valid, over a number of scenes.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Counts {
-    scenes: u32,
-    valid: Array2<u32>,
+/// A count matrix in the smallest unsigned type that holds its capacity in
+/// scenes: `u8` up to 255 scenes, `u16` up to 65 535, `u32` beyond.
+#[derive(Clone, Debug)]
+pub enum CountMatrix {
+    /// Up to 255 scenes.
+    U8(Array2<u8>),
+    /// Up to 65 535 scenes.
+    U16(Array2<u16>),
+    /// Up to `u32::MAX` scenes.
+    U32(Array2<u32>),
 }
 
-impl Counts {
-    /// No scene for an `n`-entry memory.
-    pub fn zeros(n: usize) -> Self {
-        Self {
-            scenes: 0,
-            valid: Array2::zeros((n, n)),
+/// Applies `$body` to the array of a [`CountMatrix`], whatever its type.
+macro_rules! each {
+    ($matrix:expr, $a:ident => $body:expr) => {
+        match $matrix {
+            CountMatrix::U8($a) => $body,
+            CountMatrix::U16($a) => $body,
+            CountMatrix::U32($a) => $body,
+        }
+    };
+}
+
+/// The element types of a [`CountMatrix`].
+trait Count: Copy + Send + Sync {
+    /// `value`, known to fit.
+    fn narrow(value: u32) -> Self;
+    /// The count as `u32`.
+    fn wide(self) -> u32;
+}
+
+impl Count for u8 {
+    fn narrow(value: u32) -> Self {
+        value as u8
+    }
+    fn wide(self) -> u32 {
+        self.into()
+    }
+}
+impl Count for u16 {
+    fn narrow(value: u32) -> Self {
+        value as u16
+    }
+    fn wide(self) -> u32 {
+        self.into()
+    }
+}
+impl Count for u32 {
+    fn narrow(value: u32) -> Self {
+        value
+    }
+    fn wide(self) -> u32 {
+        self
+    }
+}
+
+impl CountMatrix {
+    /// An `n × n` zero matrix whose type holds counts up to `capacity`.
+    pub fn zeros(n: usize, capacity: u32) -> Self {
+        if capacity <= u32::from(u8::MAX) {
+            Self::U8(Array2::zeros((n, n)))
+        } else if capacity <= u32::from(u16::MAX) {
+            Self::U16(Array2::zeros((n, n)))
+        } else {
+            Self::U32(Array2::zeros((n, n)))
         }
     }
 
-    /// Counts over `scenes` scenes (`valid[[i, j]] ≤ scenes`).
+    /// The largest count the type holds.
+    pub fn capacity(&self) -> u32 {
+        match self {
+            Self::U8(_) => u8::MAX.into(),
+            Self::U16(_) => u16::MAX.into(),
+            Self::U32(_) => u32::MAX,
+        }
+    }
+
+    /// Number of rows (and columns).
+    pub fn len(&self) -> usize {
+        each!(self, a => a.nrows())
+    }
+
+    /// Whether the matrix is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The count at `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> u32 {
+        each!(self, a => a[[i, j]].wide())
+    }
+
+    /// Bytes per element: 1, 2 or 4.
+    pub fn element_bytes(&self) -> usize {
+        match self {
+            Self::U8(_) => 1,
+            Self::U16(_) => 2,
+            Self::U32(_) => 4,
+        }
+    }
+
+    /// Row `i` as `u32` into `out` (length `n`).
+    pub fn row_into(&self, i: usize, out: &mut [u32]) {
+        each!(self, a => {
+            for (o, &c) in out.iter_mut().zip(a.row(i)) {
+                *o = c.wide();
+            }
+        });
+    }
+
+    /// Every count, row by row, as `u32`.
+    pub fn to_u32(&self) -> Array2<u32> {
+        each!(self, a => a.mapv(Count::wide))
+    }
+
+    /// The same counts in a matrix whose type holds `capacity`.
+    pub fn with_capacity(&self, capacity: u32) -> Self {
+        let mut out = Self::zeros(self.len(), capacity);
+        each!(&mut out, o => each!(self, a => add(o.view_mut(), a.view())));
+        out
+    }
+
+    /// Adds `other` element by element (the caller guarantees no overflow).
+    fn add(&mut self, other: &CountMatrix) {
+        each!(self, o => each!(other, a => add(o.view_mut(), a.view())));
+    }
+}
+
+/// `target += source`, element by element.
+fn add<T: Count, S: Count>(mut target: ArrayViewMut2<T>, source: ArrayView2<S>) {
+    ndarray::Zip::from(&mut target)
+        .and(&source)
+        .for_each(|t, &s| *t = T::narrow(t.wide() + s.wide()));
+}
+
+impl PartialEq for CountMatrix {
+    /// Equal counts, whatever the types that hold them.
+    fn eq(&self, other: &Self) -> bool {
+        self.len() == other.len() && self.to_u32() == other.to_u32()
+    }
+}
+
+impl Eq for CountMatrix {}
+
+/// Scenes in which each transition was valid, over a number of scenes.
+///
+/// The counts are held in the smallest type that holds the capacity given at
+/// creation ([`CountMatrix`]); two `Counts` are equal when they cover the same
+/// scenes with the same values, whatever their types.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Counts {
+    scenes: u32,
+    valid: CountMatrix,
+}
+
+impl Counts {
+    /// No scene for an `n`-entry memory, with room for `capacity` scenes.
+    pub fn zeros(n: usize, capacity: u32) -> Self {
+        Self {
+            scenes: 0,
+            valid: CountMatrix::zeros(n, capacity),
+        }
+    }
+
+    /// Counts over `scenes` scenes (`valid[[i, j]] ≤ scenes`), held in the
+    /// smallest type for `scenes`.
     pub fn from_parts(scenes: u32, valid: Array2<u32>) -> Self {
         debug_assert!(valid.iter().all(|&c| c <= scenes));
+        let valid = CountMatrix::U32(valid).with_capacity(scenes);
         Self { scenes, valid }
     }
 
@@ -63,14 +216,14 @@ impl Counts {
         self.scenes
     }
 
-    /// `valid[[i, j]]`: scenes in which `(i, j)` was valid.
-    pub fn valid(&self) -> &Array2<u32> {
+    /// `valid.get(i, j)`: scenes in which `(i, j)` was valid.
+    pub fn valid(&self) -> &CountMatrix {
         &self.valid
     }
 
     /// Number of entries.
     pub fn len(&self) -> usize {
-        self.valid.nrows()
+        self.valid.len()
     }
 
     /// Whether the memory is empty.
@@ -78,27 +231,66 @@ impl Counts {
         self.len() == 0
     }
 
-    /// Adds one scene's validity.
+    /// Adds one scene's validity (the plain form of [`Tally::add`]).
+    ///
+    /// # Panics
+    /// If the counts' type cannot hold one more scene.
     pub fn add(&mut self, validity: &Validity) {
-        for (i, mut row) in self.valid.rows_mut().into_iter().enumerate() {
-            for (j, count) in row.iter_mut().enumerate() {
-                *count += u32::from(validity.get(i, j));
+        self.reserve(1);
+        each!(&mut self.valid, a => {
+            for (i, mut row) in a.rows_mut().into_iter().enumerate() {
+                for (j, count) in row.iter_mut().enumerate() {
+                    *count = Count::narrow(count.wide() + u32::from(validity.get(i, j)));
+                }
             }
-        }
+        });
         self.scenes += 1;
     }
 
     /// Adds counts of the same memory over other scenes.
+    ///
+    /// # Panics
+    /// If the memories differ or the counts' type cannot hold the sum.
     pub fn merge(&mut self, other: &Counts) {
         assert_eq!(self.len(), other.len(), "counts of different memories");
-        self.valid += &other.valid;
+        self.reserve(other.scenes);
+        self.valid.add(&other.valid);
         self.scenes += other.scenes;
+    }
+
+    /// A copy in the smallest type for the scenes it covers (a snapshot).
+    pub fn compact(&self) -> Counts {
+        Self {
+            scenes: self.scenes,
+            valid: self.valid.with_capacity(self.scenes),
+        }
+    }
+
+    /// Checks that `more` scenes still fit the counts' type.
+    fn reserve(&self, more: u32) {
+        assert!(
+            self.scenes
+                .checked_add(more)
+                .is_some_and(|s| s <= self.valid.capacity()),
+            "counts capacity exceeded"
+        );
     }
 
     /// `C = counts / scenes` (zeros before any scene).
     pub fn probability(&self) -> Array2<f64> {
         let scenes = f64::from(self.scenes.max(1));
-        self.valid.mapv(|c| f64::from(c) / scenes)
+        each!(&self.valid, a => a.mapv(|c| f64::from(c.wide()) / scenes))
+    }
+
+    /// Row `i` of C into `out` (length `n`): the same values as
+    /// [`Counts::probability`], without the `n × n` matrix.
+    pub fn probability_row(&self, i: usize, out: &mut [f64]) {
+        let scenes = f64::from(self.scenes.max(1));
+        each!(&self.valid, a => {
+            for (o, &c) in out.iter_mut().zip(a.row(i)) {
+                *o = f64::from(c.wide()) / scenes;
+            }
+        });
     }
 }
 
@@ -170,22 +362,52 @@ impl Tally {
         self.scenes += 1;
     }
 
-    /// The counts accumulated so far.
+    /// The counts accumulated so far, in the smallest type for the tally's capacity.
     pub fn counts(&self) -> Counts {
-        let mut valid = Array2::zeros((self.n, self.n));
-        let stride = self.words * self.planes;
-        for (i, mut row) in valid.rows_mut().into_iter().enumerate() {
-            let row = row.as_slice_mut().expect("standard layout");
-            let counters = &self.bits[i * stride..(i + 1) * stride];
-            for (w, planes) in counters.chunks_exact(self.planes).enumerate() {
-                for (k, &plane) in planes.iter().enumerate() {
-                    for b in ones(plane) {
-                        row[w * 64 + b] += 1 << k;
-                    }
-                }
+        let mut counts = Counts::zeros(self.n, self.capacity());
+        self.add_to(&mut counts);
+        counts
+    }
+
+    /// The most scenes the tally holds.
+    pub fn capacity(&self) -> u32 {
+        ((1u64 << self.planes) - 1).min(u64::from(u32::MAX)) as u32
+    }
+
+    /// Adds the counts accumulated so far into `counts` (of the same memory),
+    /// without an `n × n` matrix of its own; rows are spread over rayon's
+    /// threads when the memory is large.
+    ///
+    /// # Panics
+    /// If the memories differ or `counts`' type cannot hold the sum.
+    pub fn add_to(&self, counts: &mut Counts) {
+        assert_eq!(counts.len(), self.n, "counts of different memories");
+        counts.reserve(self.scenes);
+        if self.n > 0 {
+            let (n, planes, stride) = (self.n, self.planes, self.words * self.planes);
+            // At least 64 Ki pairs per task: small memories stay on one thread.
+            let min_rows = (1 << 16) / n + 1;
+            each!(&mut counts.valid, a => {
+                let rows = a.as_slice_mut().expect("standard layout");
+                rows.par_chunks_mut(n)
+                    .zip(self.bits.par_chunks(stride))
+                    .with_min_len(min_rows)
+                    .for_each(|(row, counters)| add_row(row, counters, planes));
+            });
+        }
+        counts.scenes += self.scenes;
+    }
+}
+
+/// Adds one row of bit-sliced counters (`[word][plane]`) into `row`.
+fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
+    for (w, planes) in counters.chunks_exact(planes).enumerate() {
+        for (k, &plane) in planes.iter().enumerate() {
+            for b in ones(plane) {
+                let count = &mut row[w * 64 + b];
+                *count = T::narrow(count.wide() + (1 << k));
             }
         }
-        Counts::from_parts(self.scenes, valid)
     }
 }
 
@@ -197,7 +419,7 @@ mod tests {
     fn tally_counts_like_plain_addition() {
         let n = 130;
         let mut tally = Tally::new(n, 300);
-        let mut plain = Counts::zeros(n);
+        let mut plain = Counts::zeros(n, 300);
         let mut v = Validity::new(n);
         for scene in 0..300u64 {
             v.clear();
@@ -213,7 +435,45 @@ mod tests {
             plain.add(&v);
         }
         assert_eq!(tally.counts(), plain);
-        assert!(plain.valid().iter().any(|&c| c == 300));
+        assert!(plain.valid().to_u32().iter().any(|&c| c == 300));
+    }
+
+    #[test]
+    fn counts_take_the_smallest_type_that_holds_their_scenes() {
+        for (capacity, bytes) in [
+            (0, 1),
+            (255, 1),
+            (256, 2),
+            (65_535, 2),
+            (65_536, 4),
+            (u32::MAX, 4),
+        ] {
+            assert_eq!(
+                CountMatrix::zeros(2, capacity).element_bytes(),
+                bytes,
+                "{capacity}"
+            );
+        }
+        let mut v = Validity::new(2);
+        v.set(1, 0);
+        let mut wide = Counts::zeros(2, 70_000);
+        for _ in 0..300 {
+            wide.add(&v);
+        }
+        let compact = wide.compact();
+        assert_eq!(compact.valid().element_bytes(), 2);
+        assert_eq!(compact, wide);
+        assert_eq!(compact.valid().get(1, 0), 300);
+    }
+
+    #[test]
+    #[should_panic(expected = "counts capacity exceeded")]
+    fn counts_refuse_more_scenes_than_their_type_holds() {
+        let mut counts = Counts::zeros(1, 255);
+        let v = Validity::new(1);
+        for _ in 0..256 {
+            counts.add(&v);
+        }
     }
 
     #[test]

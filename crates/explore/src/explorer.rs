@@ -3,12 +3,12 @@
 //!
 //! An [`Agent`] is a world, its scene plan and the memory of its first scene.
 //! [`Explorer::batch`] explores a range of scenes in order on one thread;
-//! [`Explorer::explore`] runs batches (from [`split`]) across rayon's threads,
-//! and [`snapshots`] adds their integer counts in scene order, so the result is
-//! the same for any thread count and any batch size.
+//! [`Explorer::explore`] runs batches (from [`split`]) across rayon's threads
+//! and adds their integer counts up to each snapshot end, so the result is the
+//! same for any thread count and any batch size.
 //!
 //! ```
-//! use umwelt_explore::{Agent, Algorithm, snapshots, split};
+//! use umwelt_explore::{Agent, Algorithm, split};
 //! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
 //! let spec = WorldSpec {
@@ -25,7 +25,7 @@
 //! let explorer = agent.explorer(Algorithm::Fast);
 //! let ends = [5, 51];
 //! let batches = split(51, &ends, 8);
-//! let counts = snapshots(&batches, &explorer.explore(&batches, &|_| {}).counts, &ends);
+//! let counts = explorer.explore(&batches, &ends, &|_| {}).counts;
 //! assert_eq!(counts[0].scenes(), 5);
 //! assert_eq!(counts[1].scenes(), 51);
 //! // Sequential and parallel exploration agree exactly.
@@ -33,6 +33,8 @@
 //! ```
 
 use std::ops::{Add, Range};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use umwelt_world::{Grid, Layout, SceneBuffer, Truth, World, WorldSpec};
@@ -141,14 +143,29 @@ impl<'a, const D: usize> Explorer<'a, D> {
     pub fn batch_timed(
         &self,
         scenes: Range<usize>,
-        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+        observe: impl FnMut(usize, &Grid<D>, &Validity),
     ) -> (Counts, Stages) {
+        let mut tally = Tally::new(self.memory.len(), scenes.len() as u32);
+        let mut stages = self.tally(scenes, &mut tally, observe);
+        let mut lap = Lap::start();
+        let counts = tally.counts();
+        stages.count += lap.next();
+        (counts, stages)
+    }
+
+    /// Explores `scenes` in order on this thread into `tally`, returning the
+    /// thread time per stage.
+    fn tally(
+        &self,
+        scenes: Range<usize>,
+        tally: &mut Tally,
+        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+    ) -> Stages {
         let mut lap = Lap::start();
         let mut stages = Stages::default();
         let n = self.memory.len();
         let (sensor, saliency) = (self.world.sensor(), self.world.saliency());
         let mut buffer = SceneBuffer::new(self.world);
-        let mut tally = Tally::new(n, scenes.len() as u32);
         let mut validity = Validity::new(n);
         let mut matcher = match self.algorithm {
             Algorithm::Fast => Some(Matcher::new(self.memory, sensor)),
@@ -172,16 +189,20 @@ impl<'a, const D: usize> Explorer<'a, D> {
             observe(index, scene, &validity);
             stages.record += lap.next();
         }
-        let counts = tally.counts();
-        stages.count += lap.next();
-        (counts, stages)
+        stages
     }
 
-    /// Explores `batches` (ranges of scene indices) in parallel, one [`Counts`]
-    /// per batch, in order, with the stages' thread time summed over batches;
-    /// `progress(scenes)` is called as each batch ends.
-    pub fn explore(&self, batches: &[Range<usize>], progress: &(dyn Fn(usize) + Sync)) -> Explored {
-        self.explore_with(batches, progress, |_| {
+    /// Explores `batches` (ranges of scene indices, from [`split`] with the
+    /// same `ends`) in parallel and returns the counts after each of `ends`,
+    /// with the stages' thread time summed over batches; `progress(scenes)` is
+    /// called as each batch ends.
+    pub fn explore(
+        &self,
+        batches: &[Range<usize>],
+        ends: &[usize],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Explored {
+        self.explore_with(batches, ends, progress, |_| {
             |_: usize, _: &Grid<D>, _: &Validity| {}
         })
     }
@@ -190,11 +211,23 @@ impl<'a, const D: usize> Explorer<'a, D> {
     /// the function that sees each of the batch's scenes and its validity, on the
     /// batch's thread (e.g. a recorder encoding the scene's messages).
     ///
+    /// The scenes up to each end are explored together: each thread adds its
+    /// batches into a [`Tally`] of its own (bit-sliced, `n²·⌈log₂(s+1)⌉/8`
+    /// bytes for `s` scenes), and the tallies are added into one total, in any
+    /// order (integer sums are exact). The counts after an end are a copy of
+    /// the total in the smallest type for their scenes ([`Counts::compact`]);
+    /// the last end's are the total itself. So an `n`-entry memory holds the
+    /// total, one tally per thread and the snapshots: no count matrix per batch.
+    ///
     /// Each batch runs inside a `tracing` span `batch` (fields `first`,
     /// `scenes`), so a trace shows how the batches spread over the threads.
+    ///
+    /// # Panics
+    /// If an end falls inside a batch, or a batch lies beyond the last end.
     pub fn explore_with<O, F>(
         &self,
         batches: &[Range<usize>],
+        ends: &[usize],
         progress: &(dyn Fn(usize) + Sync),
         observer: F,
     ) -> Explored
@@ -202,36 +235,72 @@ impl<'a, const D: usize> Explorer<'a, D> {
         F: Fn(&Range<usize>) -> O + Sync,
         O: FnMut(usize, &Grid<D>, &Validity),
     {
-        let timed: Vec<(Counts, Stages)> = batches
-            .par_iter()
-            .map(|range| {
-                let _span = tracing::info_span!("batch", first = range.start, scenes = range.len())
-                    .entered();
-                let timed = self.batch_timed(range.clone(), observer(range));
-                progress(range.len());
-                timed
-            })
-            .collect();
-        let stages = timed.iter().map(|t| t.1).fold(Stages::default(), Add::add);
-        Explored {
-            counts: timed.into_iter().map(|t| t.0).collect(),
-            stages,
+        let n = self.memory.len();
+        let scenes: usize = batches.iter().map(Range::len).sum();
+        let mut total = Counts::zeros(n, u32::try_from(scenes).expect("at most u32::MAX scenes"));
+        let mut explored = Explored {
+            counts: Vec::with_capacity(ends.len()),
+            stages: Stages::default(),
+            merge: Duration::ZERO,
+        };
+        let mut rest = batches;
+        for (e, &end) in ends.iter().enumerate() {
+            let cut = rest.iter().position(|r| r.end > end).unwrap_or(rest.len());
+            let (segment, later) = rest.split_at(cut);
+            assert!(
+                later.first().is_none_or(|r| r.start >= end),
+                "scene {end} falls inside a batch"
+            );
+            rest = later;
+            let pool = Mutex::new(Vec::<Tally>::new());
+            let capacity = segment.iter().map(Range::len).sum::<usize>() as u32;
+            explored.stages += segment
+                .par_iter()
+                .map(|range| {
+                    let _span =
+                        tracing::info_span!("batch", first = range.start, scenes = range.len())
+                            .entered();
+                    let taken = pool.lock().expect("no panic holding the pool").pop();
+                    let mut tally = taken.unwrap_or_else(|| Tally::new(n, capacity));
+                    let stages = self.tally(range.clone(), &mut tally, observer(range));
+                    pool.lock().expect("no panic holding the pool").push(tally);
+                    progress(range.len());
+                    stages
+                })
+                .reduce(Stages::default, Add::add);
+            let _span = tracing::info_span!("merge").entered();
+            let clock = Instant::now();
+            for tally in pool.into_inner().expect("no panic holding the pool") {
+                tally.add_to(&mut total);
+            }
+            if e + 1 < ends.len() {
+                explored.counts.push(total.compact());
+            }
+            explored.merge += clock.elapsed();
         }
+        assert!(rest.is_empty(), "a batch lies beyond the last end");
+        if !ends.is_empty() {
+            explored.counts.push(total);
+        }
+        explored
     }
 }
 
 /// What [`Explorer::explore`] returns.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Explored {
-    /// The counts of each batch, in batch order.
+    /// The counts after each end, in order.
     pub counts: Vec<Counts>,
     /// Thread time per stage, summed over batches (hence over threads).
     pub stages: Stages,
+    /// Wall time spent adding the threads' tallies into the total and copying
+    /// the snapshots.
+    pub merge: Duration,
 }
 
 /// Splits scenes `0..scenes` into consecutive batches of at most `batch` scenes,
 /// none straddling one of `ends`, so that the counts after each end are sums of
-/// whole batches (see [`snapshots`]).
+/// whole batches (see [`Explorer::explore`]).
 pub fn split(scenes: usize, ends: &[usize], batch: usize) -> Vec<Range<usize>> {
     let mut cuts: Vec<usize> = ends
         .iter()
@@ -251,28 +320,4 @@ pub fn split(scenes: usize, ends: &[usize], batch: usize) -> Vec<Range<usize>> {
         }
     }
     batches
-}
-
-/// The counts after scenes `0..end` for each `end` of `ends`, adding up the
-/// counts of `batches` (from [`split`] with the same ends) in scene order.
-///
-/// # Panics
-/// If an end falls inside a batch.
-pub fn snapshots(batches: &[Range<usize>], counts: &[Counts], ends: &[usize]) -> Vec<Counts> {
-    let n = counts.first().map_or(0, Counts::len);
-    let mut total = Counts::zeros(n);
-    let mut next = batches.iter().zip(counts).peekable();
-    ends.iter()
-        .map(|&end| {
-            while let Some((range, c)) = next.next_if(|(range, _)| range.end <= end) {
-                assert!(range.start < end, "batches out of order");
-                total.merge(c);
-            }
-            assert!(
-                next.peek().is_none_or(|(range, _)| range.start >= end),
-                "scene {end} falls inside a batch"
-            );
-            total.clone()
-        })
-        .collect()
 }

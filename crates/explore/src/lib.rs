@@ -35,8 +35,8 @@ mod memory;
 mod stages;
 mod validity;
 
-pub use counts::{Counts, Tally};
-pub use explorer::{Agent, Algorithm, Explored, Explorer, snapshots, split};
+pub use counts::{CountMatrix, Counts, Tally};
+pub use explorer::{Agent, Algorithm, Explored, Explorer, split};
 pub use memory::{Entry, Memory};
 pub use stages::Stages;
 pub use validity::{Matcher, Validity, literal, ones};

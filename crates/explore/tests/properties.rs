@@ -2,9 +2,7 @@
 //! algorithm on random worlds of every dimension, and counts merge exactly.
 
 use proptest::prelude::*;
-use umwelt_explore::{
-    Agent, Algorithm, Counts, Matcher, Memory, Tally, Validity, literal, snapshots, split,
-};
+use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Memory, Tally, Validity, literal, split};
 use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
 
 /// A random filter with small integer coefficients; threshold 0.
@@ -155,7 +153,7 @@ proptest! {
             state = umwelt_world::mix(state);
             batches.swap(i, (state % (i as u64 + 1)) as usize);
         }
-        let mut merged = Counts::zeros(agent.memory.len());
+        let mut merged = Counts::zeros(agent.memory.len(), 41);
         for b in &batches {
             merged.merge(b);
         }
@@ -175,7 +173,7 @@ fn one_and_two_threads_count_the_same() {
             .install(|| {
                 let ends = [1, 5, 50, 101];
                 let batches = split(101, &ends, batch);
-                snapshots(&batches, &explorer.explore(&batches, &|_| {}).counts, &ends)
+                explorer.explore(&batches, &ends, &|_| {}).counts
             })
     };
     let one = run(1, 101);
@@ -189,7 +187,7 @@ fn the_first_scene_validates_every_transition() {
     let agent = Agent::new(sim2_like(3, 0.0), 5, 0).unwrap();
     for algorithm in [Algorithm::Fast, Algorithm::Literal] {
         let counts = agent.explorer(algorithm).batch(0..1, |_, _, _| {});
-        assert!(counts.valid().iter().all(|&c| c == 1));
+        assert!(counts.valid().to_u32().iter().all(|&c| c == 1));
     }
 }
 
@@ -213,7 +211,7 @@ proptest! {
     fn reused_validity_and_tally_match_plain_counting((n, scenes) in scenes_of_pairs()) {
         let mut reused = Validity::new(n);
         let mut tally = Tally::new(n, scenes.len() as u32);
-        let mut plain = Counts::zeros(n);
+        let mut plain = Counts::zeros(n, scenes.len() as u32);
         for pairs in &scenes {
             reused.clear();
             let mut fresh = Validity::new(n);

@@ -47,14 +47,12 @@
 //! let path = dir.path().join("run.mcap");
 //!
 //! let recorder = Recorder::create(&path, r#"{"world": "tiny"}"#, 1, &agent).unwrap();
-//! let batches = split(agent.plan.len(), &[], 8);
+//! let scenes = agent.plan.len();
+//! let batches = split(scenes, &[], 8);
 //! let explorer = agent.explorer(Algorithm::Fast);
-//! let mut counts = Counts::zeros(agent.memory.len());
-//! let explored = explorer.explore_with(&batches, &|_| {}, |range| recorder.observer(range));
-//! for batch in &explored.counts {
-//!     counts.merge(batch);
-//! }
-//! let stats = recorder.finish(&counts, r#"{"note": "done"}"#).unwrap();
+//! let explored = explorer.explore_with(&batches, &[scenes], &|_| {}, |range| recorder.observer(range));
+//! let counts = &explored.counts[0];
+//! let stats = recorder.finish(counts, r#"{"note": "done"}"#).unwrap();
 //! assert_eq!(stats.scenes, 31);
 //!
 //! let replayed = replay(&path).unwrap();

@@ -305,14 +305,13 @@ impl Sink for BufWriter<File> {
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("run.mcap");
 /// let recorder = Recorder::create(&path, r#"{"preset": "doc"}"#, 3, &agent).unwrap();
-/// let batches = split(agent.plan.len(), &[], 4);
+/// let scenes = agent.plan.len();
+/// let batches = split(scenes, &[], 4);
 /// let explorer = agent.explorer(Algorithm::Fast);
-/// let mut counts = Counts::zeros(agent.memory.len());
-/// for c in &explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)).counts {
-///     counts.merge(c);
-/// }
+/// let explored = explorer.explore_with(&batches, &[scenes], &|_| {}, |r| recorder.observer(r));
+/// let counts = &explored.counts[0];
 /// assert!(!path.exists(), "the log is written under a temporary name");
-/// let stats = recorder.finish(&counts, "{}").unwrap();
+/// let stats = recorder.finish(counts, "{}").unwrap();
 /// assert!(path.exists());
 /// assert_eq!(stats.scenes, 11);
 /// // Config, world, memory; five messages per scene; one environment (p_env = 0); counts, summary.
@@ -802,7 +801,7 @@ impl<const D: usize> Recorder<D> {
         let counts = schema::Counts {
             scenes: counts.scenes(),
             entries: self.entries as u32,
-            valid: counts.valid().iter().copied().collect(),
+            valid: counts.valid().to_u32().into_iter().collect(),
         };
         let summary = schema::Summary {
             summary_json: summary_json.to_string(),

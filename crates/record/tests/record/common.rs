@@ -65,12 +65,12 @@ pub fn record<const D: usize>(
         .build()
         .unwrap();
     let recorder = Recorder::with_options(path, r#"{"test": true}"#, 7, agent, options).unwrap();
-    let batches = split(agent.plan.len(), &[], batch);
+    let scenes = agent.plan.len();
+    let batches = split(scenes, &[], batch);
     let explorer = agent.explorer(Algorithm::Fast);
-    let per_batch =
-        pool.install(|| explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)));
-    let mut counts = Counts::zeros(agent.memory.len());
-    per_batch.counts.iter().for_each(|c| counts.merge(c));
+    let mut explored = pool
+        .install(|| explorer.explore_with(&batches, &[scenes], &|_| {}, |r| recorder.observer(r)));
+    let counts = explored.counts.pop().expect("the counts after every scene");
     let stats = recorder.finish(&counts, r#"{"done": 1}"#).unwrap();
     (counts, stats)
 }

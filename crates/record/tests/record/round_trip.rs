@@ -80,7 +80,7 @@ fn scenes_written_out_of_order_replay_the_same() {
     let mut batches = split(agent.plan.len(), &[], 4);
     batches.reverse();
     let explorer = agent.explorer(Algorithm::Fast);
-    let mut counts = Counts::zeros(agent.memory.len());
+    let mut counts = Counts::zeros(agent.memory.len(), agent.plan.len() as u32);
     for range in &batches {
         counts.merge(&explorer.batch(range.clone(), recorder.observer(range)));
     }
@@ -96,21 +96,21 @@ fn scenes_written_out_of_order_replay_the_same() {
 #[test]
 fn recording_does_not_change_the_counts() {
     let agent = Agent::new(world_2d(), 3, 0).unwrap();
-    let batches = split(agent.plan.len(), &[1, 5, 20], 4);
+    let scenes = agent.plan.len();
+    let ends = [1, 5, 20, scenes];
+    let batches = split(scenes, &ends, 4);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
-    let plain = pool.install(|| explorer.explore(&batches, &|_| {}));
+    let plain = pool.install(|| explorer.explore(&batches, &ends, &|_| {}));
     let dir = tempfile::tempdir().unwrap();
     let recorder = Recorder::create(&dir.path().join("c.mcap"), "{}", 3, &agent).unwrap();
     let recorded =
-        pool.install(|| explorer.explore_with(&batches, &|_| {}, |r| recorder.observer(r)));
+        pool.install(|| explorer.explore_with(&batches, &ends, &|_| {}, |r| recorder.observer(r)));
     assert_eq!(plain.counts, recorded.counts);
-    let mut total = Counts::zeros(agent.memory.len());
-    recorded.counts.iter().for_each(|c| total.merge(c));
-    recorder.finish(&total, "{}").unwrap();
+    recorder.finish(&recorded.counts[3], "{}").unwrap();
 }
 
 #[test]
