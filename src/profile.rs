@@ -151,15 +151,12 @@ impl Timing {
         result
     }
 
-    /// Runs `work`, an exploration on `threads` threads returning its result
-    /// and its stages' thread time, inside the span `explore`, and shares its
-    /// wall seconds out with [`Timing::add_exploration`].
-    pub fn time_exploration<T>(&mut self, threads: usize, work: impl FnOnce() -> (T, Stages)) -> T {
-        let _span = tracing::info_span!("explore").entered();
-        let clock = Instant::now();
-        let (result, stages) = work();
-        self.add_exploration(clock.elapsed().as_secs_f64(), &stages, threads);
-        result
+    /// The exploration's seconds: stages `world`, `scan`, `match` and `count`.
+    pub fn exploration(&self) -> f64 {
+        [Stage::World, Stage::Scan, Stage::Match, Stage::Count]
+            .iter()
+            .map(|&stage| self[stage])
+            .sum()
     }
 
     /// Shares an exploration's `wall` seconds out among its stages in
