@@ -18,8 +18,10 @@
 //! The module's parts, by concern: `matrix` (the two forms, CSR and dense,
 //! and the conversions between them), `operator` (`L` as the eigensolvers
 //! apply it, a faer `LinOp`), `validation` (what a similarity must be),
-//! `symmetrise` (`(S + Sᵀ)/2` from CSR or dense input) and `components`
-//! (connected components and the operator of each).
+//! `symmetrise` (`(S + Sᵀ)/2` from CSR or dense input), `components`
+//! (connected components and the operator of each) and `knn` (a sparse
+//! k-nearest-neighbour similarity, read row by row, for matrices too large
+//! to hold densely: [`knn_similarity`]).
 //!
 //! ```
 //! use sprs::TriMat;
@@ -35,11 +37,13 @@
 //! ```
 
 mod components;
+mod knn;
 mod matrix;
 mod operator;
 mod symmetrise;
 mod validation;
 
+pub use knn::{DEFAULT_NEIGHBOURS, knn_similarity};
 pub(crate) use operator::Operator;
 pub use validation::SYMMETRY_TOLERANCE;
 

@@ -53,6 +53,11 @@ pub enum ClusterError {
         /// `similarity[col][row]` (0 when not stored).
         transposed: f64,
     },
+    /// A k-nearest-neighbour similarity with no neighbours was asked for.
+    #[error(
+        "neighbours = 0: a k-nearest-neighbour similarity needs at least one neighbour per entry"
+    )]
+    NoNeighbours,
     /// `K::Fixed(0)` was asked for.
     #[error("k = 0: at least one cluster is needed")]
     KZero,

@@ -4,7 +4,14 @@
 //!    D^-1/2` ([`NormalisedAffinity`]).
 //! 2. The `k` leading eigenpairs of `L` ([`leading_eigenpairs`]). With
 //!    [`K::Auto`], the `min(max_k + 1, n)` leading eigenvalues come first and
-//!    `k` is the position of their largest gap ([`eigengap`]).
+//!    `k` is the position of their largest gap ([`eigengap`]). **The search
+//!    grows with the problem**: while a larger gap may lie beyond the values
+//!    computed ([`truncated`]: the last value exceeds the gap chosen, so the
+//!    fall from it could be larger), `max_k` doubles (10, 20, 40, …, at most
+//!    `n − 1`) and the eigenvalues are computed again. A C of 12 objects and
+//!    a background gives `k = 13` after searching 21 values, one of 23
+//!    objects `k = 24` after 41 (`tests/spectral.rs`); no fixed ceiling
+//!    silently caps `k`.
 //! 3. The `n × k` matrix of the `k` leading eigenvectors, each row scaled to
 //!    unit length (a zero row stays zero).
 //! 4. k-means on the rows ([`kmeans`]), k-means++ seeded from a
@@ -48,9 +55,10 @@ pub enum K {
     /// rows).
     Fixed(usize),
     /// The position of the largest gap among the `min(max_k + 1, n)`
-    /// leading eigenvalues ([`eigengap`]), so `1 <= k <= min(max_k, n - 1)`
-    /// (`k = 1` for a single entry). `k = 1`, no cluster structure, is a
-    /// legitimate answer: the leading eigenvalue then stands alone.
+    /// leading eigenvalues ([`eigengap`]), `max_k` doubling while the search
+    /// looks [`truncated`], so `1 <= k <= n - 1` (`k = 1` for a single
+    /// entry). `k = 1`, no cluster structure, is a legitimate answer: the
+    /// leading eigenvalue then stands alone.
     Auto,
 }
 

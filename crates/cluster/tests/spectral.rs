@@ -6,8 +6,8 @@ use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
 use umwelt_cluster::eigen::{VALUE_TOLERANCE, leading_eigenpairs};
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{
-    ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, objects_recovered,
-    spectral, spectral_affinity,
+    ClusterError, Clustering, DEFAULT_NEIGHBOURS, K, Solver, SpectralOptions, adjusted_rand_index,
+    knn_similarity, objects_recovered, spectral, spectral_affinity,
 };
 
 fn options(k: K) -> SpectralOptions {
@@ -448,36 +448,96 @@ fn sparse_solver_finds_repeated_eigenvalues() {
     assert_eq!(c.labels, truth);
 }
 
-/// Thirteen clusters (twelve objects and a background) lie beyond the first
-/// ceiling of the eigengap search (10): the search grows until it finds them.
+/// Thirteen and twenty-four clusters (objects and a background) lie beyond
+/// the first ceiling of the eigengap search (10): the search doubles its
+/// ceiling (10, 20, 40) until the largest gap falls below it, and finds them.
 #[test]
 fn auto_k_finds_more_clusters_than_its_first_ceiling() {
+    for objects in [12, 23] {
+        let mut sizes = vec![40; objects];
+        sizes.push(200);
+        let mut intra = vec![0.65; objects];
+        intra.push(0.03);
+        let blocks = PlantedBlocks::dense(sizes, intra, 0.005);
+        let truth: Vec<Option<usize>> = blocks
+            .labels()
+            .iter()
+            .map(|&b| (b < objects).then_some(b))
+            .collect();
+        // The ceilings searched: 10, then doubled while the gap is at the
+        // ceiling's reach.
+        let searched = if objects < 20 { 21 } else { 41 };
+        for seed in 0..3 {
+            let c = spectral(&blocks.sample(seed), &SpectralOptions::default()).unwrap();
+            sane(&c, blocks.n());
+            assert_eq!(
+                c.k,
+                objects + 1,
+                "seed {seed}: eigenvalues {:?}",
+                c.eigenvalues
+            );
+            assert_eq!(c.eigenvalues.len(), searched, "seed {seed}");
+            assert_eq!(adjusted_rand_index(&c.labels, &blocks.labels()), 1.0);
+            assert_eq!(objects_recovered(&truth, &c.labels), objects);
+        }
+        // With the ceiling given above k, the same k from one search.
+        let options = SpectralOptions {
+            max_k: 30,
+            ..SpectralOptions::default()
+        };
+        let c = spectral(&blocks.sample(0), &options).unwrap();
+        assert_eq!((c.k, c.eigenvalues.len()), (objects + 1, 31));
+    }
+}
+
+/// The k-nearest-neighbour similarity of a planted C, read row by row, is
+/// the same matrix on any number of threads, and clusters as the dense C
+/// does, with k given and by the eigengap, also beyond the first ceiling.
+#[test]
+fn knn_similarity_clusters_as_the_dense_matrix_whatever_the_threads() {
     let mut sizes = vec![40; 12];
     sizes.push(200);
     let mut intra = vec![0.65; 12];
     intra.push(0.03);
-    let blocks = PlantedBlocks::dense(sizes, intra, 0.005);
-    let truth: Vec<Option<usize>> = blocks
-        .labels()
-        .iter()
-        .map(|&b| (b < 12).then_some(b))
-        .collect();
-    for seed in 0..3 {
-        let c = spectral(&blocks.sample(seed), &SpectralOptions::default()).unwrap();
-        sane(&c, blocks.n());
-        assert_eq!(c.k, 13, "seed {seed}: eigenvalues {:?}", c.eigenvalues);
+    let many = PlantedBlocks::dense(sizes, intra, 0.005);
+    for blocks in [sim2_like(), many] {
+        let c = blocks.sample(5).to_dense();
+        let n = c.nrows();
+        let knn = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    knn_similarity(n, DEFAULT_NEIGHBOURS, |i, out| {
+                        out.iter_mut().zip(c.row(i)).for_each(|(o, &v)| *o = v);
+                    })
+                    .unwrap()
+                })
+        };
+        let one = knn(1);
+        for threads in [2, 3, 4] {
+            let other = knn(threads);
+            assert_eq!(one, other, "{threads} threads");
+            let bits = |m: &CsMat<f64>| m.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&one), bits(&other));
+        }
         assert!(
-            c.eigenvalues.len() > 11,
-            "the search went past its first ceiling"
+            one.nnz() < n * n / 4,
+            "{} of {} pairs kept",
+            one.nnz(),
+            n * n
         );
-        assert_eq!(adjusted_rand_index(&c.labels, &blocks.labels()), 1.0);
-        assert_eq!(objects_recovered(&truth, &c.labels), 12);
+        let sparse = NormalisedAffinity::new(&one).unwrap();
+        let dense = NormalisedAffinity::from_dense(c.view()).unwrap();
+        let k = blocks.sizes.len();
+        for k in [K::Fixed(k), K::Auto] {
+            let (d, s) = (
+                spectral_affinity(&dense, &options(k)).unwrap(),
+                spectral_affinity(&sparse, &options(k)).unwrap(),
+            );
+            assert_eq!(s.labels, d.labels, "{k:?}");
+            assert_eq!(s.labels, blocks.labels(), "{k:?}");
+        }
     }
-    // With the ceiling given as 20, the same k from one search.
-    let options = SpectralOptions {
-        max_k: 20,
-        ..SpectralOptions::default()
-    };
-    let c = spectral(&blocks.sample(0), &options).unwrap();
-    assert_eq!((c.k, c.eigenvalues.len()), (13, 21));
 }

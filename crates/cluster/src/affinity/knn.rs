@@ -1,0 +1,333 @@
+//! A sparse k-nearest-neighbour similarity, for matrices too large to hold
+//! densely (a 300² world's C has 12 857² pairs, 1.3 GB as `f64`).
+//!
+//! [`knn_similarity`] reads the similarity one row at a time from a closure
+//! and keeps, for every entry `i`, its `neighbours` most similar entries
+//! `N(i)`: the positive off-diagonal values of the row, largest first. C's
+//! values are counts over scenes, so **ties** are everywhere: they are broken
+//! by a fixed pseudo-random key of the pair `{i, j}` (then by column), which
+//! spreads a flat row's neighbours over the whole matrix as the dense
+//! affinity does, rather than gathering them in the first columns (measured:
+//! ties by column index gave a 100²-world C one cluster too many with
+//! `K::Auto` at 32 neighbours, the pair key gives the dense path's k). The graph is then made symmetric by union: the pair
+//! `(i, j)` is kept when `j ∈ N(i)` or `i ∈ N(j)`, both ways, with value
+//! `C_ij` (when both rows gave it, `(C_ij + C_ji)/2`, and the two must agree
+//! within [`SYMMETRY_TOLERANCE`](super::SYMMETRY_TOLERANCE)). The diagonal is
+//! never kept. With `neighbours >= n − 1` every positive pair is kept: the
+//! matrix is the dense one's.
+//!
+//! Rows are read in parallel (rayon), each thread with one row buffer of `n`
+//! values; beyond those, memory is `O(n · neighbours)`. Each row's selection
+//! depends on that row only, and the union runs sequentially, so the result
+//! is bit-identical for any number of threads. The result feeds
+//! [`NormalisedAffinity::new`](super::NormalisedAffinity::new) and
+//! [`spectral_affinity`](crate::spectral_affinity) (the sparse block Lanczos).
+//!
+//! ```
+//! use umwelt_cluster::{knn_similarity, spectral_affinity, SpectralOptions};
+//! use umwelt_cluster::affinity::NormalisedAffinity;
+//! use umwelt_cluster::synthetic::PlantedBlocks;
+//! let blocks = PlantedBlocks::dense(vec![40, 30, 50], vec![0.6, 0.7, 0.5], 0.01);
+//! let c = blocks.sample(3).to_dense();
+//! let knn = knn_similarity(c.nrows(), 10, |i, out| out.copy_from_slice(&c.row(i).to_vec()))
+//!     .unwrap();
+//! // Each row keeps at least its 10 neighbours, and the matrix is symmetric.
+//! assert!(knn.outer_iterator().all(|row| row.nnz() >= 10));
+//! assert_eq!(knn.transpose_view().to_csr(), knn);
+//! let affinity = NormalisedAffinity::new(&knn).unwrap();
+//! let clustering = spectral_affinity(&affinity, &SpectralOptions::default()).unwrap();
+//! assert_eq!(clustering.labels, blocks.labels());
+//! ```
+
+use super::validation::asymmetric;
+use crate::ClusterError;
+use rayon::prelude::*;
+use sprs::CsMat;
+use std::cmp::Ordering;
+
+/// The number of neighbours [`knn_similarity`] is meant to be called with: the
+/// smallest that gives the dense path's labels on the paper's presets and on
+/// larger simulation-2 worlds (`examples/knn_agreement.rs`, see the README's
+/// Performance section). Every object of those worlds spans well over this
+/// many memory entries.
+pub const DEFAULT_NEIGHBOURS: usize = 32;
+
+/// The symmetric k-nearest-neighbour graph of the `n × n` similarity whose
+/// row `i` the closure `row(i, out)` writes into `out` (length `n`, zeroed
+/// before each call), as the module documentation describes. The similarity
+/// should be symmetric, non-negative and finite, with values in `[0, 1]`.
+///
+/// Errors: `n = 0`, `neighbours = 0`, a non-finite or negative value (the
+/// first one in row-major order), or a pair that both rows keep with values
+/// out of tolerance.
+pub fn knn_similarity(
+    n: usize,
+    neighbours: usize,
+    row: impl Fn(usize, &mut [f64]) + Sync,
+) -> Result<CsMat<f64>, ClusterError> {
+    if n == 0 {
+        return Err(ClusterError::Empty);
+    }
+    if neighbours == 0 {
+        return Err(ClusterError::NoNeighbours);
+    }
+    let keep = neighbours.min(n - 1);
+    let nearest: Vec<Result<Vec<(usize, f64)>, ClusterError>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (vec![0.0; n], Vec::with_capacity(n)),
+            |(values, candidates), i| {
+                values.fill(0.0);
+                row(i, values);
+                nearest_neighbours(i, keep, values, candidates)
+            },
+        )
+        .collect();
+    let nearest = nearest.into_iter().collect::<Result<Vec<_>, _>>()?;
+    union(&nearest)
+}
+
+/// The `keep` largest positive off-diagonal values of row `i` (ties: the
+/// lesser [`tie_key`] first), as `(column, value)` sorted by column; or the
+/// first non-finite or negative value of the row.
+fn nearest_neighbours(
+    i: usize,
+    keep: usize,
+    values: &[f64],
+    candidates: &mut Vec<(usize, f64)>,
+) -> Result<Vec<(usize, f64)>, ClusterError> {
+    candidates.clear();
+    for (col, &value) in values.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(ClusterError::NonFinite { row: i, col, value });
+        }
+        if value < 0.0 {
+            return Err(ClusterError::Negative { row: i, col, value });
+        }
+        if value > 0.0 && col != i {
+            candidates.push((col, value));
+        }
+    }
+    if candidates.len() > keep {
+        candidates.select_nth_unstable_by(keep - 1, |a, b| closer(i, a, b));
+        candidates.truncate(keep);
+    }
+    candidates.sort_unstable_by_key(|&(col, _)| col);
+    Ok(candidates.clone())
+}
+
+/// The neighbour order in row `i`: the larger value first, then the lesser
+/// [`tie_key`], then the lower column (a total order on a row's candidates,
+/// whose columns are distinct).
+fn closer(i: usize, a: &(usize, f64), b: &(usize, f64)) -> Ordering {
+    b.1.total_cmp(&a.1)
+        .then(tie_key(i, a.0).cmp(&tie_key(i, b.0)))
+        .then(a.0.cmp(&b.0))
+}
+
+/// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
+/// `min << 32 | max`), which spreads a row's tied neighbours over the whole
+/// matrix. Broken by column index, ties would favour the first entries of
+/// the memory: the entries of the first scenes, often an object's.
+fn tie_key(i: usize, j: usize) -> u64 {
+    let (lo, hi) = (i.min(j) as u64, i.max(j) as u64);
+    let mut z = (lo << 32 | hi).wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The symmetric CSR matrix holding `(i, j)` and `(j, i)` for every `j` in
+/// `nearest[i]`: the value given, or the mean of the two when both rows gave
+/// one.
+fn union(nearest: &[Vec<(usize, f64)>]) -> Result<CsMat<f64>, ClusterError> {
+    let n = nearest.len();
+    // The transpose of the directed graph, rows sorted by column: entry
+    // (i, j, C_ji) for every i in nearest[j], filled in order of j.
+    let mut chosen_by = vec![0usize; n + 1];
+    for &(col, _) in nearest.iter().flatten() {
+        chosen_by[col + 1] += 1;
+    }
+    for i in 0..n {
+        chosen_by[i + 1] += chosen_by[i];
+    }
+    let mut cursor = chosen_by[..n].to_vec();
+    let mut transposed = vec![(0, 0.0); chosen_by[n]];
+    for (j, list) in nearest.iter().enumerate() {
+        for &(i, value) in list {
+            transposed[cursor[i]] = (j, value);
+            cursor[i] += 1;
+        }
+    }
+    let mut indptr = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(2 * transposed.len());
+    let mut data = Vec::with_capacity(2 * transposed.len());
+    indptr.push(0);
+    for (i, own) in nearest.iter().enumerate() {
+        let theirs = &transposed[chosen_by[i]..chosen_by[i + 1]];
+        let (mut a, mut b) = (0, 0);
+        loop {
+            let (col, value) = match (own.get(a), theirs.get(b)) {
+                (None, None) => break,
+                (Some(&(j, v)), Some(&(k, w))) if j == k => {
+                    if asymmetric(v, w) {
+                        return Err(ClusterError::NotSymmetric {
+                            row: i,
+                            col: j,
+                            value: v,
+                            transposed: w,
+                        });
+                    }
+                    (a, b) = (a + 1, b + 1);
+                    (j, (v + w) / 2.0)
+                }
+                (Some(&(j, v)), Some(&(k, _))) if j < k => {
+                    a += 1;
+                    (j, v)
+                }
+                (Some(&(j, v)), None) => {
+                    a += 1;
+                    (j, v)
+                }
+                (_, Some(&(k, w))) => {
+                    b += 1;
+                    (k, w)
+                }
+            };
+            indices.push(col);
+            data.push(value);
+        }
+        indptr.push(indices.len());
+    }
+    Ok(CsMat::new((n, n), indptr, indices, data))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+    use proptest::prelude::*;
+
+    /// `knn_similarity` of a dense matrix.
+    fn knn(c: &Array2<f64>, neighbours: usize) -> Result<CsMat<f64>, ClusterError> {
+        knn_similarity(c.nrows(), neighbours, |i, out| {
+            out.iter_mut().zip(c.row(i)).for_each(|(o, &v)| *o = v);
+        })
+    }
+
+    /// The literal rule, densely: sort each row's positive off-diagonal
+    /// values (larger first, then the lesser tie key), keep the first
+    /// `neighbours`, then keep `(i, j)` when either row kept the other.
+    fn literal(c: &Array2<f64>, neighbours: usize) -> Array2<f64> {
+        let n = c.nrows();
+        let mut chosen = Array2::from_elem((n, n), false);
+        for i in 0..n {
+            let mut order: Vec<usize> = (0..n).filter(|&j| j != i && c[(i, j)] > 0.0).collect();
+            order.sort_by(|&a, &b| {
+                c[(i, b)]
+                    .partial_cmp(&c[(i, a)])
+                    .unwrap()
+                    .then(tie_key(i, a).cmp(&tie_key(i, b)))
+            });
+            for &j in order.iter().take(neighbours) {
+                chosen[(i, j)] = true;
+            }
+        }
+        Array2::from_shape_fn((n, n), |(i, j)| match (chosen[(i, j)], chosen[(j, i)]) {
+            (true, true) => (c[(i, j)] + c[(j, i)]) / 2.0,
+            (true, false) => c[(i, j)],
+            (false, true) => c[(j, i)],
+            (false, false) => 0.0,
+        })
+    }
+
+    proptest! {
+        /// The kNN graph is the literal rule's, value for value, on symmetric
+        /// matrices of few distinct values (ties everywhere) and zeros.
+        #[test]
+        fn knn_is_the_literal_rule(
+            n in 1usize..24,
+            cells in proptest::collection::vec(0u8..5, 24 * 24),
+            neighbours in 1usize..30,
+        ) {
+            let c = Array2::from_shape_fn((n, n), |(i, j)| {
+                f64::from(cells[i.min(j) * 24 + i.max(j)]) / 4.0
+            });
+            let sparse = knn(&c, neighbours).unwrap();
+            prop_assert_eq!(sparse.to_dense(), literal(&c, neighbours));
+            // Only positive values are stored, never the diagonal.
+            prop_assert!(sparse.iter().all(|(&v, (i, j))| v > 0.0 && i != j));
+        }
+    }
+
+    #[test]
+    fn ties_are_spread_over_the_matrix() {
+        // Every pair equal: each row keeps the columns of least tie key,
+        // not the lowest columns.
+        let n = 64;
+        let c = Array2::from_elem((n, n), 0.5);
+        let sparse = knn(&c, 4).unwrap();
+        for i in 0..n {
+            let mut others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+            others.sort_by_key(|&j| tie_key(i, j));
+            let row = sparse.outer_view(i).unwrap();
+            assert!(others[..4].iter().all(|&j| row.get(j) == Some(&0.5)));
+        }
+        let first: Vec<usize> = sparse.outer_view(0).unwrap().indices().to_vec();
+        assert!(first.iter().any(|&j| j > 8), "{first:?}");
+        // The key is of the pair, either way round.
+        assert_eq!(tie_key(3, 17), tie_key(17, 3));
+        assert_ne!(tie_key(3, 17), tie_key(3, 18));
+    }
+
+    #[test]
+    fn many_neighbours_keep_every_positive_pair() {
+        let c = Array2::from_shape_fn((9, 9), |(i, j)| ((i + j) % 4) as f64 / 8.0);
+        let mut expected = c.clone();
+        expected.diag_mut().fill(0.0);
+        assert_eq!(knn(&c, 8).unwrap().to_dense(), expected);
+        assert_eq!(knn(&c, 100).unwrap().to_dense(), expected);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        assert_eq!(
+            knn_similarity(0, 3, |_, _| {}).unwrap_err(),
+            ClusterError::Empty
+        );
+        let c = Array2::from_elem((3, 3), 0.5);
+        assert_eq!(knn(&c, 0).unwrap_err(), ClusterError::NoNeighbours);
+        let mut bad = c.clone();
+        bad[(2, 1)] = -0.25;
+        bad[(1, 2)] = f64::NAN;
+        assert!(matches!(
+            knn(&bad, 1).unwrap_err(),
+            ClusterError::NonFinite { row: 1, col: 2, .. }
+        ));
+        bad[(1, 2)] = 0.5;
+        assert_eq!(
+            knn(&bad, 1).unwrap_err(),
+            ClusterError::Negative {
+                row: 2,
+                col: 1,
+                value: -0.25
+            }
+        );
+        let mut skewed = c;
+        skewed[(0, 1)] = 0.75;
+        assert_eq!(
+            knn(&skewed, 1).unwrap_err(),
+            ClusterError::NotSymmetric {
+                row: 0,
+                col: 1,
+                value: 0.75,
+                transposed: 0.5
+            }
+        );
+        assert!(
+            ClusterError::NoNeighbours
+                .to_string()
+                .contains("neighbours = 0")
+        );
+    }
+}
