@@ -51,7 +51,8 @@ fn scale(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(100));
     for (side, objects) in [(100, 4), (200, 8)] {
-        let out = std::env::temp_dir().join(format!("umwelt-bench-scale-{}-{side}", std::process::id()));
+        let out =
+            std::env::temp_dir().join(format!("umwelt-bench-scale-{}-{side}", std::process::id()));
         let summary = run(&options(side, objects, &out)).expect("the run completes");
         describe(side, &summary);
         group.throughput(Throughput::Elements(summary.findings.scenes as u64));

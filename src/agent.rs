@@ -25,19 +25,24 @@ use anyhow::Result;
 use serde::Serialize;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
-    K, SpectralOptions, adjusted_rand_index, objects_recovered, spectral_affinity,
+    K, SpectralOptions, adjusted_rand_index, knn_similarity, objects_recovered, spectral_affinity,
 };
 use umwelt_explore::{Agent, Algorithm, Counts, ExploreError};
 use umwelt_record::Recorder;
 use umwelt_world::Truth;
 
-use crate::config::{ClusterCount, Config, key_error, world_error};
+use crate::config::{Affinity, ClusterConfig, ClusterCount, Config, key_error, world_error};
 use crate::metrics::{Blocks, blocks, group_mean};
 use crate::profile::{Stage, Timing};
 
-/// From this many memory entries on, a memory is large: `umwelt run` writes
-/// no `n × n` file that the others derive (`C.npy` from `counts.npy`, `T.npy`
-/// from `memory.npy`).
+/// From this many memory entries on, a memory is large: with
+/// `cluster.affinity = "auto"` its C is clustered through the sparse
+/// k-nearest-neighbour affinity ([`knn_similarity`], `cluster.neighbours` per
+/// entry) rather than as a dense `n × n` matrix, and `umwelt run` writes no
+/// `n × n` file that the others derive (`C.npy` from `counts.npy`, `T.npy`
+/// from `memory.npy`). Below it, the dense path costs 16 bytes per pair, well
+/// under a gigabyte; above, it would grow past the 12 bytes per pair that the
+/// rest of a run needs.
 pub const LARGE: usize = 5000;
 
 /// An agent and the time its pipeline has taken so far.
@@ -159,6 +164,16 @@ impl<const D: usize> AgentRun<D> {
     }
 }
 
+/// Whether `cluster` clusters C of an `n`-entry memory as a dense matrix
+/// (`cluster.affinity`; `"auto"` is dense below [`LARGE`] entries).
+pub fn dense(cluster: &ClusterConfig, n: usize) -> bool {
+    match cluster.affinity {
+        Affinity::Dense => true,
+        Affinity::Knn => false,
+        Affinity::Auto => n < LARGE,
+    }
+}
+
 /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
 /// clustering against the truth of
 /// a world with `objects` objects.
@@ -178,8 +193,16 @@ pub fn cluster(
         max_k: config.cluster.max_k,
         solver: None,
     };
-    let c = counts.probability();
-    let clustering = NormalisedAffinity::from_dense(c.view())
+    let n = counts.len();
+    let affinity = if dense(&config.cluster, n) {
+        NormalisedAffinity::from_dense(counts.probability().view())
+    } else {
+        knn_similarity(n, config.cluster.neighbours, |i, row| {
+            counts.probability_row(i, row);
+        })
+        .and_then(|knn| NormalisedAffinity::new(&knn))
+    };
+    let clustering = affinity
         .and_then(|affinity| spectral_affinity(&affinity, &options))
         .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
     // The ARI and recovery are judged over non-mixed entries.

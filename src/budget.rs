@@ -5,8 +5,8 @@
 //! Two checks, each before the allocations it covers: [`world_bytes`] from the
 //! configuration alone (grids, scene plan and matcher tables of every thread),
 //! before the world is built; [`memory_bytes`] once the first scene has fixed
-//! the memory's `n` entries (the `n × n` matrices of counting, merging,
-//! clustering and outputs), before the exploration. A run over budget is
+//! the memory's `n` entries ([`peak_bytes`]: the `n × n` matrices of
+//! counting, merging, clustering and outputs), before the exploration. A run over budget is
 //! refused with one line that names the estimate, the limit and the keys that
 //! set the size.
 //!
@@ -21,6 +21,9 @@
 
 use anyhow::{Result, anyhow, bail};
 
+use umwelt_explore::CountMatrix;
+
+use crate::agent::LARGE;
 use crate::config::Config;
 
 /// The memory a run may use, and where that limit comes from.
@@ -171,22 +174,64 @@ pub fn world_bytes(
         .saturating_add(plan)
 }
 
-/// Bytes per memory pair that a run holds at its peak, for `batches` count
-/// matrices (`u32`, one per batch until they are merged), `snapshots` merged
-/// ones, C and the clustering's dense affinity (`f64` each), the motor
-/// transitions `T` (`i32` per axis) and a copy for the figures.
-pub fn run_pair_bytes(batches: usize, snapshots: usize, dimension: usize) -> u64 {
-    4 * (batches + snapshots) as u64 + 8 + 8 + 4 * dimension as u64 + 8
+/// What one agent holds at its peak for an `n`-entry memory over `scenes`
+/// scenes, with `snapshots` copies of the counts (after those scenes),
+/// `threads` exploring threads, C clustered as a dense matrix or not
+/// ([`crate::agent::dense`]), and the outputs of a run in `dimension` axes
+/// (`None` for a study agent, which writes none).
+///
+/// Per memory pair: the total counts and the snapshots, each in the type that
+/// holds its scenes (1, 2 or 4 bytes), and the largest of what the stages add
+/// in turn: the exploration one bit-sliced tally per thread (`⌈log₂(s+1)⌉`
+/// bits per pair for `s` scenes), the dense clustering C and its affinity
+/// (`f64` each), the outputs below [`LARGE`] entries C (`f64`) then T (`i32`
+/// per axis). The kNN affinity and the downsampled figures are `O(n)` and
+/// `O(pixels)`, left out.
+pub fn peak_bytes(
+    n: usize,
+    scenes: usize,
+    snapshots: &[usize],
+    threads: usize,
+    dense: bool,
+    dimension: Option<usize>,
+) -> u64 {
+    let bytes = |scenes: usize| CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
+    let kept = bytes(scenes) + snapshots.iter().map(|&end| bytes(end)).sum::<u64>();
+    let exploring = threads as u64 * u64::from(u32::BITS - saturate(scenes).leading_zeros());
+    let clustering = if dense { 16 * 8 } else { 0 };
+    let output = match dimension {
+        Some(d) if n < LARGE => 8u64.max(4 * d as u64) * 8,
+        _ => 0,
+    };
+    eighths(n, kept + exploring.max(clustering).max(output))
 }
 
-/// Bytes per memory pair of one study agent: its counts, C and the affinity.
-pub const STUDY_PAIR_BYTES: u64 = 4 + 8 + 8;
+/// `scenes` as `u32`, saturating.
+fn saturate(scenes: usize) -> u32 {
+    u32::try_from(scenes).unwrap_or(u32::MAX)
+}
 
-/// What `n` memory entries cost at `pair_bytes` per pair, with `copies` agents
-/// at once.
-pub fn memory_bytes(n: usize, pair_bytes: u64, copies: usize) -> u64 {
-    (n as u64)
-        .saturating_mul(n as u64)
-        .saturating_mul(pair_bytes)
-        .saturating_mul(copies as u64)
+/// `n²` pairs at `per_pair` eighths of a byte each, saturating.
+fn eighths(n: usize, per_pair: u64) -> u64 {
+    (n as u64).saturating_mul(n as u64).saturating_mul(per_pair) / 8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_run_holds_under_twelve_bytes_per_pair_and_a_small_one_pays_for_dense_c() {
+        let ends = [1, 5, 50];
+        // sim2: u16 counts, three u8 snapshots, then C and its affinity.
+        let small = peak_bytes(327, 351, &ends, 2, true, Some(2));
+        assert_eq!(small, 327 * 327 * (2 + 3 + 16));
+        // 300²: no dense matrix; two threads' 9-bit tallies while exploring.
+        let n = 12_857u64;
+        let large = peak_bytes(n as usize, 351, &ends, 2, false, Some(2));
+        assert_eq!(large, n * n * (16 + 24 + 18) / 8);
+        assert!(large <= 12 * n * n);
+        // A study agent keeps no snapshot and writes nothing.
+        assert_eq!(peak_bytes(327, 351, &[], 1, true, None), 327 * 327 * 18);
+    }
 }

@@ -34,6 +34,8 @@ pub const PRESETS: &[(&str, &str)] = &[
 pub const MAX_CHANGES: usize = 10_000_000;
 /// Most tries to place the objects (`objects.placement_tries`).
 pub const MAX_PLACEMENT_TRIES: u32 = 1_000_000;
+/// Most neighbours per entry of the kNN affinity (`cluster.neighbours`).
+pub const MAX_NEIGHBOURS: usize = 10_000;
 /// Most k-means restarts (`cluster.restarts`).
 pub const MAX_RESTARTS: usize = 1_000;
 
@@ -201,6 +203,14 @@ pub struct ClusterConfig {
     /// Largest k that `"auto"` may choose.
     #[serde(default = "default_max_k")]
     pub max_k: usize,
+    /// Which affinity is clustered: C itself (`"dense"`), C restricted to each
+    /// entry's nearest neighbours (`"knn"`), or dense below
+    /// [`LARGE`](crate::agent::LARGE) entries and kNN from there on (`"auto"`).
+    #[serde(default)]
+    pub affinity: Affinity,
+    /// Neighbours per entry of the kNN affinity.
+    #[serde(default = "default_neighbours")]
+    pub neighbours: usize,
 }
 
 impl Default for ClusterConfig {
@@ -209,8 +219,28 @@ impl Default for ClusterConfig {
             k: ClusterCount::default(),
             restarts: default_restarts(),
             max_k: default_max_k(),
+            affinity: Affinity::default(),
+            neighbours: default_neighbours(),
         }
     }
+}
+
+/// The affinity that the clustering decomposes (`cluster.affinity`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Affinity {
+    /// Dense below [`LARGE`](crate::agent::LARGE) entries, kNN from there on.
+    #[default]
+    Auto,
+    /// C as a dense `n × n` matrix.
+    Dense,
+    /// The symmetric k-nearest-neighbour graph of C
+    /// ([`umwelt_cluster::knn_similarity`]), sparse.
+    Knn,
+}
+
+fn default_neighbours() -> usize {
+    umwelt_cluster::DEFAULT_NEIGHBOURS
 }
 
 fn default_restarts() -> usize {
@@ -449,6 +479,14 @@ impl Config {
             MAX_PLACEMENT_TRIES,
         )?;
         at_most("cluster.restarts", self.cluster.restarts, MAX_RESTARTS)?;
+        at_most(
+            "cluster.neighbours",
+            self.cluster.neighbours,
+            MAX_NEIGHBOURS,
+        )?;
+        if self.cluster.neighbours == 0 {
+            bail!("cluster.neighbours: expected at least 1 neighbour per entry");
+        }
         let volume = |shape: &[usize]| shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s));
         let objects = volume(&self.objects.shape).and_then(|v| v.checked_mul(self.objects.count));
         let world = volume(&self.world.shape).unwrap_or(usize::MAX);

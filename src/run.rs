@@ -29,8 +29,8 @@ use umwelt_cluster::order_by_means;
 use umwelt_explore::{Algorithm, split};
 use umwelt_record::{RecordStats, Recorder};
 
-use crate::agent::{AgentRun, Findings, LARGE};
-use crate::budget::{Budget, memory_bytes, run_pair_bytes};
+use crate::agent::{AgentRun, Findings, LARGE, dense};
+use crate::budget::{Budget, peak_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Source, set};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_counts, write_json, write_npy};
@@ -210,7 +210,14 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         bail!("cluster.k: k = {k} is larger than the number of entries ({n})");
     }
     budget.check(
-        memory_bytes(n, run_pair_bytes(batches.len(), ends.len(), D), 1),
+        peak_bytes(
+            n,
+            scenes,
+            &ends[..ends.len() - 1],
+            threads,
+            dense(&config.cluster, n),
+            Some(D),
+        ),
         || {
             format!(
                 "the memory's {n} entries (set by world.shape, sensor.shape and saliency.threshold)"

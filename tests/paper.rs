@@ -2,8 +2,9 @@
 
 use umwelt::config::Config;
 use umwelt::metrics::blocks;
+use umwelt_cluster::adjusted_rand_index;
 use umwelt_explore::{Agent, Algorithm};
-use umwelt_world::{SceneBuffer, World, WorldSpec};
+use umwelt_world::{SceneBuffer, Truth, World, WorldSpec};
 
 fn spec<const D: usize>(preset: &str, sets: &[&str]) -> WorldSpec<D> {
     Config::preset(preset, sets)
@@ -197,4 +198,53 @@ fn the_same_config_and_seed_give_the_same_scene_bytes() {
     };
     assert_eq!(render(4), render(4));
     assert_ne!(render(4), render(5));
+}
+
+/// One agent's labels with `cluster.affinity` set to `affinity`, and which
+/// entries are mixed.
+fn labels<const D: usize>(preset: &str, affinity: &str, seed: u64) -> (Vec<usize>, Vec<bool>) {
+    let mut config = config(preset, &[&format!("cluster.affinity=\"{affinity}\"")]);
+    config.seed = seed;
+    let spec = config.world_spec::<D>().unwrap();
+    let objects = spec.objects.len();
+    let agent = Agent::new(spec, seed, 0).unwrap();
+    let counts = agent
+        .explorer(Algorithm::Fast)
+        .batch(0..agent.plan.len(), |_, _, _| {});
+    let truth = agent.truth();
+    let (clustering, _) = umwelt::agent::cluster(&config, &counts, &truth, objects).unwrap();
+    let mixed = truth.iter().map(|&t| t == Truth::Mixed).collect();
+    (clustering.labels, mixed)
+}
+
+#[test]
+fn the_sparse_knn_affinity_clusters_the_presets_as_the_dense_one_does() {
+    // Over every entry that is not mixed, the two partitions are the same; a
+    // mixed entry, on an object's edge, may join the object or the background.
+    fn agree<const D: usize>(preset: &str) {
+        for seed in 0..5 {
+            let (dense, mixed) = labels::<D>(preset, "dense", seed);
+            let (knn, _) = labels::<D>(preset, "knn", seed);
+            let kept = |l: &[usize]| -> Vec<usize> {
+                l.iter()
+                    .zip(&mixed)
+                    .filter(|p| !*p.1)
+                    .map(|p| *p.0)
+                    .collect()
+            };
+            assert_eq!(
+                adjusted_rand_index(&kept(&dense), &kept(&knn)),
+                1.0,
+                "{preset}, seed {seed}"
+            );
+            assert_eq!(
+                dense.iter().max(),
+                knn.iter().max(),
+                "{preset}, seed {seed}: the same number of clusters"
+            );
+        }
+    }
+    agree::<1>("sim1");
+    agree::<1>("sim1-changing");
+    agree::<2>("sim2");
 }

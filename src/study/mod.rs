@@ -45,8 +45,8 @@ pub use rows::{METRICS, Row, measured_columns};
 pub use stats::{Stat, stat};
 pub use sweep::{Manifest, Sweep};
 
-use crate::agent::AgentRun;
-use crate::budget::{Budget, STUDY_PAIR_BYTES, memory_bytes};
+use crate::agent::{AgentRun, dense};
+use crate::budget::{Budget, peak_bytes};
 use crate::config::{Config, ForDimension, world_error};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{check_replaceable, replace_dir, sync_dir, write_json, write_text};
@@ -160,7 +160,10 @@ impl ForDimension for Analysis<'_> {
         let mut run = AgentRun::<D>::new(config, ((point as u64) << 32) | agent as u64)?;
         let n = run.agent.memory.len();
         let threads = rayon::current_num_threads();
-        budget.check(memory_bytes(n, STUDY_PAIR_BYTES, threads), || {
+        let scenes = run.agent.plan.len();
+        let dense = dense(&config.cluster, n);
+        let bytes = peak_bytes(n, scenes, &[], 1, dense, None).saturating_mul(threads as u64);
+        budget.check(bytes, || {
             format!(
                 "agent {agent} of point {point}: {threads} agents at once with {n} memory entries"
             )
@@ -176,7 +179,6 @@ impl ForDimension for Analysis<'_> {
             })?),
             None => None,
         };
-        let scenes = run.agent.plan.len();
         let whole = 0..scenes;
         let history = run.explore(
             std::slice::from_ref(&whole),

@@ -98,12 +98,21 @@ impl Count for u32 {
 impl CountMatrix {
     /// An `n × n` zero matrix whose type holds counts up to `capacity`.
     pub fn zeros(n: usize, capacity: u32) -> Self {
+        match Self::element_bytes_for(capacity) {
+            1 => Self::U8(Array2::zeros((n, n))),
+            2 => Self::U16(Array2::zeros((n, n))),
+            _ => Self::U32(Array2::zeros((n, n))),
+        }
+    }
+
+    /// Bytes per element of a matrix that holds counts up to `capacity`.
+    pub fn element_bytes_for(capacity: u32) -> usize {
         if capacity <= u32::from(u8::MAX) {
-            Self::U8(Array2::zeros((n, n)))
+            1
         } else if capacity <= u32::from(u16::MAX) {
-            Self::U16(Array2::zeros((n, n)))
+            2
         } else {
-            Self::U32(Array2::zeros((n, n)))
+            4
         }
     }
 

@@ -57,7 +57,7 @@
 //!
 //! let replayed = replay(&path).unwrap();
 //! assert!(replayed.agrees());
-//! assert_eq!(replayed.logged, counts);
+//! assert_eq!(&replayed.logged, counts);
 //! assert_eq!((replayed.dimension, replayed.scenes), (1, 31));
 //! ```
 
