@@ -76,6 +76,39 @@ fn run_writes_every_output() {
 }
 
 #[test]
+fn a_large_memory_is_clustered_sparse_and_writes_no_derivable_matrix() {
+    let dir = tmp("large");
+    let out = run(
+        "sim2",
+        &dir,
+        &[
+            "--set",
+            "world.shape=[200,200]",
+            "--set",
+            "objects.count=8",
+            "--set",
+            "scenes.changes=30",
+            "--k",
+            "auto",
+        ],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let n = summary["memory_size"].as_u64().unwrap() as usize;
+    assert!(n >= umwelt::agent::LARGE, "{n} entries");
+    assert!(!dir.join("C.npy").exists() && !dir.join("T.npy").exists());
+    // 31 scenes: bytes, and no more than one byte per pair on disk for C's data.
+    let counts: ndarray::Array2<u8> = ndarray_npy::read_npy(dir.join("counts.npy")).unwrap();
+    assert_eq!(counts.dim(), (n, n));
+    assert!(std::fs::metadata(dir.join("counts.npy")).unwrap().len() < (n * n + 1024) as u64);
+    assert_eq!(counts.iter().max(), Some(&31));
+    // The sparse path finds the eight objects and the background.
+    assert_eq!(summary["k"], 9);
+    assert_eq!(summary["metrics"]["objects_recovered"], 8);
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bytes_whatever_the_threads() {
     let (a, b, c) = (tmp("same-a"), tmp("same-b"), tmp("same-c"));
     assert!(
