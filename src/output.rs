@@ -98,6 +98,11 @@ where
     atomically(path, |w| Ok(array.write_npy(w)?))
 }
 
+/// Writes bytes, e.g. an encoded figure.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    atomically(path, |w| Ok(w.write_all(bytes)?))
+}
+
 /// Writes a text file.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
     atomically(path, |w| Ok(w.write_all(text.as_bytes())?))

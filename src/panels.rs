@@ -10,14 +10,21 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use ndarray::{Array2, ArrayView2};
 use umwelt_explore::{Agent, Counts};
 use umwelt_figures::{
-    BinaryMap, Colormap, Heatmap, HeatmapPanel, PanelGrid, Scene, binary_map, heatmap, panel_grid,
-    scene,
+    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Scene, binary_map, heatmap, scene,
 };
 use umwelt_world::Scale;
+
+use crate::output::write_bytes;
+
+/// Writes a drawn figure to `path` (atomically); an error names the file.
+pub(crate) fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<()> {
+    let png = png.with_context(|| format!("cannot draw {}", path.display()))?;
+    write_bytes(path, &png)
+}
 
 /// A D-dimensional array of extent `shape` as a 2D view for drawing: 1D as one
 /// row, 2D as is; `None` beyond.
@@ -73,22 +80,22 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
                 if D == 1 { (0.0, at(0)) } else { (at(0), at(1)) }
             })
             .collect();
-        scene(
+        save(
             &dir.join("scene.png"),
-            &Scene {
+            scene(&Scene {
                 title: "First scene: environment and objects",
                 x_label: "element",
                 y_label: if D == 1 { "intensity" } else { "element" },
                 points: &points,
                 points_label: "salient sensor positions (centre)",
                 ..Scene::new(values.view(), labels.view())
-            },
+            }),
         )?;
         let motor = sensor.motor_shape();
         if let Some(map) = as_image(&motor, sensor.salient_map(&first, world.saliency())) {
-            binary_map(
+            save(
                 &dir.join("saliency.png"),
-                &BinaryMap {
+                binary_map(&BinaryMap {
                     data: map.view(),
                     title: "Salient sensor positions in the first scene",
                     x_label: if D == 1 {
@@ -99,7 +106,7 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
                     y_label: if D == 1 { "" } else { "motor m₁" },
                     true_label: "salient",
                     false_label: "not salient",
-                },
+                }),
             )?;
         }
     }
@@ -112,14 +119,13 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
     let c_panels: Vec<HeatmapPanel> = c
         .iter()
         .map(|(subtitle, c)| HeatmapPanel {
-            data: c.view(),
             subtitle,
-            boundaries: &[],
+            ..HeatmapPanel::new(c.view())
         })
         .collect();
-    panel_grid(
+    save(
         &dir.join("C_history.png"),
-        &PanelGrid {
+        heatmap(&Heatmap {
             panels: &c_panels,
             columns: 0,
             title: "Transition probabilities C during exploration",
@@ -128,7 +134,7 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
             value_label: "C[i][j] (share of scenes)",
             range: Some((0.0, 1.0)),
             colormap: Colormap::Jet,
-        },
+        }),
     )?;
 
     let memory = &agent.memory;
@@ -145,14 +151,13 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         .iter()
         .zip(&names)
         .map(|(a, subtitle)| HeatmapPanel {
-            data: a.view(),
             subtitle: if D == 1 { "" } else { subtitle },
-            boundaries: &[],
+            ..HeatmapPanel::new(a.view())
         })
         .collect();
-    panel_grid(
+    save(
         &dir.join("T.png"),
-        &PanelGrid {
+        heatmap(&Heatmap {
             panels: &t_panels,
             columns: 0,
             title: "Motor transitions T[i][j] = m_j − m_i",
@@ -161,24 +166,27 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
             value_label: "Δm (elements)",
             range: Some((-reach, reach)),
             colormap: Colormap::BlueWhiteRed,
-        },
+        }),
     )?;
 
     let last = &c.last().expect("at least one snapshot").1;
     let order = panels.order;
     let reordered = Array2::from_shape_fn((n, n), |(i, j)| last[[order[i], order[j]]]);
-    heatmap(
+    save(
         &dir.join("C_reordered.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
+            panels: &[HeatmapPanel {
+                boundaries: panels.boundaries,
+                ..HeatmapPanel::new(ArrayView2::from(&reordered))
+            }],
             title: &format!("C reordered by spectral clustering (k = {})", panels.k),
             x_label: "memory entry j (by cluster)",
             y_label: "memory entry i (by cluster)",
             value_label: "C[i][j]",
             range: Some((0.0, 1.0)),
             colormap: Colormap::Jet,
-            boundaries: panels.boundaries,
-            ..Heatmap::new(ArrayView2::from(&reordered))
-        },
+            ..Heatmap::default()
+        }),
     )?;
     Ok(())
 }

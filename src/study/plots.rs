@@ -8,6 +8,8 @@ use anyhow::Result;
 use rayon::prelude::*;
 use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
 
+use crate::panels::save;
+
 use super::rows::{METRICS, Row};
 use super::stats::Stat;
 use super::sweep::Manifest;
@@ -29,15 +31,15 @@ pub fn plots(
             let Some(first) = manifest.sweeps.first() else {
                 let values: Vec<f64> = rows.iter().filter_map(|r| r.metric(name)).collect();
                 if !values.is_empty() {
-                    histogram(
+                    save(
                         &path,
-                        &Histogram {
+                        histogram(&Histogram {
                             values: &values,
                             bins: Bins::Auto,
                             title: &format!("{name} over {} agents", values.len()),
                             x_label: name,
                             y_label: "agents",
-                        },
+                        }),
                     )?;
                 }
                 return Ok(());
@@ -104,9 +106,9 @@ pub fn plots(
                     upper,
                 })
                 .collect();
-            line_band(
+            save(
                 &path,
-                &LineBand {
+                line_band(&LineBand {
                     series: &series,
                     title: &format!(
                         "{name} against {} (mean, 95 % interval, {} agents per point)",
@@ -115,7 +117,7 @@ pub fn plots(
                     x_label: &first.key,
                     y_label: name,
                     y_range: None,
-                },
+                }),
             )?;
             Ok(())
         })

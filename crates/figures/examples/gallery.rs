@@ -5,13 +5,18 @@
 //! ```
 
 use std::error::Error;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use ndarray::{Array2, s};
 use umwelt_figures::{
-    BinaryMap, Bins, Colormap, Heatmap, HeatmapPanel, Histogram, LineBand, PanelGrid, Scene,
-    Series, binary_map, heatmap, histogram, line_band, panel_grid, scene,
+    BinaryMap, Bins, Colormap, FigureError, Heatmap, HeatmapPanel, Histogram, LineBand, Scene,
+    Series, binary_map, heatmap, histogram, line_band, scene,
 };
+
+/// Writes a drawn figure to `path`.
+fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<(), Box<dyn Error>> {
+    Ok(std::fs::write(path, png?)?)
+}
 
 /// A tiny deterministic generator (SplitMix64), so the example needs no dependency.
 struct Rng(u64);
@@ -92,51 +97,60 @@ fn main() -> Result<(), Box<dyn Error>> {
         ("C27_viridis.png", Colormap::Viridis),
         ("C27_jet.png", Colormap::Jet),
     ] {
-        heatmap(
+        save(
             &out.join(name),
-            &Heatmap {
+            heatmap(&Heatmap {
                 title: "Simulation 1: reordered C",
                 x_label: "entry j",
                 y_label: "entry i",
                 value_label: "P(stable transition)",
                 range: Some((0.0, 1.0)),
                 colormap,
-                boundaries: &[7],
-                ..Heatmap::new(c27.view())
-            },
+                panels: &[HeatmapPanel {
+                    boundaries: &[7],
+                    ..HeatmapPanel::new(c27.view())
+                }],
+                ..Heatmap::default()
+            }),
         )?;
     }
 
     // Simulation 2: 350 entries in 4 blocks.
     let blocks = [98, 91, 86, 75];
     let c350 = block_matrix(&mut rng, &blocks, 0.3, 0.3);
-    heatmap(
+    save(
         &out.join("C350.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
             title: "Simulation 2: reordered C",
             x_label: "entry j",
             y_label: "entry i",
             value_label: "P(stable transition)",
             range: Some((0.0, 1.0)),
-            boundaries: &starts(&blocks),
-            ..Heatmap::new(c350.view())
-        },
+            panels: &[HeatmapPanel {
+                boundaries: &starts(&blocks),
+                ..HeatmapPanel::new(c350.view())
+            }],
+            ..Heatmap::default()
+        }),
     )?;
 
     // Motor transitions T: signed Δm between the positions of 27 salient inputs.
     let positions: Vec<f64> = (0..27).map(|_| rng.below(148) as f64).collect();
     let t = Array2::from_shape_fn((27, 27), |(i, j)| positions[j] - positions[i]);
-    heatmap(
+    save(
         &out.join("T.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
             title: "Motor transitions T",
             x_label: "entry j",
             y_label: "entry i",
             value_label: "Δm (elements)",
             range: Some((-147.0, 147.0)),
             colormap: Colormap::BlueWhiteRed,
-            ..Heatmap::new(t.view())
-        },
+            panels: &[HeatmapPanel {
+                ..HeatmapPanel::new(t.view())
+            }],
+            ..Heatmap::default()
+        }),
     )?;
 
     // Evolution of C over scenes.
@@ -159,14 +173,13 @@ fn main() -> Result<(), Box<dyn Error>> {
         .iter()
         .zip(subtitles)
         .map(|(m, subtitle)| HeatmapPanel {
-            data: m.view(),
             subtitle,
-            boundaries: &[],
+            ..HeatmapPanel::new(m.view())
         })
         .collect();
-    panel_grid(
+    save(
         &out.join("C_evolution.png"),
-        &PanelGrid {
+        heatmap(&Heatmap {
             panels: &panels,
             columns: 0,
             title: "Simulation 1: evolution of C",
@@ -175,18 +188,21 @@ fn main() -> Result<(), Box<dyn Error>> {
             value_label: "P(stable transition)",
             range: Some((0.0, 1.0)),
             colormap: Colormap::Viridis,
-        },
+        }),
     )?;
 
     // Edge cases: one cell; 2000 × 2000 with a band of missing values and auto range.
-    heatmap(
+    save(
         &out.join("edge_1x1.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
             title: "1 × 1",
             x_label: "j",
             y_label: "i",
-            ..Heatmap::new(Array2::from_elem((1, 1), 0.3).view())
-        },
+            panels: &[HeatmapPanel {
+                ..HeatmapPanel::new(Array2::from_elem((1, 1), 0.3).view())
+            }],
+            ..Heatmap::default()
+        }),
     )?;
     let big = Array2::from_shape_fn((2000, 2000), |(i, j)| {
         if (900..950).contains(&i) {
@@ -195,16 +211,19 @@ fn main() -> Result<(), Box<dyn Error>> {
             ((i as f64 / 150.0).sin() * (j as f64 / 90.0).cos()) * 3.0
         }
     });
-    heatmap(
+    save(
         &out.join("edge_2000.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
             title: "2000 × 2000, NaN rows 900–949",
             x_label: "column",
             y_label: "row",
             value_label: "value",
             colormap: Colormap::BlueWhiteRed,
-            ..Heatmap::new(big.view())
-        },
+            panels: &[HeatmapPanel {
+                ..HeatmapPanel::new(big.view())
+            }],
+            ..Heatmap::default()
+        }),
     )?;
 
     // 1D scene: 150 elements, one object of 40 at 60..100, salient sensor positions.
@@ -222,9 +241,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         .filter(|&m| salient[m])
         .map(|m| (0.0, m as f64 + 1.0))
         .collect();
-    scene(
+    save(
         &out.join("scene1d.png"),
-        &Scene {
+        scene(&Scene {
             title: "Simulation 1: scene",
             x_label: "element",
             y_label: "value",
@@ -232,19 +251,19 @@ fn main() -> Result<(), Box<dyn Error>> {
             points: &points,
             points_label: "salient sensor centres",
             ..Scene::new(values.view(), labels.view())
-        },
+        }),
     )?;
     let salient1d = Array2::from_shape_vec((1, 148), salient)?;
-    binary_map(
+    save(
         &out.join("saliency1d.png"),
-        &BinaryMap {
+        binary_map(&BinaryMap {
             data: salient1d.view(),
             title: "Simulation 1: salient sensor positions",
             x_label: "sensor position m",
             y_label: "",
             true_label: "salient",
             false_label: "not salient",
-        },
+        }),
     )?;
 
     // 2D scene: 50 × 50, three 20 × 20 objects, two of them overlapping.
@@ -273,27 +292,27 @@ fn main() -> Result<(), Box<dyn Error>> {
         .filter(|(_, s)| **s)
         .map(|((i, j), _)| (i as f64 + 1.0, j as f64 + 1.0))
         .collect();
-    scene(
+    save(
         &out.join("scene2d.png"),
-        &Scene {
+        scene(&Scene {
             title: "Simulation 2: scene",
             x_label: "column",
             y_label: "row",
             points: &points,
             points_label: "salient sensor centres",
             ..Scene::new(values.view(), labels.view())
-        },
+        }),
     )?;
-    binary_map(
+    save(
         &out.join("saliency2d.png"),
-        &BinaryMap {
+        binary_map(&BinaryMap {
             data: salient2d.view(),
             title: "Simulation 2: salient sensor positions",
             x_label: "sensor column",
             y_label: "sensor row",
             true_label: "salient",
             false_label: "not salient",
-        },
+        }),
     )?;
 
     // Monte Carlo study: ARI against p_env.
@@ -329,56 +348,59 @@ fn main() -> Result<(), Box<dyn Error>> {
             upper,
         })
         .collect();
-    line_band(
+    save(
         &out.join("study_penv.png"),
-        &LineBand {
+        line_band(&LineBand {
             series: &series,
             title: "Object recovery vs. environment change",
             x_label: "p_env (probability the environment is redrawn)",
             y_label: "adjusted Rand index",
             y_range: Some((0.0, 1.0)),
-        },
+        }),
     )?;
 
     // Histogram: salient inputs in the first scene over 1000 agents.
     let counts: Vec<f64> = (0..1000).map(|_| rng.normal(27.0, 4.0).round()).collect();
-    histogram(
+    save(
         &out.join("histogram.png"),
-        &Histogram {
+        histogram(&Histogram {
             values: &counts,
             bins: Bins::Auto,
             title: "Salient inputs in the first scene",
             x_label: "salient inputs",
             y_label: "agents",
-        },
+        }),
     )?;
-    histogram(
+    save(
         &out.join("histogram_constant.png"),
-        &Histogram {
+        histogram(&Histogram {
             values: &[27.0; 50],
             bins: Bins::Auto,
             title: "All values equal",
             x_label: "value",
             y_label: "count",
-        },
+        }),
     )?;
 
     // Layout edge cases: a one-row heatmap (horizontal colour bar) and a 2 × 2 panel grid.
     let profile = Array2::from_shape_fn((1, 150), |(_, j)| (j as f64 / 20.0).sin());
-    heatmap(
+    save(
         &out.join("edge_strip.png"),
-        &Heatmap {
+        heatmap(&Heatmap {
             title: "One-row heatmap",
             x_label: "element",
             value_label: "value",
             colormap: Colormap::BlueWhiteRed,
             range: Some((-1.0, 1.0)),
-            ..Heatmap::new(profile.view())
-        },
+            panels: &[HeatmapPanel {
+                ..HeatmapPanel::new(profile.view())
+            }],
+            ..Heatmap::default()
+        }),
     )?;
-    panel_grid(
+    save(
         &out.join("edge_grid2x2.png"),
-        &PanelGrid {
+        heatmap(&Heatmap {
             panels: &panels,
             columns: 2,
             title: "Evolution of C, 2 × 2",
@@ -387,7 +409,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             value_label: "P(stable transition)",
             range: Some((0.0, 1.0)),
             colormap: Colormap::Jet,
-        },
+        }),
     )?;
 
     // A scene with more objects than the legend lists.
@@ -399,14 +421,14 @@ fn main() -> Result<(), Box<dyn Error>> {
             -1
         }
     });
-    scene(
+    save(
         &out.join("edge_many_objects.png"),
-        &Scene {
+        scene(&Scene {
             title: "15 objects",
             x_label: "column",
             y_label: "row",
             ..Scene::new(values.view(), labels.view())
-        },
+        }),
     )?;
 
     println!("figures written to {}", out.display());

@@ -18,6 +18,10 @@ impl Rgb {
         Rgb(level, level, level)
     }
 
+    const fn hex(c: u32) -> Rgb {
+        Rgb((c >> 16) as u8, (c >> 8) as u8, c as u8)
+    }
+
     /// Linear interpolation in sRGB between `self` (at `t = 0`) and `other` (at `t = 1`);
     /// `t` is clamped to `[0, 1]`.
     pub fn lerp(self, other: Rgb, t: f64) -> Rgb {
@@ -29,9 +33,7 @@ impl Rgb {
             mix(self.2, other.2),
         )
     }
-}
 
-impl Rgb {
     /// The colour as plotters draws it.
     pub(crate) fn rgb(self) -> plotters::style::RGBColor {
         plotters::style::RGBColor(self.0, self.1, self.2)
@@ -55,64 +57,14 @@ pub enum Colormap {
     Jet,
 }
 
-const VIRIDIS: [Rgb; 17] = [
-    Rgb(68, 1, 84),
-    Rgb(72, 24, 106),
-    Rgb(71, 45, 123),
-    Rgb(66, 64, 134),
-    Rgb(59, 82, 139),
-    Rgb(51, 99, 141),
-    Rgb(44, 114, 142),
-    Rgb(38, 130, 142),
-    Rgb(33, 145, 140),
-    Rgb(31, 160, 136),
-    Rgb(40, 174, 128),
-    Rgb(63, 188, 115),
-    Rgb(94, 201, 98),
-    Rgb(132, 212, 75),
-    Rgb(173, 220, 48),
-    Rgb(216, 226, 25),
-    Rgb(253, 231, 37),
-];
-
-const BLUE_WHITE_RED: [Rgb; 17] = [
-    Rgb(5, 48, 97),
-    Rgb(23, 82, 144),
-    Rgb(42, 113, 178),
-    Rgb(63, 142, 192),
-    Rgb(107, 172, 209),
-    Rgb(155, 201, 224),
-    Rgb(194, 221, 236),
-    Rgb(224, 236, 243),
-    Rgb(247, 246, 246),
-    Rgb(251, 229, 216),
-    Rgb(251, 204, 180),
-    Rgb(245, 170, 137),
-    Rgb(228, 128, 102),
-    Rgb(208, 85, 72),
-    Rgb(186, 40, 50),
-    Rgb(147, 14, 38),
-    Rgb(103, 0, 31),
-];
-
-const JET: [Rgb; 17] = [
-    Rgb(0, 0, 128),
-    Rgb(0, 0, 200),
-    Rgb(0, 0, 255),
-    Rgb(0, 64, 255),
-    Rgb(0, 128, 255),
-    Rgb(0, 192, 255),
-    Rgb(22, 255, 225),
-    Rgb(73, 255, 173),
-    Rgb(125, 255, 122),
-    Rgb(177, 255, 70),
-    Rgb(228, 255, 19),
-    Rgb(255, 208, 0),
-    Rgb(255, 148, 0),
-    Rgb(255, 89, 0),
-    Rgb(255, 30, 0),
-    Rgb(196, 0, 0),
-    Rgb(128, 0, 0),
+#[rustfmt::skip]
+const TABLES: [[u32; 17]; 3] = [
+    [0x440154, 0x48186a, 0x472d7b, 0x424086, 0x3b528b, 0x33638d, 0x2c728e, 0x26828e, 0x21918c,
+     0x1fa088, 0x28ae80, 0x3fbc73, 0x5ec962, 0x84d44b, 0xaddc30, 0xd8e219, 0xfde725],
+    [0x053061, 0x175290, 0x2a71b2, 0x3f8ec0, 0x6bacd1, 0x9bc9e0, 0xc2ddec, 0xe0ecf3, 0xf7f6f6,
+     0xfbe5d8, 0xfbccb4, 0xf5aa89, 0xe48066, 0xd05548, 0xba2832, 0x930e26, 0x67001f],
+    [0x000080, 0x0000c8, 0x0000ff, 0x0040ff, 0x0080ff, 0x00c0ff, 0x16ffe1, 0x49ffad, 0x7dff7a,
+     0xb1ff46, 0xe4ff13, 0xffd000, 0xff9400, 0xff5900, 0xff1e00, 0xc40000, 0x800000],
 ];
 
 /// The colour of missing (NaN or infinite) cells in heatmaps: a mid grey that none of the
@@ -120,23 +72,15 @@ const JET: [Rgb; 17] = [
 pub const MISSING: Rgb = Rgb(128, 128, 128);
 
 impl Colormap {
-    fn table(self) -> &'static [Rgb; 17] {
-        match self {
-            Colormap::Viridis => &VIRIDIS,
-            Colormap::BlueWhiteRed => &BLUE_WHITE_RED,
-            Colormap::Jet => &JET,
-        }
-    }
-
     /// The colour at position `t` in `[0, 1]` (clamped; NaN gives [`MISSING`]).
     pub fn at(self, t: f64) -> Rgb {
         if t.is_nan() {
             return MISSING;
         }
-        let table = self.table();
-        let x = t.clamp(0.0, 1.0) * (table.len() - 1) as f64;
-        let i = (x.floor() as usize).min(table.len() - 2);
-        table[i].lerp(table[i + 1], x - i as f64)
+        let table = &TABLES[self as usize];
+        let x = t.clamp(0.0, 1.0) * 16.0;
+        let i = (x.floor() as usize).min(15);
+        Rgb::hex(table[i]).lerp(Rgb::hex(table[i + 1]), x - i as f64)
     }
 
     /// The colour of `value` on the range `lo..=hi`: values below or above are clamped to the
@@ -158,35 +102,13 @@ impl Colormap {
     }
 }
 
-/// Distinct hues for series and objects (the Okabe–Ito palette, safe for colour-blind
-/// readers, without its black, which could not show an object's values apart from the grey
-/// background): blue, orange, bluish green, vermilion, reddish purple, sky blue, yellow.
-pub(crate) const PALETTE: [Rgb; 7] = [
-    Rgb(0, 114, 178),
-    Rgb(230, 159, 0),
-    Rgb(0, 158, 115),
-    Rgb(213, 94, 0),
-    Rgb(204, 121, 167),
-    Rgb(86, 180, 233),
-    Rgb(240, 228, 66),
-];
-
-/// The `k`-th palette colour, cycling after seven.
+/// The `k`-th of distinct hues for series and objects, cycling after seven: the Okabe–Ito
+/// palette (safe for colour-blind readers) without its black, which could not show an object's
+/// values apart from the grey background: blue, orange, bluish green, vermilion, reddish
+/// purple, sky blue, yellow.
 pub(crate) fn palette(k: usize) -> Rgb {
-    PALETTE[k % PALETTE.len()]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn palette_colours_are_distinct_clear_hues_and_cycle() {
-        for (i, a) in PALETTE.iter().enumerate() {
-            assert!(PALETTE[i + 1..].iter().all(|b| b != a));
-            let (lo, hi) = (a.0.min(a.1).min(a.2), a.0.max(a.1).max(a.2));
-            assert!(hi - lo > 60, "{a:?} is a clear hue, not a grey");
-        }
-        assert_eq!(palette(8), palette(1));
-    }
+    const PALETTE: [u32; 7] = [
+        0x0072b2, 0xe69f00, 0x009e73, 0xd55e00, 0xcc79a7, 0x56b4e9, 0xf0e442,
+    ];
+    Rgb::hex(PALETTE[k % 7])
 }

@@ -1,70 +1,89 @@
-//! The error type of every figure function.
+//! The error type of every figure function, and the input checks that give it.
 
-use std::path::PathBuf;
-
-/// Why a figure could not be written. Every message is one line and names the PNG file.
+/// Why a figure could not be drawn. Every message is one line; the caller, which knows where
+/// the figure goes, adds the file's name.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
-    /// Writing the file (or its temporary sibling) failed; nothing was left at `path`.
-    #[error("{}: cannot write figure: {source}", path.display())]
-    Io {
-        /// The figure's path.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// The PNG encoder failed.
-    #[error("{}: cannot encode PNG: {source}", path.display())]
-    Encode {
-        /// The figure's path.
-        path: PathBuf,
-        /// The underlying error.
-        source: png::EncodingError,
-    },
-    /// Drawing failed (in plotters, e.g. a font it could not load).
-    #[error("{}: cannot draw figure: {detail}", path.display())]
-    Draw {
-        /// The figure's path.
-        path: PathBuf,
-        /// What plotters reported.
-        detail: String,
-    },
-    /// An input that must hold data holds none.
-    #[error("{}: {what} is empty", path.display())]
-    Empty {
-        /// The figure's path.
-        path: PathBuf,
-        /// Which input is empty.
-        what: String,
-    },
-    /// Two inputs that must have the same shape or length do not.
-    #[error("{}: {what}: expected {expected}, got {got}", path.display())]
-    ShapeMismatch {
-        /// The figure's path.
-        path: PathBuf,
-        /// Which input has the wrong shape.
-        what: String,
-        /// The shape it must have.
-        expected: String,
-        /// The shape it has.
-        got: String,
-    },
-    /// An input that must be finite holds NaN or an infinity.
-    #[error("{}: {what} contains NaN or infinity", path.display())]
-    NonFinite {
-        /// The figure's path.
-        path: PathBuf,
-        /// Which input.
-        what: String,
-    },
-    /// An argument is outside its domain (an empty range, a boundary past the matrix, ...).
-    #[error("{}: invalid {what}: {detail}", path.display())]
-    Invalid {
-        /// The figure's path.
-        path: PathBuf,
-        /// Which argument.
-        what: String,
-        /// What is wrong with it.
-        detail: String,
-    },
+    /// An input that must hold data holds none (which input).
+    #[error("{0} is empty")]
+    Empty(String),
+    /// Two inputs that must have the same shape or length do not (which, expected, got).
+    #[error("{0}: expected {1}, got {2}")]
+    ShapeMismatch(String, String, String),
+    /// An input that must be finite holds NaN or an infinity (which input).
+    #[error("{0} contains NaN or infinity")]
+    NonFinite(String),
+    /// An argument is outside its domain: an empty range, a boundary past the matrix, ...
+    /// (which argument, what is wrong with it).
+    #[error("invalid {0}: {1}")]
+    Invalid(String, String),
+    /// Drawing or encoding failed (what plotters or the PNG encoder reported).
+    #[error("cannot draw figure: {0}")]
+    Draw(String),
+}
+
+/// A [`FigureError::Invalid`] for argument `what`.
+pub(crate) fn invalid(what: &str, detail: impl Into<String>) -> FigureError {
+    FigureError::Invalid(what.into(), detail.into())
+}
+
+/// Fails with [`FigureError::Empty`] when `len` is 0.
+pub(crate) fn non_empty(what: &str, len: usize) -> Result<(), FigureError> {
+    (len > 0)
+        .then_some(())
+        .ok_or_else(|| FigureError::Empty(what.into()))
+}
+
+/// Fails with [`FigureError::ShapeMismatch`] unless `got == expected`.
+pub(crate) fn same_shape(what: &str, expected: &[usize], got: &[usize]) -> Result<(), FigureError> {
+    if expected != got {
+        let shapes = (format!("{expected:?}"), format!("{got:?}"));
+        return Err(FigureError::ShapeMismatch(what.into(), shapes.0, shapes.1));
+    }
+    Ok(())
+}
+
+/// Fails with [`FigureError::NonFinite`] when any value is NaN or infinite.
+pub(crate) fn finite<'a>(
+    what: &str,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> Result<(), FigureError> {
+    if values.into_iter().any(|v| !v.is_finite()) {
+        return Err(FigureError::NonFinite(what.into()));
+    }
+    Ok(())
+}
+
+/// The given range, checked (finite with `lo < hi`), or else the finite values' minimum and
+/// maximum, widened when they are equal (see [`widen`]); `(0, 1)` when no value is finite.
+pub(crate) fn range<'a>(
+    what: &str,
+    given: Option<(f64, f64)>,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> Result<(f64, f64), FigureError> {
+    let (lo, hi) = given.unwrap_or_else(|| {
+        let finite = values.into_iter().filter(|v| v.is_finite());
+        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+        if lo > hi { (0.0, 1.0) } else { widen(lo, hi) }
+    });
+    if !(lo < hi && (hi - lo).is_finite()) {
+        return Err(invalid(
+            what,
+            format!("({lo}, {hi}) must be finite with low < high"),
+        ));
+    }
+    Ok((lo, hi))
+}
+
+/// `(lo, hi)` itself when `lo < hi`; otherwise a range centred on `lo`, half as wide as `|lo|`
+/// on each side (or ±0.5 around zero), so a constant still gets an axis.
+pub(crate) fn widen(lo: f64, hi: f64) -> (f64, f64) {
+    let half = if lo == 0.0 { 0.5 } else { lo.abs() * 0.5 };
+    if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - half, lo + half)
+    }
 }

@@ -1,4 +1,5 @@
-//! Scenes of a 1D or 2D world: element values with the objects coloured.
+//! Scenes of a 1D or 2D world ([`scene`]): element values with the objects coloured; and maps
+//! of yes/no values over a grid ([`binary_map`]), such as the saliency map.
 //!
 //! A 2D scene (more than one row) is drawn as a grid of cells, row 0 on top. Every cell's
 //! lightness follows its value (dark = low, light = high); background cells are grey and the
@@ -9,23 +10,22 @@
 //! elements. Optional markers (e.g. salient sensor positions) are drawn over the cells in 2D,
 //! or in a row above the bars in 1D.
 
-use std::path::Path;
-
 use ndarray::ArrayView2;
 
-use crate::chart::{self, Chart, PLOT_SIZE};
 use crate::colormap::{Rgb, palette};
 use crate::draw::{self, Key, Swatch};
-use crate::error::FigureError;
-use crate::grid::{self, Grid, Panel};
-use crate::validate;
+use crate::error::{self, FigureError};
+use crate::layout::{self, Labels, Plot};
+use crate::matrix::{self, Cells};
 
 /// Base colour of background elements.
 const BACKGROUND: Rgb = Rgb::grey(128);
 /// Base colour of background bars in 1D.
 const BACKGROUND_BAR: Rgb = Rgb::grey(165);
-/// Height of the plot of a 1D scene.
-const BAR_PLOT_HEIGHT: i32 = 300;
+/// Objects listed in a legend; more are summed up in one line.
+const MAX_LEGEND_OBJECTS: usize = 12;
+/// Largest side of a 2D scene or a binary map, in pixels; the width of a 1D scene's plot.
+const SIDE: f64 = 640.0;
 
 /// A scene: element values and which object, if any, each element belongs to.
 #[derive(Clone, Debug)]
@@ -58,16 +58,18 @@ impl<'a> Scene<'a> {
     /// A scene with values in `(0, 1)` and no labels, names or markers; set the other fields
     /// with struct update syntax.
     pub fn new(values: ArrayView2<'a, f64>, labels: ArrayView2<'a, i32>) -> Scene<'a> {
+        let (title, x_label, y_label, points_label) = ("", "", "", "");
+        let (object_names, points, value_range) = (&[][..], &[][..], (0.0, 1.0));
         Scene {
             values,
             labels,
-            value_range: (0.0, 1.0),
-            title: "",
-            x_label: "",
-            y_label: "",
-            object_names: &[],
-            points: &[],
-            points_label: "",
+            value_range,
+            title,
+            x_label,
+            y_label,
+            object_names,
+            points,
+            points_label,
         }
     }
 }
@@ -75,8 +77,7 @@ impl<'a> Scene<'a> {
 /// The colour of an element of hue `base` at position `t` in `[0, 1]` of the value range:
 /// from a dark shade of `base` through `base` itself (at 0.5) to a light tint.
 pub fn shade(base: Rgb, t: f64) -> Rgb {
-    let dark = Rgb::BLACK.lerp(base, 0.35);
-    let light = base.lerp(Rgb::WHITE, 0.75);
+    let (dark, light) = (Rgb::BLACK.lerp(base, 0.35), base.lerp(Rgb::WHITE, 0.75));
     if t < 0.5 {
         dark.lerp(base, 2.0 * t)
     } else {
@@ -84,31 +85,27 @@ pub fn shade(base: Rgb, t: f64) -> Rgb {
     }
 }
 
-/// Writes `fig` to `path` as PNG.
+/// Draws `fig` as PNG.
 ///
 /// # Errors
 /// [`FigureError::Empty`] for a scene without elements, [`FigureError::ShapeMismatch`] when
 /// `labels` and `values` differ in shape, [`FigureError::NonFinite`] for NaN or infinite values
 /// or marker coordinates, [`FigureError::Invalid`] for a label below -1, an object without a
-/// name or a bad value range, [`FigureError::Io`] when the file cannot be written.
-pub fn scene(path: &Path, fig: &Scene) -> Result<(), FigureError> {
-    validate::non_empty(path, "scene", &fig.values)?;
-    validate::same_shape(
-        path,
-        "object labels",
-        fig.values.shape(),
-        fig.labels.shape(),
+/// name or a bad value range.
+pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
+    error::non_empty(
+        &format!("scene (shape {:?})", fig.values.shape()),
+        fig.values.len(),
     )?;
-    validate::finite(path, "scene values", fig.values.iter())?;
-    validate::finite(
-        path,
+    error::same_shape("object labels", fig.values.shape(), fig.labels.shape())?;
+    error::finite("scene values", fig.values.iter())?;
+    error::finite(
         "marker coordinates",
         fig.points.iter().flat_map(|(r, c)| [r, c]),
     )?;
-    let range = validate::given_range(path, "value range", fig.value_range)?;
+    let (lo, hi) = error::range("value range", Some(fig.value_range), [])?;
     if let Some(&bad) = fig.labels.iter().find(|&&l| l < -1) {
-        return Err(validate::invalid(
-            path,
+        return Err(error::invalid(
             "object label",
             format!("{bad} (labels are -1 or an object index)"),
         ));
@@ -119,41 +116,83 @@ pub fn scene(path: &Path, fig: &Scene) -> Result<(), FigureError> {
         .max()
         .map_or(0, |&m| (m + 1).max(0) as usize);
     if !fig.object_names.is_empty() && objects > fig.object_names.len() {
-        return Err(validate::invalid(
-            path,
-            "object names",
-            format!("{} names for objects 0..{objects}", fig.object_names.len()),
-        ));
+        let detail = format!("{} names for objects 0..{objects}", fig.object_names.len());
+        return Err(error::invalid("object names", detail));
     }
-    if fig.values.nrows() == 1 {
-        render_1d(path, fig, range, objects)
-    } else {
-        render_2d(path, fig, range, objects)
+    let position = |value: f64| ((value - lo) / (hi - lo)).clamp(0.0, 1.0);
+    let hue = |label: i32, background| {
+        if label < 0 {
+            background
+        } else {
+            palette(label as usize)
+        }
+    };
+    let ramp = |base| Swatch::Ramp(shade(base, 0.0), shade(base, 1.0));
+    let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| Labels {
+        title: fig.title,
+        x_label: fig.x_label,
+        y_label: fig.y_label,
+        key: Some(legend(fig, objects, background, swatch)),
+    };
+    if fig.values.nrows() > 1 {
+        let color = |i, j| {
+            shade(
+                hue(fig.labels[[i, j]], BACKGROUND),
+                position(fig.values[[i, j]]),
+            )
+        };
+        let cells = Cells {
+            outlines: Some(fig.labels.view()),
+            points: fig.points,
+            ..Cells::new(fig.values.dim(), &color)
+        };
+        return matrix::panels(&labels(ramp(BACKGROUND), &ramp), &[(cells, "")], 1, SIDE);
     }
+    let n = fig.values.ncols();
+    let headroom = if fig.points.is_empty() { 0.04 } else { 0.15 } * (hi - lo);
+    // A little room below the lowest value, so that value-`lo` elements show as stubs in their
+    // colour; element j spans [j - 0.5, j + 0.5], so integer ticks sit at element centres.
+    let floor = lo - 0.03 * (hi - lo);
+    let size = (matrix::panel_size(1, n, SIDE).0, 300);
+    let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, hi + headroom));
+    let ticks = draw::index_ticks(n, SIDE as i32).into_iter();
+    plot.x.ticks = ticks.map(|i| (i as f64, i.to_string())).collect();
+    let labels = labels(Swatch::Solid(BACKGROUND_BAR), &Swatch::Solid);
+    layout::render(&labels, &[plot], 1, |_, coords, area, _| {
+        let bottom = coords.map_coordinate(&(0.0, floor)).1;
+        for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
+            let (x0, top) =
+                coords.map_coordinate(&(j as f64 - 0.5, lo + position(value) * (hi - lo)));
+            let x1 = coords.map_coordinate(&(j as f64 + 0.5, lo)).0;
+            let top = top.min(bottom - 3);
+            draw::rect(
+                area,
+                (x0, top, x1 - x0, bottom - top),
+                hue(label, BACKGROUND_BAR),
+                1.0,
+            )?;
+        }
+        for &(_, c) in fig.points {
+            draw::marker(area, coords.map_coordinate(&(c, hi + headroom / 2.0)), 4)?;
+        }
+        Ok(())
+    })
 }
-
-fn object_name(fig: &Scene, k: usize) -> String {
-    fig.object_names
-        .get(k)
-        .map_or_else(|| format!("object {k}"), |n| (*n).to_owned())
-}
-
-fn position(value: f64, (lo, hi): (f64, f64)) -> f64 {
-    ((value - lo) / (hi - lo)).clamp(0.0, 1.0)
-}
-
-/// Objects listed in a legend; more are summed up in one line.
-const MAX_LEGEND_OBJECTS: usize = 12;
 
 /// The legend: background, the objects (up to [`MAX_LEGEND_OBJECTS`]), and the markers if any.
-fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: impl Fn(Rgb) -> Swatch) -> Key {
+fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: &dyn Fn(Rgb) -> Swatch) -> Key {
     let listed = if objects > MAX_LEGEND_OBJECTS {
         MAX_LEGEND_OBJECTS - 1
     } else {
         objects
     };
+    let name = |k: usize| {
+        fig.object_names
+            .get(k)
+            .map_or_else(|| format!("object {k}"), |n| (*n).to_owned())
+    };
     let mut entries = vec![(background, "background".to_owned())];
-    entries.extend((0..listed).map(|k| (swatch(palette(k)), object_name(fig, k))));
+    entries.extend((0..listed).map(|k| (swatch(palette(k)), name(k))));
     if listed < objects {
         entries.push((
             Swatch::Empty,
@@ -171,102 +210,63 @@ fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: impl Fn(Rgb) 
     Key::Legend(entries)
 }
 
-/// A swatch shading from the darkest to the lightest element of hue `base`.
-fn ramp(base: Rgb) -> Swatch {
-    Swatch::Ramp(shade(base, 0.0), shade(base, 1.0))
+/// Colour of `true` cells in a [`BinaryMap`].
+pub const TRUE_COLOR: Rgb = Rgb(213, 94, 0);
+/// Colour of `false` cells in a [`BinaryMap`].
+pub const FALSE_COLOR: Rgb = Rgb(232, 232, 232);
+
+/// A boolean grid drawn as two colours with a legend that counts each; a one-row grid (a 1D
+/// world) is drawn as a strip.
+#[derive(Clone, Debug)]
+pub struct BinaryMap<'a> {
+    /// The grid, e.g. saliency per sensor position; at least one cell.
+    pub data: ArrayView2<'a, bool>,
+    /// Title above the figure.
+    pub title: &'a str,
+    /// Label under the columns, e.g. `"sensor position"`.
+    pub x_label: &'a str,
+    /// Label left of the rows (usually empty for a strip).
+    pub y_label: &'a str,
+    /// Legend label of `true` cells, e.g. `"salient"`.
+    pub true_label: &'a str,
+    /// Legend label of `false` cells, e.g. `"not salient"`.
+    pub false_label: &'a str,
 }
 
-fn render_2d(
-    path: &Path,
-    fig: &Scene,
-    range: (f64, f64),
-    objects: usize,
-) -> Result<(), FigureError> {
-    let color = |i: usize, j: usize| {
-        let label = fig.labels[[i, j]];
-        let base = if label < 0 {
-            BACKGROUND
+/// Draws `fig` as PNG: `true` cells in [`TRUE_COLOR`], `false` cells in [`FALSE_COLOR`], with
+/// a legend such as "salient: 27 of 148".
+///
+/// # Errors
+/// [`FigureError::Empty`] for a grid without cells.
+pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
+    error::non_empty(
+        &format!("map (shape {:?})", fig.data.shape()),
+        fig.data.len(),
+    )?;
+    let (total, set) = (fig.data.len(), fig.data.iter().filter(|&&b| b).count());
+    let color = |i, j| {
+        if fig.data[[i, j]] {
+            TRUE_COLOR
         } else {
-            palette(label as usize)
-        };
-        shade(base, position(fig.values[[i, j]], range))
+            FALSE_COLOR
+        }
     };
-    let panel = Panel {
-        rows: fig.values.nrows(),
-        cols: fig.values.ncols(),
-        drawn: fig.values.dim(),
-        subtitle: "",
-        color: &color,
-        boundaries: (Vec::new(), Vec::new()),
-        boundary_color: Rgb::BLACK,
-        outlines: Some(fig.labels.view()),
-        points: fig.points,
-    };
-    grid::render(
-        path,
-        &Grid {
-            title: fig.title,
-            x_label: fig.x_label,
-            y_label: fig.y_label,
-            panels: std::slice::from_ref(&panel),
-            columns: 1,
-            max_side: 640.0,
-            key: Some(legend(fig, objects, ramp(BACKGROUND), ramp)),
-        },
-    )
-}
-
-fn render_1d(
-    path: &Path,
-    fig: &Scene,
-    (lo, hi): (f64, f64),
-    objects: usize,
-) -> Result<(), FigureError> {
-    let n = fig.values.ncols();
-    let headroom = if fig.points.is_empty() { 0.04 } else { 0.15 } * (hi - lo);
-    let chart = Chart {
+    let key = Key::Legend(vec![
+        (
+            Swatch::Solid(TRUE_COLOR),
+            format!("{}: {set} of {total}", fig.true_label),
+        ),
+        (
+            Swatch::Solid(FALSE_COLOR),
+            format!("{}: {} of {total}", fig.false_label, total - set),
+        ),
+    ]);
+    let cells = Cells::new(fig.data.dim(), &color);
+    let labels = Labels {
         title: fig.title,
         x_label: fig.x_label,
         y_label: fig.y_label,
-        plot_size: (
-            grid::panel_size(1, n, f64::from(PLOT_SIZE.0)).0,
-            BAR_PLOT_HEIGHT,
-        ),
-        // Element j spans [j - 0.5, j + 0.5], so integer ticks sit at element centres.
-        x_range: (-0.5, n as f64 - 0.5),
-        // A little room below the lowest value, so that value-`lo` elements show as stubs in
-        // their colour.
-        y_range: (lo - 0.03 * (hi - lo), hi + headroom),
-        x_ticks: Some(
-            draw::index_ticks(n, PLOT_SIZE.0)
-                .into_iter()
-                .map(|i| (i as f64, i.to_string()))
-                .collect(),
-        ),
-        key: Some(legend(
-            fig,
-            objects,
-            Swatch::Solid(BACKGROUND_BAR),
-            Swatch::Solid,
-        )),
+        key: Some(key),
     };
-    chart::render(path, &chart, |plot, area| {
-        let bottom = plot.map_coordinate(&(0.0, lo - 0.03 * (hi - lo))).1;
-        for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
-            let color = if label < 0 {
-                BACKGROUND_BAR
-            } else {
-                palette(label as usize)
-            };
-            let (x0, top) =
-                plot.map_coordinate(&(j as f64 - 0.5, lo + position(value, (lo, hi)) * (hi - lo)));
-            let x1 = plot.map_coordinate(&(j as f64 + 0.5, lo)).0;
-            let top = top.min(bottom - 3);
-            draw::fill_rect(area, (x0, top, x1 - x0, bottom - top), color)?;
-        }
-        for &(_, c) in fig.points {
-            draw::marker(area, plot.map_coordinate(&(c, hi + headroom / 2.0)), 4)?;
-        }
-        Ok(())
-    })
+    matrix::panels(&labels, &[(cells, "")], 1, SIDE)
 }

@@ -1,12 +1,20 @@
-//! Matrices larger than the pixel budget are drawn from their block means.
-
-use std::fs;
-use std::io::BufReader;
-use std::path::Path;
+//! Matrices larger than the pixel budget are drawn from their block means, computed in one
+//! pass over the rows of a view or of a row source, with the same result from either.
 
 use ndarray::{Array2, ArrayView2, s};
 use proptest::prelude::*;
-use umwelt_figures::{Colormap, Heatmap, MAX_BLOCKS, Rgb, block_means, heatmap};
+use umwelt_figures::{
+    Colormap, Heatmap, HeatmapPanel, MAX_BLOCKS, Matrix, Rgb, block_means, heatmap,
+};
+
+mod common;
+
+use common::{Image, one};
+
+/// The rows of `m` as a row source.
+fn rows_of(m: &Array2<f64>) -> impl Fn(usize, &mut [f64]) + Sync + '_ {
+    |i, row| row.copy_from_slice(m.row(i).as_slice().unwrap())
+}
 
 /// The literal rule: `b = min(n, max_blocks)` blocks a side, block `k` holding entries
 /// `k * n / b .. (k + 1) * n / b`, each the mean of its finite entries (NaN when none), summed
@@ -46,33 +54,35 @@ proptest! {
         max_blocks in 0usize..45,
     ) {
         let m = Array2::from_shape_vec((rows, cols), values).unwrap();
-        let fast = block_means(m.view(), max_blocks);
         let naive = naive_block_means(m.view(), max_blocks);
-        prop_assert!(same(&fast, &naive), "{fast:?} != {naive:?}");
+        let fill = rows_of(&m);
+        let source = Matrix::Rows { rows, cols, fill: &fill };
+        // A view, a row source, and a view whose rows are not contiguous (every other column
+        // of a wider matrix).
+        let (view, from_rows) = (
+            block_means(m.view().into(), max_blocks),
+            block_means(source, max_blocks),
+        );
+        prop_assert!(same(&view, &naive), "{view:?} != {naive:?}");
+        prop_assert!(same(&from_rows, &naive), "{from_rows:?} != {naive:?}");
+        let wide = Array2::from_shape_fn((rows, 2 * cols), |(i, j)| {
+            if j % 2 == 0 { m[[i, j / 2]] } else { 99.0 }
+        });
+        let strided = block_means(wide.slice(s![.., ..;2]).into(), max_blocks);
+        prop_assert!(same(&strided, &naive), "{strided:?} != {naive:?}");
     }
 }
 
 #[test]
 fn a_matrix_within_the_budget_keeps_its_values_and_infinities_are_missing() {
     let m = ndarray::array![[1.0, f64::INFINITY], [f64::NAN, -2.5]];
-    let b = block_means(m.view(), 2);
+    let b = block_means(m.view().into(), 2);
     assert_eq!((b[[0, 0]], b[[1, 1]]), (1.0, -2.5));
     assert!(b[[0, 1]].is_nan() && b[[1, 0]].is_nan());
 }
 
-fn read(path: &Path) -> (usize, Vec<u8>) {
-    let decoder = png::Decoder::new(BufReader::new(fs::File::open(path).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut pixels).unwrap();
-    (info.width as usize, pixels)
-}
-
 #[test]
 fn a_downsampled_panel_shows_the_block_means_and_boundaries_at_their_blocks() {
-    let dir = std::env::temp_dir().join(format!("umwelt-figures-blocks-{}", std::process::id()));
-    fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("big.png");
     // 1301 entries into 640 blocks of 2 or 3; block (0, 0) (entries 0..2) is the only one at 0,
     // which marks the panel's top-left pixel; a whole block of NaN is missing.
     let n = 1301;
@@ -83,23 +93,32 @@ fn a_downsampled_panel_shows_the_block_means_and_boundaries_at_their_blocks() {
     m.slice_mut(s![100..120, 40..60]).fill(f64::NAN);
     m[[700, 700]] = f64::NAN;
     let boundary = 651; // in block 320, which starts at entry 320 * 1301 / 640 = 650
-    heatmap(
-        &path,
-        &Heatmap {
-            range: Some((0.0, 1.0)),
-            boundaries: &[boundary],
-            ..Heatmap::new(m.view())
-        },
-    )
-    .unwrap();
-    let (width, pixels) = read(&path);
-    let at = |x: usize, y: usize| {
-        Rgb(
-            pixels[(y * width + x) * 3],
-            pixels[(y * width + x) * 3 + 1],
-            pixels[(y * width + x) * 3 + 2],
-        )
+    let fig = Heatmap {
+        range: Some((0.0, 1.0)),
+        ..Heatmap::default()
     };
+    let png = one(&m, &[boundary], fig).unwrap();
+    // The row source draws the same image.
+    let fill = rows_of(&m);
+    let rows = HeatmapPanel {
+        boundaries: &[boundary],
+        ..HeatmapPanel::new(Matrix::Rows {
+            rows: n,
+            cols: n,
+            fill: &fill,
+        })
+    };
+    assert!(
+        heatmap(&Heatmap {
+            panels: &[rows],
+            ..fig
+        })
+        .unwrap()
+            == png,
+        "same PNG"
+    );
+    let img = Image::decode(Ok(png));
+    let (width, pixels, at) = (img.width, &img.pixels, |x, y| img.at(x, y));
     let first = (0..pixels.len() / 3)
         .find(|&i| at(i % width, i / width) == Colormap::Viridis.at(0.0))
         .unwrap();
@@ -117,5 +136,31 @@ fn a_downsampled_panel_shows_the_block_means_and_boundaries_at_their_blocks() {
         };
         assert_eq!(at(x0 + j, y0 + i), expected, "block ({i}, {j})");
     }
-    fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_image_is_the_same_for_any_thread_count() {
+    let n = 1500;
+    let m = Array2::from_shape_fn((n, n), |(i, j)| ((i * 31 + j * 17) % 1000) as f64 / 999.0);
+    let fill = rows_of(&m);
+    let draw = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let panels = [HeatmapPanel::new(Matrix::Rows {
+            rows: n,
+            cols: n,
+            fill: &fill,
+        })];
+        pool.install(|| {
+            heatmap(&Heatmap {
+                panels: &panels,
+                ..Heatmap::default()
+            })
+            .unwrap()
+        })
+    };
+    let one_thread = draw(1);
+    assert!(draw(2) == one_thread && draw(5) == one_thread);
 }

@@ -1,116 +1,18 @@
-//! Behaviour of the figures as seen in the PNG files they write.
-
-use std::fs;
-use std::io::BufReader;
-use std::path::{Path, PathBuf};
+//! Behaviour of the figures as seen in the PNGs they return.
 
 use ndarray::{Array2, array};
 use umwelt_figures::{
     BinaryMap, Bins, Colormap, FALSE_COLOR, FigureError, Heatmap, HeatmapPanel, Histogram,
-    LineBand, MISSING, PanelGrid, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram,
-    line_band, panel_grid, scene, shade,
+    LineBand, MISSING, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram, line_band,
+    scene, shade,
 };
 
-/// A fresh directory for one test, removed when dropped.
-struct TempDir(PathBuf);
+mod common;
 
-impl TempDir {
-    fn new(name: &str) -> TempDir {
-        let dir =
-            std::env::temp_dir().join(format!("umwelt-figures-{}-{name}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-    fn file(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-    fn entries(&self) -> Vec<String> {
-        let mut names: Vec<String> = fs::read_dir(&self.0)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        names
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-/// A decoded RGB image.
-struct Image {
-    width: usize,
-    height: usize,
-    pixels: Vec<u8>,
-}
-
-impl Image {
-    fn read(path: &Path) -> Image {
-        let decoder = png::Decoder::new(BufReader::new(fs::File::open(path).unwrap()));
-        let mut reader = decoder.read_info().unwrap();
-        let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
-        let info = reader.next_frame(&mut pixels).unwrap();
-        assert_eq!(info.color_type, png::ColorType::Rgb);
-        assert_eq!(info.bit_depth, png::BitDepth::Eight);
-        pixels.truncate(info.buffer_size());
-        Image {
-            width: info.width as usize,
-            height: info.height as usize,
-            pixels,
-        }
-    }
-    fn at(&self, x: usize, y: usize) -> Rgb {
-        let i = (y * self.width + x) * 3;
-        Rgb(self.pixels[i], self.pixels[i + 1], self.pixels[i + 2])
-    }
-    fn count(&self, color: Rgb) -> usize {
-        self.pixels
-            .chunks(3)
-            .filter(|p| Rgb(p[0], p[1], p[2]) == color)
-            .count()
-    }
-    /// The first pixel of `color` in reading order.
-    fn find(&self, color: Rgb) -> Option<(usize, usize)> {
-        let i = self
-            .pixels
-            .chunks(3)
-            .position(|p| Rgb(p[0], p[1], p[2]) == color)?;
-        Some((i % self.width, i / self.width))
-    }
-    /// The cell area of a single-panel matrix figure whose top-left cell has colour `first`:
-    /// from that cell's first pixel right and down to the frame.
-    fn raster(&self, first: Rgb) -> (usize, usize, usize, usize) {
-        const FRAME: Rgb = Rgb(30, 30, 30);
-        let (x0, y0) = self.find(first).expect("top-left cell colour present");
-        let w = (x0..self.width)
-            .take_while(|&x| self.at(x, y0) != FRAME)
-            .count();
-        let h = (y0..self.height)
-            .take_while(|&y| self.at(x0, y) != FRAME)
-            .count();
-        (x0, y0, w, h)
-    }
-}
-
-fn cell_center(
-    (x0, y0, w, h): (usize, usize, usize, usize),
-    (rows, cols): (usize, usize),
-    (i, j): (usize, usize),
-) -> (usize, usize) {
-    (
-        x0 + (2 * j + 1) * w / (2 * cols),
-        y0 + (2 * i + 1) * h / (2 * rows),
-    )
-}
+use common::{Image, cell_center, one};
 
 #[test]
 fn heatmap_cells_have_the_colour_map_colours_with_row_0_on_top() {
-    let dir = TempDir::new("heatmap-cells");
-    let path = dir.file("m.png");
     // Values rise in reading order; the last cell is missing.
     let mut m = Array2::from_shape_fn((3, 4), |(i, j)| (i * 4 + j) as f64 / 11.0);
     m[[2, 3]] = f64::NAN;
@@ -119,10 +21,9 @@ fn heatmap_cells_have_the_colour_map_colours_with_row_0_on_top() {
         x_label: "j",
         y_label: "i",
         range: Some((0.0, 1.0)),
-        ..Heatmap::new(m.view())
+        ..Heatmap::default()
     };
-    heatmap(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(one(&m, &[], fig));
     assert!(
         img.width >= 600 && img.width <= 1000,
         "about 800 px wide, got {}",
@@ -154,16 +55,13 @@ fn heatmap_cells_have_the_colour_map_colours_with_row_0_on_top() {
 
 #[test]
 fn heatmap_clamps_to_the_range_and_maps_other_colour_maps() {
-    let dir = TempDir::new("heatmap-clamp");
-    let path = dir.file("m.png");
     let m = array![[-5.0, 0.0], [0.0, 5.0]];
     let fig = Heatmap {
         range: Some((-1.0, 1.0)),
         colormap: Colormap::BlueWhiteRed,
-        ..Heatmap::new(m.view())
+        ..Heatmap::default()
     };
-    heatmap(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(one(&m, &[], fig));
     let raster = img.raster(Colormap::BlueWhiteRed.at(0.0));
     let (x, y) = cell_center(raster, (2, 2), (1, 1));
     assert_eq!(img.at(x, y), Colormap::BlueWhiteRed.at(1.0));
@@ -173,39 +71,27 @@ fn heatmap_clamps_to_the_range_and_maps_other_colour_maps() {
 
 #[test]
 fn heatmap_without_finite_values_is_all_missing_and_huge_spans_are_errors() {
-    let dir = TempDir::new("heatmap-nan");
-    let path = dir.file("nan.png");
     let m = Array2::from_elem((3, 3), f64::NAN);
-    heatmap(&path, &Heatmap::new(m.view())).unwrap();
-    assert!(Image::read(&path).count(MISSING) > 500 * 500);
+    let img = Image::decode(one(&m, &[], Heatmap::default()));
+    assert!(img.count(MISSING) > 500 * 500);
     let wide = array![[-f64::MAX, f64::MAX]];
-    let err = heatmap(&dir.file("wide.png"), &Heatmap::new(wide.view())).unwrap_err();
-    assert!(matches!(err, FigureError::Invalid { .. }), "{err}");
-    let err = heatmap(
-        &dir.file("wide.png"),
-        &Heatmap {
-            range: Some((-f64::MAX, f64::MAX)),
-            ..Heatmap::new(m.view())
-        },
-    );
-    assert!(matches!(err, Err(FigureError::Invalid { .. })));
+    let err = one(&wide, &[], Heatmap::default()).unwrap_err();
+    assert!(matches!(err, FigureError::Invalid(..)), "{err}");
+    let fig = Heatmap {
+        range: Some((-f64::MAX, f64::MAX)),
+        ..Heatmap::default()
+    };
+    assert!(matches!(one(&m, &[], fig), Err(FigureError::Invalid(..))));
 }
 
 #[test]
 fn heatmap_draws_cluster_boundaries_between_blocks() {
-    let dir = TempDir::new("heatmap-boundaries");
-    let path = dir.file("m.png");
     let m = Array2::zeros((4, 4));
-    heatmap(
-        &path,
-        &Heatmap {
-            range: Some((0.0, 1.0)),
-            boundaries: &[0, 2, 4],
-            ..Heatmap::new(m.view())
-        },
-    )
-    .unwrap();
-    let img = Image::read(&path);
+    let fig = Heatmap {
+        range: Some((0.0, 1.0)),
+        ..Heatmap::default()
+    };
+    let img = Image::decode(one(&m, &[0, 2, 4], fig));
     let raster = img.raster(Colormap::Viridis.at(0.0));
     let (x0, y0, w, h) = raster;
     // Vertical line before column 2 and horizontal line before row 2, in white over viridis.
@@ -221,21 +107,15 @@ fn heatmap_draws_cluster_boundaries_between_blocks() {
 
 #[test]
 fn heatmap_sizes_from_one_to_two_thousand() {
-    let dir = TempDir::new("heatmap-sizes");
     for n in [1, 2, 27, 350, 2000] {
-        let path = dir.file(&format!("n{n}.png"));
         let m = Array2::from_shape_fn((n, n), |(i, j)| ((i + j) % 7) as f64);
-        heatmap(
-            &path,
-            &Heatmap {
-                title: "size",
-                x_label: "j",
-                y_label: "i",
-                ..Heatmap::new(m.view())
-            },
-        )
-        .unwrap();
-        let img = Image::read(&path);
+        let fig = Heatmap {
+            title: "size",
+            x_label: "j",
+            y_label: "i",
+            ..Heatmap::default()
+        };
+        let img = Image::decode(one(&m, &[], fig));
         assert!(
             img.width <= 1000 && img.height <= 1000,
             "n = {n}: {}x{}",
@@ -248,19 +128,13 @@ fn heatmap_sizes_from_one_to_two_thousand() {
 
 #[test]
 fn heatmap_of_a_single_row_is_a_strip_with_a_colour_bar_below() {
-    let dir = TempDir::new("heatmap-strip");
-    let path = dir.file("strip.png");
     let m = Array2::from_shape_fn((1, 148), |(_, j)| j as f64);
-    heatmap(
-        &path,
-        &Heatmap {
-            x_label: "position",
-            value_label: "value",
-            ..Heatmap::new(m.view())
-        },
-    )
-    .unwrap();
-    let img = Image::read(&path);
+    let fig = Heatmap {
+        x_label: "position",
+        value_label: "value",
+        ..Heatmap::default()
+    };
+    let img = Image::decode(one(&m, &[], fig));
     assert!(
         img.height * 2 < img.width,
         "{}x{} is a strip",
@@ -271,35 +145,29 @@ fn heatmap_of_a_single_row_is_a_strip_with_a_colour_bar_below() {
 }
 
 #[test]
-fn panel_grid_shares_one_colour_bar_over_panels_of_different_sizes() {
-    let dir = TempDir::new("panel-grid");
-    let path = dir.file("grid.png");
+fn several_panels_share_one_colour_bar_over_panels_of_different_sizes() {
     let a = Array2::from_elem((27, 27), 1.0);
     let b = Array2::from_elem((30, 30), 0.0);
     let panels = [
         HeatmapPanel {
-            data: a.view(),
             subtitle: "after scene 1",
-            boundaries: &[],
+            ..HeatmapPanel::new(a.view())
         },
         HeatmapPanel {
-            data: b.view(),
             subtitle: "after scene 351",
             boundaries: &[7],
+            ..HeatmapPanel::new(b.view())
         },
     ];
-    let fig = PanelGrid {
+    let fig = Heatmap {
         panels: &panels,
-        columns: 0,
         title: "C",
         x_label: "entry j",
         y_label: "entry i",
         value_label: "P",
-        range: None,
-        colormap: Colormap::Viridis,
+        ..Heatmap::default()
     };
-    panel_grid(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(heatmap(&fig));
     assert!(img.width > img.height, "panels side by side");
     assert!(
         img.count(Colormap::Viridis.at(1.0)) > 200 * 200,
@@ -309,17 +177,12 @@ fn panel_grid_shares_one_colour_bar_over_panels_of_different_sizes() {
         img.count(Colormap::Viridis.at(0.0)) > 200 * 200,
         "second panel at the bottom"
     );
-    let empty = PanelGrid { panels: &[], ..fig };
-    assert!(matches!(
-        panel_grid(&dir.file("none.png"), &empty),
-        Err(FigureError::Empty { .. })
-    ));
+    let empty = Heatmap { panels: &[], ..fig };
+    assert!(matches!(heatmap(&empty), Err(FigureError::Empty(_))));
 }
 
 #[test]
 fn scene_1d_is_a_bar_chart_with_coloured_object() {
-    let dir = TempDir::new("scene-1d");
-    let path = dir.file("scene.png");
     let values = Array2::from_elem((1, 150), 0.8);
     let mut labels = Array2::from_elem((1, 150), -1);
     labels.slice_mut(ndarray::s![.., 60..100]).fill(0);
@@ -331,8 +194,7 @@ fn scene_1d_is_a_bar_chart_with_coloured_object() {
         points: &points,
         ..Scene::new(values.view(), labels.view())
     };
-    scene(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(scene(&fig));
     assert!(img.width > img.height);
     let object = img.count(Rgb(0, 114, 178));
     let background = img.count(Rgb::grey(165));
@@ -344,20 +206,13 @@ fn scene_1d_is_a_bar_chart_with_coloured_object() {
 
 #[test]
 fn scene_2d_tints_objects_while_keeping_values() {
-    let dir = TempDir::new("scene-2d");
-    let path = dir.file("scene.png");
     let values = Array2::from_shape_fn((20, 20), |(i, _)| if i < 10 { 0.5 } else { 1.0 });
     let mut labels = Array2::from_elem((20, 20), -1);
     labels.slice_mut(ndarray::s![5..15, 5..15]).fill(1);
-    scene(
-        &path,
-        &Scene {
-            title: "2D",
-            ..Scene::new(values.view(), labels.view())
-        },
-    )
-    .unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(scene(&Scene {
+        title: "2D",
+        ..Scene::new(values.view(), labels.view())
+    }));
     let orange = Rgb(230, 159, 0);
     let grey = Rgb::grey(128);
     assert_ne!(
@@ -382,19 +237,14 @@ fn scene_2d_tints_objects_while_keeping_values() {
 
 #[test]
 fn scene_with_many_objects_keeps_a_short_legend() {
-    let dir = TempDir::new("scene-many");
-    let path = dir.file("scene.png");
     let values = Array2::from_elem((10, 10), 0.5);
     let labels = Array2::from_shape_fn((10, 10), |(i, j)| (i * 10 + j) as i32 * 1000);
-    scene(&path, &Scene::new(values.view(), labels.view())).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(scene(&Scene::new(values.view(), labels.view())));
     assert!(img.height < 1000, "legend capped: {} px tall", img.height);
 }
 
 #[test]
 fn binary_map_of_a_1d_world_is_a_strip() {
-    let dir = TempDir::new("binary");
-    let path = dir.file("saliency.png");
     let data = Array2::from_shape_fn((1, 148), |(_, j)| j % 5 == 0);
     let fig = BinaryMap {
         data: data.view(),
@@ -404,15 +254,13 @@ fn binary_map_of_a_1d_world_is_a_strip() {
         true_label: "salient",
         false_label: "not",
     };
-    binary_map(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(binary_map(&fig));
     assert!(img.height * 2 < img.width);
     assert!(img.count(TRUE_COLOR) > 0 && img.count(FALSE_COLOR) > img.count(TRUE_COLOR));
 }
 
 #[test]
 fn line_band_and_histogram_draw_their_data() {
-    let dir = TempDir::new("plots");
     let x = [0.0, 0.01, 0.05, 0.1, 0.2];
     let mean = [0.9, 0.85, 0.7, 0.6, 0.4];
     let lower = mean.map(|m| m - 0.05);
@@ -431,8 +279,7 @@ fn line_band_and_histogram_draw_their_data() {
         y_label: "ARI",
         y_range: None,
     };
-    line_band(&dir.file("band.png"), &fig).unwrap();
-    let img = Image::read(&dir.file("band.png"));
+    let img = Image::decode(line_band(&fig));
     assert!(
         img.count(Rgb(0, 114, 178)) > 500,
         "line and markers in the first palette colour"
@@ -446,84 +293,64 @@ fn line_band_and_histogram_draw_their_data() {
         x_label: "v",
         y_label: "count",
     };
-    histogram(&dir.file("hist.png"), &fig).unwrap();
-    assert!(Image::read(&dir.file("hist.png")).count(Rgb(0, 114, 178)) > 10_000);
+    assert!(Image::decode(histogram(&fig)).count(Rgb(0, 114, 178)) > 10_000);
     let constant = Histogram {
         values: &[3.0; 20],
         ..fig.clone()
     };
-    histogram(&dir.file("constant.png"), &constant).unwrap();
+    Image::decode(histogram(&constant));
     let given = Histogram {
         bins: Bins::Edges(&[0.0, 10.0, 20.0]),
         ..fig
     };
-    histogram(&dir.file("edges.png"), &given).unwrap();
+    Image::decode(histogram(&given));
 }
 
-fn assert_one_line_naming(err: &FigureError, file: &str) {
+fn assert_one_line(err: &FigureError) {
     let message = err.to_string();
-    assert!(message.contains(file), "{message:?} names {file}");
     assert!(!message.contains('\n'), "{message:?} is one line");
 }
 
 #[test]
-fn bad_input_gives_errors_naming_the_file() {
-    let dir = TempDir::new("errors");
-    let p = dir.file("bad.png");
+fn bad_input_gives_one_line_errors() {
     let empty = Array2::<f64>::zeros((0, 3));
-    let err = heatmap(&p, &Heatmap::new(empty.view())).unwrap_err();
-    assert!(matches!(err, FigureError::Empty { .. }));
-    assert_one_line_naming(&err, "bad.png");
+    let err = one(&empty, &[], Heatmap::default()).unwrap_err();
+    assert!(matches!(err, FigureError::Empty(_)));
+    assert_one_line(&err);
 
     let m = Array2::<f64>::zeros((3, 3));
     for range in [(1.0, 1.0), (2.0, 1.0), (0.0, f64::NAN)] {
-        let err = heatmap(
-            &p,
-            &Heatmap {
-                range: Some(range),
-                ..Heatmap::new(m.view())
-            },
-        )
-        .unwrap_err();
-        assert!(
-            matches!(err, FigureError::Invalid { .. }),
-            "{range:?}: {err}"
-        );
+        let fig = Heatmap {
+            range: Some(range),
+            ..Heatmap::default()
+        };
+        let err = one(&m, &[], fig).unwrap_err();
+        assert!(matches!(err, FigureError::Invalid(..)), "{range:?}: {err}");
     }
-    let err = heatmap(
-        &p,
-        &Heatmap {
-            boundaries: &[4],
-            ..Heatmap::new(m.view())
-        },
-    )
-    .unwrap_err();
-    assert!(matches!(err, FigureError::Invalid { .. }));
+    let err = one(&m, &[4], Heatmap::default()).unwrap_err();
+    assert!(matches!(err, FigureError::Invalid(..)));
 
     let values = Array2::from_elem((4, 4), 0.5);
     let labels = Array2::from_elem((4, 5), -1);
-    let err = scene(&p, &Scene::new(values.view(), labels.view())).unwrap_err();
-    assert!(matches!(err, FigureError::ShapeMismatch { .. }));
-    assert_one_line_naming(&err, "bad.png");
+    let err = scene(&Scene::new(values.view(), labels.view())).unwrap_err();
+    assert!(matches!(err, FigureError::ShapeMismatch(..)));
+    assert_one_line(&err);
     let mut nan = values.clone();
     nan[[1, 1]] = f64::NAN;
     let labels = Array2::from_elem((4, 4), -1);
-    let err = scene(&p, &Scene::new(nan.view(), labels.view())).unwrap_err();
-    assert!(matches!(err, FigureError::NonFinite { .. }));
+    let err = scene(&Scene::new(nan.view(), labels.view())).unwrap_err();
+    assert!(matches!(err, FigureError::NonFinite(..)));
     let bad_labels = Array2::from_elem((4, 4), -2);
     assert!(matches!(
-        scene(&p, &Scene::new(values.view(), bad_labels.view())),
-        Err(FigureError::Invalid { .. })
+        scene(&Scene::new(values.view(), bad_labels.view())),
+        Err(FigureError::Invalid(..))
     ));
     let object_1 = Array2::from_elem((4, 4), 1);
     let named = Scene {
         object_names: &["only one"],
         ..Scene::new(values.view(), object_1.view())
     };
-    assert!(matches!(
-        scene(&p, &named),
-        Err(FigureError::Invalid { .. })
-    ));
+    assert!(matches!(scene(&named), Err(FigureError::Invalid(..))));
 
     let x = [0.0, 1.0];
     let short = [0.5];
@@ -543,8 +370,8 @@ fn bad_input_gives_errors_naming_the_file() {
         y_range: None,
     };
     assert!(matches!(
-        line_band(&p, &fig),
-        Err(FigureError::ShapeMismatch { .. })
+        line_band(&fig),
+        Err(FigureError::ShapeMismatch(..))
     ));
     let with_nan = [0.5, f64::NAN];
     let series = [Series {
@@ -555,14 +382,11 @@ fn bad_input_gives_errors_naming_the_file() {
         upper: &ok,
     }];
     assert!(matches!(
-        line_band(
-            &p,
-            &LineBand {
-                series: &series,
-                ..fig.clone()
-            }
-        ),
-        Err(FigureError::NonFinite { .. })
+        line_band(&LineBand {
+            series: &series,
+            ..fig.clone()
+        }),
+        Err(FigureError::NonFinite(..))
     ));
     let backwards = [1.0, 0.0];
     let series = [Series {
@@ -573,18 +397,15 @@ fn bad_input_gives_errors_naming_the_file() {
         upper: &ok,
     }];
     assert!(matches!(
-        line_band(
-            &p,
-            &LineBand {
-                series: &series,
-                ..fig.clone()
-            }
-        ),
-        Err(FigureError::Invalid { .. })
+        line_band(&LineBand {
+            series: &series,
+            ..fig.clone()
+        }),
+        Err(FigureError::Invalid(..))
     ));
     assert!(matches!(
-        line_band(&p, &LineBand { series: &[], ..fig }),
-        Err(FigureError::Empty { .. })
+        line_band(&LineBand { series: &[], ..fig }),
+        Err(FigureError::Empty(..))
     ));
 
     let hist = Histogram {
@@ -594,18 +415,12 @@ fn bad_input_gives_errors_naming_the_file() {
         x_label: "",
         y_label: "",
     };
-    assert!(matches!(
-        histogram(&p, &hist),
-        Err(FigureError::Empty { .. })
-    ));
+    assert!(matches!(histogram(&hist), Err(FigureError::Empty(..))));
     let hist = Histogram {
         values: &[1.0, f64::INFINITY],
         ..hist
     };
-    assert!(matches!(
-        histogram(&p, &hist),
-        Err(FigureError::NonFinite { .. })
-    ));
+    assert!(matches!(histogram(&hist), Err(FigureError::NonFinite(..))));
 
     let no_cells = Array2::from_elem((0, 0), false);
     let fig = BinaryMap {
@@ -616,50 +431,11 @@ fn bad_input_gives_errors_naming_the_file() {
         true_label: "",
         false_label: "",
     };
-    assert!(matches!(
-        binary_map(&p, &fig),
-        Err(FigureError::Empty { .. })
-    ));
-
-    assert_eq!(
-        dir.entries(),
-        Vec::<String>::new(),
-        "no file written on bad input"
-    );
-}
-
-#[test]
-fn writes_are_atomic_and_leave_no_temporary_file() {
-    let dir = TempDir::new("atomic");
-    let path = dir.file("C.png");
-    let m = Array2::from_elem((5, 5), 0.5);
-    heatmap(&path, &Heatmap::new(m.view())).unwrap();
-    let first = fs::read(&path).unwrap();
-    // Overwriting replaces the file whole.
-    let other = Array2::from_elem((9, 9), 0.1);
-    heatmap(
-        &path,
-        &Heatmap {
-            title: "again",
-            ..Heatmap::new(other.view())
-        },
-    )
-    .unwrap();
-    assert_ne!(fs::read(&path).unwrap(), first);
-    Image::read(&path);
-    assert_eq!(dir.entries(), vec!["C.png".to_owned()]);
-
-    let missing = dir.file("no/such/dir/C.png");
-    let err = heatmap(&missing, &Heatmap::new(m.view())).unwrap_err();
-    assert!(matches!(err, FigureError::Io { .. }));
-    assert_one_line_naming(&err, "no/such/dir/C.png");
-    assert_eq!(dir.entries(), vec!["C.png".to_owned()]);
+    assert!(matches!(binary_map(&fig), Err(FigureError::Empty(..))));
 }
 
 #[test]
 fn line_band_clips_lines_and_bands_to_a_given_y_range() {
-    let dir = TempDir::new("clip");
-    let path = dir.file("clipped.png");
     // Data from -1 to 2, drawn over (0, 1): the line leaves the plot at both ends.
     let x = [0.0, 1.0, 2.0, 3.0];
     let mean = [-1.0, 0.5, 2.0, 0.5];
@@ -679,8 +455,7 @@ fn line_band_clips_lines_and_bands_to_a_given_y_range() {
         y_label: "",
         y_range: Some((0.0, 1.0)),
     };
-    line_band(&path, &fig).unwrap();
-    let img = Image::read(&path);
+    let img = Image::decode(line_band(&fig));
     // The plot frame: the rows holding a long run of the frame colour.
     let frame_rows: Vec<usize> = (0..img.height)
         .filter(|&y| {
