@@ -177,17 +177,12 @@ pub(crate) fn ticks(lo: f64, hi: f64, target: usize) -> Vec<(f64, String)> {
 
 /// Integer ticks for an axis of `n` entries over `length` pixels, about 60 pixels apart.
 pub(crate) fn index_ticks(n: usize, length: i32) -> Vec<usize> {
-    let values = ticks(
-        0.0,
-        n.max(2) as f64 - 1.0,
-        (length / 60).clamp(1, 10) as usize,
-    );
-    let step = values
-        .get(1)
-        .map_or(1.0, |t| t.0 - values[0].0)
-        .round()
-        .max(1.0);
-    (0..n).step_by(step as usize).collect()
+    let target = (length / 60).clamp(1, 10) as usize;
+    let step = match ticks(0.0, n.max(2) as f64 - 1.0, target)[..] {
+        [(a, _), (b, _), ..] => (b - a).round().max(1.0) as usize,
+        _ => 1,
+    };
+    (0..n).step_by(step).collect()
 }
 
 /// What a legend entry's swatch shows.
@@ -245,12 +240,8 @@ impl Key {
                     return (length.min(BAR_BELOW) + m, BAR + X_TICK_ROOM + LABEL_ROOM);
                 }
                 let ticks = ticks(range.0, range.1, (length / 55).clamp(2, 8) as usize);
-                let labels = ticks
-                    .iter()
-                    .map(|t| text_width(&t.1, &TICK))
-                    .max()
-                    .unwrap_or(0);
-                let width = BAR + 10 + labels + GAP + LABEL_ROOM;
+                let labels = ticks.iter().map(|t| text_width(&t.1, &TICK)).max();
+                let width = BAR + 10 + labels.unwrap_or(0) + GAP + LABEL_ROOM;
                 return (width.max(m), length + if *missing { GAP + ROW } else { 0 });
             }
         };
@@ -308,27 +299,24 @@ impl Key {
             text(area, &s, &TICK, at, anchor, false)?;
             widest = widest.max(text_width(&s, &TICK));
         }
-        if below {
-            text(
-                area,
-                label,
-                &LABEL,
-                (x + len / 2, y + BAR + X_TICK_ROOM + 4),
-                TOP,
-                false,
-            )?;
+        let (label_at, missing_at) = if below {
+            let at = (x + len / 2, y + BAR + X_TICK_ROOM + 4);
+            (at, (x + len + 2 * GAP, y + (BAR - ROW) / 2 + 3))
         } else {
-            let label_x = x + BAR + 10 + widest + GAP + LABEL_ROOM / 2;
-            text(area, label, &LABEL, (label_x, y + len / 2), CENTER, true)?;
-        }
-        match (*missing, below) {
-            (false, _) => Ok(()),
-            (true, true) => entry(
-                area,
-                &missing_entry(),
-                (x + len + 2 * GAP, y + (BAR - ROW) / 2 + 3),
-            ),
-            (true, false) => entry(area, &missing_entry(), (x, y + len + GAP)),
+            let at = (x + BAR + 10 + widest + GAP + LABEL_ROOM / 2, y + len / 2);
+            (at, (x, y + len + GAP))
+        };
+        text(
+            area,
+            label,
+            &LABEL,
+            label_at,
+            if below { TOP } else { CENTER },
+            !below,
+        )?;
+        match missing {
+            true => entry(area, &missing_entry(), missing_at),
+            false => Ok(()),
         }
     }
 }
@@ -360,27 +348,27 @@ fn entry(area: &Area, (swatch, label): &(Swatch, String), (x, y): (i32, i32)) ->
 
 /// Renders a `width × height` figure with `draw` and encodes it as PNG.
 pub(crate) fn png(
-    (width, height): (i32, i32),
+    size: (i32, i32),
     draw: impl FnOnce(&Area) -> Drawn,
 ) -> Result<Vec<u8>, FigureError> {
-    let (w, h) = (width.max(1) as u32, height.max(1) as u32);
+    let (w, h) = (size.0.max(1) as u32, size.1.max(1) as u32);
     let mut pixels = vec![255; w as usize * h as usize * 3];
-    let fail = |e: &dyn std::fmt::Display| FigureError::Draw(e.to_string());
-    {
+    let encoded = || -> Result<Vec<u8>, Box<dyn Error>> {
         let area = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        draw(&area)
-            .and_then(|()| Ok(area.present()?))
-            .map_err(|e| fail(&e))?;
-    }
-    let mut bytes = Vec::new();
-    let mut encoder = png::Encoder::new(&mut bytes, w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    // fdeflate's PNG-tuned encoder: figures are flat colours, which it packs nearly as well as
-    // the default in a fraction of the time.
-    encoder.set_compression(png::Compression::Fast);
-    let mut writer = encoder.write_header().map_err(|e| fail(&e))?;
-    writer.write_image_data(&pixels).map_err(|e| fail(&e))?;
-    writer.finish().map_err(|e| fail(&e))?;
-    Ok(bytes)
+        draw(&area)?;
+        area.present()?;
+        drop(area);
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        // fdeflate's PNG-tuned encoder: figures are flat colours, which it packs nearly as
+        // well as the default in a fraction of the time.
+        encoder.set_compression(png::Compression::Fast);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(&pixels)?;
+        writer.finish()?;
+        Ok(bytes)
+    };
+    encoded().map_err(|e| FigureError::Draw(e.to_string()))
 }
