@@ -139,6 +139,18 @@ fn axes<'a>(
     Ok(coords)
 }
 
+impl<'a> Labels<'a> {
+    /// The title and the x and y labels, with `key`.
+    pub fn new((title, x_label, y_label): (&'a str, &'a str, &'a str), key: Option<Key>) -> Self {
+        Labels {
+            title,
+            x_label,
+            y_label,
+            key,
+        }
+    }
+}
+
 /// Lays out `plots`, `columns` to a row, with `fig`'s labels and key, and draws them: for each
 /// plot its axes, then its data (`data` gets the plot's index, its data coordinates, the figure
 /// and the plot's pixels), its frame and subtitle.

@@ -430,12 +430,7 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
     };
     let missing = reduced.iter().any(|r| r.1);
     let key = Key::ColorBar(colormap, range, fig.value_label.to_owned(), missing);
-    let labels = Labels {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        key: Some(key),
-    };
+    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), Some(key));
     panels(&labels, &cells, columns, side)
 }
 

@@ -4,9 +4,9 @@
 use plotters::prelude::*;
 
 use crate::colormap::palette;
-use crate::draw::{self, BAND_ALPHA, Key, Swatch, TICK};
+use crate::draw::{self, Area, BAND_ALPHA, Key, Rect, Swatch, TICK};
 use crate::error::{self, FigureError};
-use crate::layout::{self, Labels, Plot};
+use crate::layout::{self, Coords, Labels, Plot};
 
 /// Size of the plot area of a chart.
 const PLOT_SIZE: (i32, i32) = (640, 420);
@@ -91,62 +91,49 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
         .enumerate()
         .map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
     let key = labelled.then(|| Key::Legend(entries.collect()));
-    let labels = Labels {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        key,
-    };
+    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), key);
     let plot = Plot::chart(PLOT_SIZE, x_range, (y_lo, y_hi));
-    layout::render(
-        &labels,
-        &[plot],
-        1,
-        |_, coords, area, (left, _, width, _)| {
-            // Plotters presses points outside the plot onto its edge, so lines are clipped to the
-            // y range first and bands filled a pixel column at a time, between their interpolated
-            // ends clamped to the range.
-            for (k, s) in fig.series.iter().enumerate() {
-                for px in left..left + width {
-                    let x = x_range.0
-                        + (f64::from(px - left) + 0.5) / f64::from(width) * (x_range.1 - x_range.0);
-                    let i = s.x.partition_point(|&v| v <= x);
-                    if i == 0 || i == s.x.len() {
-                        continue;
-                    }
-                    let t = (x - s.x[i - 1]) / (s.x[i] - s.x[i - 1]);
-                    let at = |v: &[f64]| {
-                        coords
-                            .map_coordinate(&(
-                                x,
-                                (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi),
-                            ))
-                            .1
-                    };
-                    draw::rect(
-                        area,
-                        (px, at(s.upper), 1, at(s.lower) - at(s.upper)),
-                        palette(k),
-                        BAND_ALPHA,
-                    )?;
+    let draw = |_, coords: &Coords, area: &Area, (left, _, width, _): Rect| {
+        // Plotters presses points outside the plot onto its edge, so lines are clipped to the
+        // y range first and bands filled a pixel column at a time, between their interpolated
+        // ends clamped to the range.
+        for (k, s) in fig.series.iter().enumerate() {
+            for px in left..left + width {
+                let x = x_range.0
+                    + (f64::from(px - left) + 0.5) / f64::from(width) * (x_range.1 - x_range.0);
+                let i = s.x.partition_point(|&v| v <= x);
+                if i == 0 || i == s.x.len() {
+                    continue;
                 }
+                let t = (x - s.x[i - 1]) / (s.x[i] - s.x[i - 1]);
+                let at = |v: &[f64]| {
+                    coords
+                        .map_coordinate(&(x, (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi)))
+                        .1
+                };
+                draw::rect(
+                    area,
+                    (px, at(s.upper), 1, at(s.lower) - at(s.upper)),
+                    palette(k),
+                    BAND_ALPHA,
+                )?;
             }
-            for (k, s) in fig.series.iter().enumerate() {
-                let points: Vec<(f64, f64)> =
-                    s.x.iter().copied().zip(s.mean.iter().copied()).collect();
-                for segment in points
-                    .windows(2)
-                    .filter_map(|w| clip(w[0], w[1], (y_lo, y_hi)))
-                {
-                    coords.draw(&PathElement::new(segment, palette(k).rgb().stroke_width(3)))?;
-                }
-                for p in points.into_iter().filter(|p| (y_lo..=y_hi).contains(&p.1)) {
-                    coords.draw(&Circle::new(p, 4, palette(k).rgb().filled()))?;
-                }
+        }
+        for (k, s) in fig.series.iter().enumerate() {
+            let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
+            for segment in points
+                .windows(2)
+                .filter_map(|w| clip(w[0], w[1], (y_lo, y_hi)))
+            {
+                coords.draw(&PathElement::new(segment, palette(k).rgb().stroke_width(3)))?;
             }
-            Ok(())
-        },
-    )
+            for p in points.into_iter().filter(|p| (y_lo..=y_hi).contains(&p.1)) {
+                coords.draw(&Circle::new(p, 4, palette(k).rgb().filled()))?;
+            }
+        }
+        Ok(())
+    };
+    layout::render(&labels, &[plot], 1, draw)
 }
 
 /// The part of the segment `a`–`b` with `lo <= y <= hi`, if any.
@@ -279,12 +266,7 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
     let top = (counts.iter().copied().max().unwrap_or(0) as f64 * 1.12).max(5.0);
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let labels = Labels {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        key: None,
-    };
+    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), None);
     let note = match outside {
         0 => format!("n = {}", fig.values.len()),
         k => format!("n = {} ({k} outside the bins)", fig.values.len()),

@@ -128,11 +128,11 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
         }
     };
     let ramp = |base| Swatch::Ramp(shade(base, 0.0), shade(base, 1.0));
-    let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| Labels {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        key: Some(legend(fig, objects, background, swatch)),
+    let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| {
+        Labels::new(
+            (fig.title, fig.x_label, fig.y_label),
+            Some(legend(fig, objects, background, swatch)),
+        )
     };
     if fig.values.nrows() > 1 {
         let color = |i, j| {
@@ -262,11 +262,6 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
         ),
     ]);
     let cells = Cells::new(fig.data.dim(), &color);
-    let labels = Labels {
-        title: fig.title,
-        x_label: fig.x_label,
-        y_label: fig.y_label,
-        key: Some(key),
-    };
+    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), Some(key));
     matrix::panels(&labels, &[(cells, "")], 1, SIDE)
 }
