@@ -16,7 +16,8 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 pub use umwelt_world::ForDimension;
 use umwelt_world::{
-    DIMENSIONS, Filter, Rational, Saliency, Scale, Sensor, WorldError, WorldSpec, with_dimension,
+    Appearance, DIMENSIONS, Filter, Grid, Image, ImageChanges, ImageOf, Rational, Saliency, Scale,
+    Sensor, Shape, WorldError, WorldSpec, with_dimension,
 };
 
 /// The built-in presets: name and TOML text.
@@ -116,6 +117,32 @@ pub struct WorldConfig {
     /// How values are seen as intensities: `minmax`, `div10` or `raw`.
     #[serde(default)]
     pub scale: Scale,
+    /// A PNG of the world's shape as the first environment (2D worlds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<PathBuf>,
+    /// What a redraw of an image environment is: `random` values or the image `shift`ed.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub image_changes: ImageChanges,
+}
+
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
+
+/// A list given as one item or as an array (`"disc"` or `["disc", "ring"]`).
+fn one_or_many<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Vec<T>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged, expecting = "a string or a list of strings")]
+    enum OneOrMany<T> {
+        One(T),
+        Many(Vec<T>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(item) => vec![item],
+        OneOrMany::Many(items) => items,
+    })
 }
 
 fn default_values() -> u8 {
@@ -133,6 +160,20 @@ pub struct ObjectsConfig {
     /// Tries to place the objects without overlap in the first scene.
     #[serde(default = "default_tries")]
     pub placement_tries: u32,
+    /// Each object's shape in its box, cycled: a built-in name or a PNG mask path.
+    #[serde(
+        default,
+        deserialize_with = "one_or_many",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub shapes: Vec<String>,
+    /// Each object's texture, cycled: PNGs of `shape` (2D worlds).
+    #[serde(
+        default,
+        deserialize_with = "one_or_many",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub images: Vec<PathBuf>,
 }
 
 fn default_tries() -> u32 {
@@ -385,8 +426,37 @@ pub fn world_error(error: WorldError) -> anyhow::Error {
         WorldError::InexactSaliency => "saliency",
         WorldError::NoSalientState { .. } => "saliency.threshold",
         WorldError::Probability(_) => "scenes.p_env",
+        WorldError::EmptyShape { .. } | WorldError::MaskTooLarge { .. } => "objects.shapes",
+        WorldError::ImageShape { of, .. } | WorldError::ImageValues { of, .. } => match of {
+            ImageOf::Environment => "world.image",
+            ImageOf::Texture(_) => "objects.images",
+        },
     };
     key_error(key, error)
+}
+
+/// The PNG at `path` (set by `key`), for a world of `D` axes: images are 2D.
+fn image<const D: usize>(key: &str, path: &Path) -> Result<Image> {
+    if D != 2 {
+        bail!(
+            "{key}: {} is an image, which needs a 2D world; this world is {D}D",
+            path.display()
+        );
+    }
+    Image::read(path).map_err(|e| key_error(key, e))
+}
+
+/// A 2D grid as the grid of a world of `D = 2` axes.
+fn planar<const D: usize>(grid: Grid<2>) -> Grid<D> {
+    let shape = <[usize; D]>::try_from(&grid.shape()[..]).expect("images are read in 2D only");
+    Grid::from_values(shape, grid.values().to_vec())
+}
+
+/// Whether a shape names a PNG mask rather than a built-in shape.
+fn is_png(name: &str) -> bool {
+    Path::new(name)
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
 }
 
 /// `value` as the exact fraction it was written as.
@@ -545,6 +615,58 @@ impl Config {
             changes: self.scenes.changes,
             p_env: self.scenes.p_env,
             placement_tries: self.objects.placement_tries,
+            appearance: self.appearance()?,
+        })
+    }
+
+    /// The objects' shapes and textures and the environment image, read from
+    /// their PNGs (paths relative to the working directory).
+    fn appearance<const D: usize>(&self) -> Result<Appearance<D>> {
+        let values = self.world.values;
+        let shapes = self
+            .objects
+            .shapes
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let key = format!("objects.shapes[{k}]");
+                if is_png(name) {
+                    let mask = image::<D>(&key, Path::new(name))?.mask();
+                    return Ok(Shape::Mask(planar(mask)));
+                }
+                Shape::named(name).ok_or_else(|| {
+                    key_error(
+                        &key,
+                        format!(
+                            "unknown shape `{name}` ({}, or the path of a PNG mask)",
+                            Shape::<D>::NAMES.join(", ")
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<_>>()?;
+        let textures = self
+            .objects
+            .images
+            .iter()
+            .enumerate()
+            .map(|(k, path)| {
+                let texture = image::<D>(&format!("objects.images[{k}]"), path)?;
+                Ok(planar(texture.values(values)))
+            })
+            .collect::<Result<_>>()?;
+        let environment = match &self.world.image {
+            Some(path) => Some(planar(image::<D>("world.image", path)?.values(values))),
+            None if self.world.image_changes != ImageChanges::default() => {
+                bail!("world.image_changes: there is no world.image to change")
+            }
+            None => None,
+        };
+        Ok(Appearance {
+            shapes,
+            textures,
+            environment,
+            image_changes: self.world.image_changes,
         })
     }
 }

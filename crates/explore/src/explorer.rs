@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use umwelt_explore::{Agent, Algorithm, snapshots, split};
-//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
 //! let spec = WorldSpec {
 //!     shape: [150],
@@ -20,6 +20,7 @@
 //!     changes: 50,
 //!     p_env: 0.0,
 //!     placement_tries: 1000,
+//!     appearance: Appearance::default(),
 //! };
 //! let agent = Agent::new(spec, 7, 0).unwrap();
 //! let explorer = agent.explorer(Algorithm::Fast);

@@ -10,7 +10,7 @@
 //!
 //! ```
 //! use umwelt_explore::{Agent, Algorithm};
-//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 //! let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
 //! let spec = WorldSpec {
 //!     shape: [50, 50],
@@ -21,6 +21,7 @@
 //!     changes: 20,
 //!     p_env: 0.05,
 //!     placement_tries: 10_000,
+//!     appearance: Appearance::default(),
 //! };
 //! let agent = Agent::new(spec, 1, 0).unwrap();
 //! let counts = agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});

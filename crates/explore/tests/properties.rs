@@ -5,7 +5,9 @@ use proptest::prelude::*;
 use umwelt_explore::{
     Agent, Algorithm, Counts, Matcher, Memory, Tally, Validity, literal, snapshots, split,
 };
-use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
+use umwelt_world::{
+    Appearance, Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume,
+};
 
 /// A random filter with small integer coefficients; threshold 0.
 fn saliency(coefficients: &[i64], values: u8) -> Option<Saliency> {
@@ -120,6 +122,7 @@ fn sim2_like(changes: usize, p_env: f64) -> WorldSpec<2> {
         changes,
         p_env,
         placement_tries: 1000,
+        appearance: Appearance::default(),
     }
 }
 

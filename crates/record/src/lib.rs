@@ -30,7 +30,7 @@
 //! ```
 //! use umwelt_explore::{Agent, Algorithm, Counts, split};
 //! use umwelt_record::{Recorder, replay};
-//! use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+//! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
 //! let spec = WorldSpec {
 //!     shape: [60],
@@ -41,6 +41,7 @@
 //!     changes: 30,
 //!     p_env: 0.0,
 //!     placement_tries: 100,
+//!     appearance: Appearance::default(),
 //! };
 //! let agent = Agent::new(spec, 1, 0).unwrap();
 //! let dir = tempfile::tempdir().unwrap();

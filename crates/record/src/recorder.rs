@@ -294,12 +294,13 @@ impl Sink for BufWriter<File> {
 /// ```
 /// use umwelt_explore::{Agent, Algorithm, Counts, split};
 /// use umwelt_record::Recorder;
-/// use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+/// use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 /// let filter = Filter::Paper1d.coefficients([3]).unwrap();
 /// let spec = WorldSpec {
 ///     shape: [60], values: 10, objects: vec![[15]], sensor: [3],
 ///     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
 ///     changes: 10, p_env: 0.0, placement_tries: 100,
+///     appearance: Appearance::default(),
 /// };
 /// let agent = Agent::new(spec, 3, 0).unwrap();
 /// let dir = tempfile::tempdir().unwrap();
@@ -840,7 +841,7 @@ mod tests {
     use std::io::Cursor;
 
     use umwelt_explore::Algorithm;
-    use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+    use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 
     use super::*;
 
@@ -886,6 +887,7 @@ mod tests {
             changes: 200,
             p_env: 0.5,
             placement_tries: 1000,
+            appearance: Appearance::default(),
         };
         Agent::new(spec, 1, 0).unwrap()
     }

@@ -118,12 +118,13 @@ impl Replay {
 /// ```
 /// use umwelt_explore::{Agent, Algorithm};
 /// use umwelt_record::{Recorder, replay};
-/// use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+/// use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 /// let filter = Filter::Paper1d.coefficients([3]).unwrap();
 /// let spec = WorldSpec {
 ///     shape: [40], values: 10, objects: vec![[10]], sensor: [3],
 ///     saliency: Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap(),
 ///     changes: 5, p_env: 0.5, placement_tries: 100,
+///     appearance: Appearance::default(),
 /// };
 /// let agent = Agent::new(spec, 9, 0).unwrap();
 /// let dir = tempfile::tempdir().unwrap();

@@ -248,9 +248,10 @@ messages! {
         weights: repeated sint32 = 6,
         /// A state x is salient iff sum_k w_k x_k > bound.
         bound: single sint64 = 7,
-        /// Object shapes (objects x D numbers).
+        /// Object bounding boxes (objects x D numbers).
         object_shapes: repeated uint32 = 8,
-        /// Every object's fixed values, row-major, object after object.
+        /// Every object's fixed values over its box, row-major, object after object;
+        /// 0 off the object's shape (left out when it is pasted).
         object_values: single bytes = 9,
         /// Scenes planned: the first one and one per change.
         scenes: single uint32 = 10,

@@ -81,4 +81,56 @@ pub enum WorldError {
     /// The probability that the environment changes is outside `[0, 1]`.
     #[error("the probability that the environment changes, {0}, is not in [0, 1]")]
     Probability(f64),
+    /// An object's shape covers no cell of its box.
+    #[error("the shape {shape} covers no cell of an object of shape {object:?}")]
+    EmptyShape {
+        /// The shape's name (`mask` for a given mask).
+        shape: &'static str,
+        /// The object's extent.
+        object: Vec<usize>,
+    },
+    /// A mask is larger than its object's box.
+    #[error("a mask of shape {mask:?} is larger than its object's shape {object:?}")]
+    MaskTooLarge {
+        /// The mask's extent.
+        mask: Vec<usize>,
+        /// The object's extent.
+        object: Vec<usize>,
+    },
+    /// An image does not have the extent of what it shows.
+    #[error("{of} has the shape {image:?}, but must be {expected:?}")]
+    ImageShape {
+        /// What the image is.
+        of: ImageOf,
+        /// Its extent.
+        image: Vec<usize>,
+        /// The extent it must have.
+        expected: Vec<usize>,
+    },
+    /// An image has values outside `1..=V`.
+    #[error("{of} has values outside 1..={values}")]
+    ImageValues {
+        /// What the image is.
+        of: ImageOf,
+        /// The largest element value.
+        values: u8,
+    },
+}
+
+/// What an image of the world shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageOf {
+    /// The first environment.
+    Environment,
+    /// The texture of this object.
+    Texture(usize),
+}
+
+impl std::fmt::Display for ImageOf {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            ImageOf::Environment => f.write_str("the environment image"),
+            ImageOf::Texture(k) => write!(f, "the texture of object {k}"),
+        }
+    }
 }

@@ -100,6 +100,11 @@ impl<const D: usize> Grid<D> {
         self.values[self.index(coords)]
     }
 
+    /// Sets the element at flat index `index`.
+    pub fn set(&mut self, index: usize, value: u8) {
+        self.values[index] = value;
+    }
+
     /// Overwrites this grid with the values of `other` (same shape), keeping the allocation.
     pub fn copy_from(&mut self, other: &Grid<D>) {
         debug_assert_eq!(self.shape, other.shape);
@@ -107,10 +112,12 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Copies `patch` over this grid with its origin at `origin`; the patch must fit.
+    /// A patch element of value 0 is transparent (outside the patch's mask:
+    /// element values are `1..=V`, never 0) and leaves this grid's element as it was.
     pub fn paste(&mut self, patch: &Grid<D>, origin: [usize; D]) {
         debug_assert!((0..D).all(|k| origin[k] + patch.shape[k] <= self.shape[k]));
         let Some(&row_len) = patch.shape.last() else {
-            self.values[0] = patch.values[0];
+            overlay(&mut self.values[..1], &patch.values);
             return;
         };
         let rows = patch.values.len() / row_len.max(1);
@@ -122,9 +129,18 @@ impl<const D: usize> Grid<D> {
                 at[k] += origin[k];
             }
             let start = self.index(at);
-            self.values[start..start + row_len]
-                .copy_from_slice(&patch.values[row * row_len..(row + 1) * row_len]);
+            overlay(
+                &mut self.values[start..start + row_len],
+                &patch.values[row * row_len..(row + 1) * row_len],
+            );
         }
+    }
+}
+
+/// `to[i] = from[i]` where `from[i]` is not 0 (a select the compiler vectorises).
+fn overlay(to: &mut [u8], from: &[u8]) {
+    for (t, &f) in to.iter_mut().zip(from) {
+        *t = if f == 0 { *t } else { f };
     }
 }
 
@@ -150,6 +166,13 @@ mod tests {
         assert_eq!(world.get([2, 3, 2]), 4);
         assert_eq!(world.get([2, 3, 3]), 5);
         assert_eq!(world.values().iter().filter(|&&v| v != 1).count(), 4);
+    }
+
+    #[test]
+    fn paste_leaves_zero_cells_of_the_patch_transparent() {
+        let mut world = Grid::from_values([2, 3], vec![1, 2, 3, 4, 5, 6]);
+        world.paste(&Grid::from_values([2, 2], vec![0, 9, 8, 0]), [0, 1]);
+        assert_eq!(world.values(), [1, 2, 9, 4, 8, 6]);
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! comes from a stream keyed by `(seed, agent, scene, purpose)`.
 //!
 //! ```
-//! use umwelt_world::{Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
+//! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
 //! // Simulation 2 of the paper: a 50×50 world with three 20×20 objects.
 //! let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
 //! let spec = WorldSpec {
@@ -20,6 +20,7 @@
 //!     changes: 350,
 //!     p_env: 0.05,
 //!     placement_tries: 10_000,
+//!     appearance: Appearance::default(),
 //! };
 //! let world = World::new(spec, 1, 0).unwrap();
 //! let plan = world.plan().unwrap();
@@ -33,15 +34,19 @@
 mod dimension;
 mod error;
 mod grid;
+mod image;
 mod saliency;
 mod scene;
 mod sensor;
+mod shape;
 mod stream;
 
 pub use dimension::{DIMENSIONS, ForDimension, with_dimension};
-pub use error::WorldError;
+pub use error::{ImageOf, WorldError};
 pub use grid::{Grid, boxes_overlap, strides, unravel, volume};
+pub use image::{Image, ImageError};
 pub use saliency::{Filter, Rational, Saliency, Scale};
 pub use scene::{Layout, SceneBuffer, Truth, World, WorldSpec};
 pub use sensor::{Motor, ScanBuffer, Sensor, State};
+pub use shape::{Appearance, ImageChanges, Shape};
 pub use stream::{Purpose, mix, stream};

@@ -7,8 +7,15 @@
 //! are pasted); a [`SceneBuffer`] then renders any layout into a scene, in any
 //! order, on any thread.
 //!
+//! Objects are boxes (`WorldSpec::objects`) of which only their
+//! [`Shape`](crate::Shape)'s cells are pasted; [`Appearance`] also gives
+//! them textures and the world an image as its first environment. When the
+//! environment is an image, a redraw (`p_env`) draws uniform values
+//! ([`ImageChanges::Random`], the default) or the image shifted cyclically
+//! by a uniform offset ([`ImageChanges::Shift`]).
+//!
 //! ```
-//! use umwelt_world::{Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
+//! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
 //! let spec = WorldSpec {
 //!     shape: [150],
@@ -19,6 +26,7 @@
 //!     changes: 350,
 //!     p_env: 0.0,
 //!     placement_tries: 1000,
+//!     appearance: Appearance::default(),
 //! };
 //! let world = World::new(spec, 42, 0).unwrap();
 //! let plan = world.plan().unwrap();
@@ -30,8 +38,11 @@
 
 use rand::{Rng, RngExt};
 
+use crate::grid::unravel;
 use crate::grid::{boxes_overlap, volume};
-use crate::{Grid, Purpose, Saliency, Sensor, WorldError, stream};
+use crate::{
+    Appearance, Grid, ImageChanges, ImageOf, Purpose, Saliency, Sensor, WorldError, stream,
+};
 
 /// What a sensor position's cells lie on in a scene: the ground truth that
 /// the agent's clusters are measured against (the experimenter's view, never
@@ -79,7 +90,7 @@ pub struct WorldSpec<const D: usize> {
     pub shape: [usize; D],
     /// Element values are `1..=values`.
     pub values: u8,
-    /// The shape of each object.
+    /// The bounding box of each object.
     pub objects: Vec<[usize; D]>,
     /// Extent of the sensor.
     pub sensor: [usize; D],
@@ -91,6 +102,9 @@ pub struct WorldSpec<const D: usize> {
     pub p_env: f64,
     /// Tries to place the objects without overlap in the first scene.
     pub placement_tries: u32,
+    /// The objects' shapes and textures and the environment image
+    /// (default: the paper's squares of uniform values on uniform environments).
+    pub appearance: Appearance<D>,
 }
 
 /// What one scene is made of.
@@ -121,6 +135,38 @@ fn draw_grid<const D: usize>(rng: &mut impl Rng, shape: [usize; D], values: u8) 
             .map(|_| rng.random_range(1..=values))
             .collect(),
     )
+}
+
+/// Checks that the image `of` has `extent` and values in `1..=values`.
+fn check_image<const D: usize>(
+    of: ImageOf,
+    image: &Grid<D>,
+    extent: [usize; D],
+    values: u8,
+) -> Result<(), WorldError> {
+    if image.shape() != extent {
+        return Err(WorldError::ImageShape {
+            of,
+            image: image.shape().to_vec(),
+            expected: extent.to_vec(),
+        });
+    }
+    if image.values().iter().any(|&v| v == 0 || v > values) {
+        return Err(WorldError::ImageValues { of, values });
+    }
+    Ok(())
+}
+
+/// `image` shifted cyclically by `offset`: element `c` moves to `c + offset` (mod the extent).
+fn shifted<const D: usize>(image: &Grid<D>, offset: [usize; D]) -> Grid<D> {
+    let shape = image.shape();
+    let mut out = image.clone();
+    for (index, &value) in image.values().iter().enumerate() {
+        let c = unravel(shape, index);
+        let to = out.index(std::array::from_fn(|k| (c[k] + offset[k]) % shape[k]));
+        out.set(to, value);
+    }
+    out
 }
 
 fn draw_origin<const D: usize>(
@@ -154,12 +200,39 @@ impl<const D: usize> World<D> {
                 world: spec.shape.to_vec(),
             });
         }
+        let look = &spec.appearance;
+        if let Some(image) = &look.environment {
+            check_image(ImageOf::Environment, image, spec.shape, spec.values)?;
+        }
+        // Every object's values are drawn, textured or not, so that the
+        // stream gives each object the paper's values whatever the others are.
         let mut rng = stream(seed, agent, 0, Purpose::ObjectValues);
         let objects = spec
             .objects
             .iter()
-            .map(|&shape| draw_grid(&mut rng, shape, spec.values))
-            .collect();
+            .enumerate()
+            .map(|(k, &extent)| {
+                let drawn = draw_grid(&mut rng, extent, spec.values);
+                let values = match look.texture(k) {
+                    Some(texture) => {
+                        check_image(ImageOf::Texture(k), texture, extent, spec.values)?;
+                        texture.values()
+                    }
+                    None => drawn.values(),
+                };
+                let mask = look
+                    .shape(k)
+                    .mask(extent, &mut stream(seed, agent, k as u64, Purpose::Shape))?;
+                Ok(Grid::from_values(
+                    extent,
+                    values
+                        .iter()
+                        .zip(mask.values())
+                        .map(|(&v, &m)| if m == 0 { 0 } else { v })
+                        .collect(),
+                ))
+            })
+            .collect::<Result<_, WorldError>>()?;
         Ok(Self {
             spec,
             sensor,
@@ -184,7 +257,8 @@ impl<const D: usize> World<D> {
         &self.spec.saliency
     }
 
-    /// The objects' fixed values.
+    /// The objects' fixed values over their boxes: 0 off an object's shape
+    /// (transparent when pasted, see [`Grid::paste`]).
     pub fn objects(&self) -> &[Grid<D>] {
         &self.objects
     }
@@ -262,10 +336,19 @@ impl<const D: usize> World<D> {
         Ok(plan)
     }
 
-    /// The element values of environment `id`.
+    /// The element values of environment `id`: the image, if any, for the
+    /// first one; a redraw is uniform, or the image shifted if so specified.
     pub fn environment(&self, id: usize) -> Grid<D> {
         let mut rng = stream(self.seed, self.agent, id as u64, Purpose::Environment);
-        draw_grid(&mut rng, self.spec.shape, self.spec.values)
+        let look = &self.spec.appearance;
+        match &look.environment {
+            Some(image) if id == 0 => image.clone(),
+            Some(image) if look.image_changes == ImageChanges::Shift => {
+                let offset = std::array::from_fn(|k| rng.random_range(0..self.spec.shape[k]));
+                shifted(image, offset)
+            }
+            _ => draw_grid(&mut rng, self.spec.shape, self.spec.values),
+        }
     }
 
     /// Which object lies on top of each element (row-major): its index + 1, 0
@@ -274,8 +357,15 @@ impl<const D: usize> World<D> {
         // Owners are stored as object index + 1 (0 = background) to reuse `Grid`.
         let mut owners = Grid::filled(self.spec.shape, 0);
         for &k in &layout.paste_order {
-            let patch = Grid::filled(self.spec.objects[k], k as u8 + 1);
-            owners.paste(&patch, layout.placements[k]);
+            let object = &self.objects[k];
+            let patch = object
+                .values()
+                .iter()
+                .map(|&v| if v == 0 { 0 } else { k as u8 + 1 });
+            owners.paste(
+                &Grid::from_values(object.shape(), patch.collect()),
+                layout.placements[k],
+            );
         }
         owners
     }
@@ -357,6 +447,7 @@ mod tests {
             changes: 50,
             p_env: 0.05,
             placement_tries: 1000,
+            appearance: Appearance::default(),
         }
     }
 
@@ -496,5 +587,83 @@ mod tests {
         let plan = world.plan().unwrap();
         assert!(plan.iter().enumerate().all(|(t, l)| l.environment == t));
         assert_ne!(world.environment(1), world.environment(2));
+    }
+
+    #[test]
+    fn only_the_shape_is_pasted_and_owned() {
+        let mut s = spec([14, 14], [10, 10], 1, [3, 3]);
+        s.appearance.shapes = vec![crate::Shape::Ring];
+        let world = World::new(s, 4, 0).unwrap();
+        let layout = Layout {
+            environment: 0,
+            placements: vec![[1, 1]],
+            paste_order: vec![0],
+        };
+        let scene = SceneBuffer::new(&world).render(&layout).clone();
+        let (owners, environment) = (world.owners(&layout), world.environment(0));
+        let object = &world.objects()[0];
+        // The ring's hole (the 4×4 centre of the 10×10 box) and corners show the environment.
+        for (at, on) in [
+            ([5, 5], false),
+            ([1, 1], false),
+            ([1, 5], true),
+            ([3, 3], true),
+        ] {
+            let local = [at[0] - 1, at[1] - 1];
+            assert_eq!(owners.get(at), u8::from(on), "{at:?}");
+            let expected = if on {
+                object.get(local)
+            } else {
+                environment.get(at)
+            };
+            assert_eq!(scene.get(at), expected, "{at:?}");
+            assert_eq!(object.get(local) != 0, on);
+        }
+        let motor = world.sensor().motor_shape();
+        let truth = |m: [usize; 2]| world.owner_of_position(&owners, m[0] * motor[1] + m[1]);
+        assert_eq!(truth([1, 4]), Truth::Object(0));
+        // A sensor in the hole sees only background; across its edge, both.
+        assert_eq!(truth([4, 4]), Truth::Background);
+        assert_eq!(truth([3, 3]), Truth::Mixed);
+        assert_eq!(truth([11, 0]), Truth::Background);
+    }
+
+    #[test]
+    fn textures_and_environment_images_are_checked_and_used() {
+        let mut s = spec([8, 8], [3, 3], 2, [3, 3]);
+        let image = Grid::from_values([8, 8], (0..64).map(|v| 1 + (v % 10) as u8).collect());
+        let texture = Grid::from_values([3, 3], vec![7; 9]);
+        s.appearance.environment = Some(image.clone());
+        s.appearance.textures = vec![texture.clone()];
+        s.p_env = 1.0;
+        let world = World::new(s.clone(), 1, 0).unwrap();
+        assert_eq!(world.objects(), [texture.clone(), texture.clone()]);
+        assert_eq!(world.environment(0), image);
+        let redrawn = world.environment(1);
+        assert_ne!(redrawn, image);
+        // Shifted redraws are the image rolled by one offset per axis.
+        s.appearance.image_changes = ImageChanges::Shift;
+        let world = World::new(s.clone(), 1, 0).unwrap();
+        let rolled = world.environment(1);
+        let rolls: Vec<_> = (0..64)
+            .map(|i| shifted(&image, unravel([8, 8], i)))
+            .filter(|g| *g == rolled)
+            .collect();
+        assert_eq!(rolls.len(), 1);
+        let mut bad = s.clone();
+        bad.appearance.textures = vec![Grid::filled([3, 2], 1)];
+        assert!(matches!(
+            World::new(bad, 1, 0),
+            Err(WorldError::ImageShape {
+                of: ImageOf::Texture(0),
+                ..
+            })
+        ));
+        let mut bad = s;
+        bad.appearance.environment = Some(Grid::filled([8, 8], 11));
+        assert!(matches!(
+            World::new(bad, 1, 0),
+            Err(WorldError::ImageValues { values: 10, .. })
+        ));
     }
 }

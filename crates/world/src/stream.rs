@@ -30,6 +30,8 @@ pub enum Purpose {
     PasteOrder = 4,
     /// Whether the environment is redrawn at a scene change.
     EnvironmentChange = 5,
+    /// The cells of an object's random shape (keyed by the object's index as the scene).
+    Shape = 6,
 }
 
 /// SplitMix64's finaliser: a bijection of `u64` with good avalanche.

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use umwelt_explore::{Agent, Algorithm, Counts, split};
 use umwelt_record::{RecordOptions, RecordStats, Recorder};
-use umwelt_world::{Filter, Rational, Saliency, Scale, WorldSpec};
+use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, WorldSpec};
 
 /// A 1D world of 60 with one object of 15, a 3-cell sensor, the paper's filter.
 pub fn world_1d() -> WorldSpec<1> {
@@ -18,6 +18,7 @@ pub fn world_1d() -> WorldSpec<1> {
         changes: 30,
         p_env: 0.05,
         placement_tries: 100,
+        appearance: Appearance::default(),
     }
 }
 
@@ -33,6 +34,7 @@ pub fn world_2d() -> WorldSpec<2> {
         changes: 40,
         p_env: 0.05,
         placement_tries: 1000,
+        appearance: Appearance::default(),
     }
 }
 
@@ -48,6 +50,7 @@ pub fn world_3d() -> WorldSpec<3> {
         changes: 20,
         p_env: 0.1,
         placement_tries: 100,
+        appearance: Appearance::default(),
     }
 }
 
