@@ -13,12 +13,24 @@
 //! ```
 
 /// A box-shaped array of element values, row-major (the last axis is contiguous).
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// Two grids are equal when their shapes and values are.
+#[derive(Clone, Debug)]
 pub struct Grid<const D: usize> {
     shape: [usize; D],
     strides: [usize; D],
     values: Vec<u8>,
+    /// Whether some element may be 0, so that [`Grid::paste`] must skip
+    /// elements of this grid rather than copy its rows whole.
+    holes: bool,
 }
+
+impl<const D: usize> PartialEq for Grid<D> {
+    fn eq(&self, other: &Self) -> bool {
+        self.shape == other.shape && self.values == other.values
+    }
+}
+
+impl<const D: usize> Eq for Grid<D> {}
 
 /// Row-major strides of `shape`.
 pub fn strides<const D: usize>(shape: [usize; D]) -> [usize; D] {
@@ -71,6 +83,7 @@ impl<const D: usize> Grid<D> {
         Self {
             shape,
             strides: strides(shape),
+            holes: values.contains(&0),
             values,
         }
     }
@@ -100,15 +113,11 @@ impl<const D: usize> Grid<D> {
         self.values[self.index(coords)]
     }
 
-    /// Sets the element at flat index `index`.
-    pub fn set(&mut self, index: usize, value: u8) {
-        self.values[index] = value;
-    }
-
     /// Overwrites this grid with the values of `other` (same shape), keeping the allocation.
     pub fn copy_from(&mut self, other: &Grid<D>) {
         debug_assert_eq!(self.shape, other.shape);
         self.values.copy_from_slice(&other.values);
+        self.holes = other.holes;
     }
 
     /// Copies `patch` over this grid with its origin at `origin`; the patch must fit.
@@ -129,10 +138,15 @@ impl<const D: usize> Grid<D> {
                 at[k] += origin[k];
             }
             let start = self.index(at);
-            overlay(
+            let (to, from) = (
                 &mut self.values[start..start + row_len],
                 &patch.values[row * row_len..(row + 1) * row_len],
             );
+            if patch.holes {
+                overlay(to, from);
+            } else {
+                to.copy_from_slice(from);
+            }
         }
     }
 }

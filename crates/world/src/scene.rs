@@ -160,13 +160,13 @@ fn check_image<const D: usize>(
 /// `image` shifted cyclically by `offset`: element `c` moves to `c + offset` (mod the extent).
 fn shifted<const D: usize>(image: &Grid<D>, offset: [usize; D]) -> Grid<D> {
     let shape = image.shape();
-    let mut out = image.clone();
-    for (index, &value) in image.values().iter().enumerate() {
+    let values = (0..volume(shape)).map(|index| {
         let c = unravel(shape, index);
-        let to = out.index(std::array::from_fn(|k| (c[k] + offset[k]) % shape[k]));
-        out.set(to, value);
-    }
-    out
+        image.get(std::array::from_fn(|k| {
+            (c[k] + shape[k] - offset[k] % shape[k]) % shape[k]
+        }))
+    });
+    Grid::from_values(shape, values.collect())
 }
 
 fn draw_origin<const D: usize>(
