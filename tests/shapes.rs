@@ -172,7 +172,7 @@ fn shaped_sim2() -> Vec<String> {
 }
 
 #[test]
-fn a_shaped_image_world_replays_bit_for_bit() {
+fn a_shaped_image_world_replays_bit_for_bit_on_any_thread_count() {
     let (plain, recorded, replayed) = (tmp("shapes-plain"), tmp("shapes-rec"), tmp("shapes-rep"));
     let log = recorded.with_extension("mcap");
     let sets = shaped_sim2();
@@ -187,8 +187,12 @@ fn a_shaped_image_world_replays_bit_for_bit() {
             String::from_utf8_lossy(&out.stderr)
         );
     };
-    run(&plain, &[]);
-    run(&recorded, &["--record", log.to_str().unwrap()]);
+    // One thread and two: the same counts (and the recorded run's are the replay's).
+    run(&plain, &["--threads", "1"]);
+    run(
+        &recorded,
+        &["--threads", "2", "--record", log.to_str().unwrap()],
+    );
     let out = umwelt(&[
         "replay",
         log.to_str().unwrap(),
