@@ -508,8 +508,9 @@ impl Config {
     }
 
     /// Checks the dimension ([`Config::dimension`], returned) and the documented
-    /// maxima of scenes, placement tries and restarts, and that the objects can
-    /// fit in the world without overlap at all.
+    /// maxima of scenes, placement tries and restarts, that no more shapes or
+    /// textures are given than objects, and that the objects can fit in the
+    /// world without overlap at all.
     pub fn validate(&self) -> Result<usize> {
         let d = self.dimension()?;
         at_most("scenes.changes", self.scenes.changes, MAX_CHANGES)?;
@@ -519,6 +520,17 @@ impl Config {
             MAX_PLACEMENT_TRIES,
         )?;
         at_most("cluster.restarts", self.cluster.restarts, MAX_RESTARTS)?;
+        for (key, given) in [
+            ("objects.shapes", self.objects.shapes.len()),
+            ("objects.images", self.objects.images.len()),
+        ] {
+            if given > self.objects.count {
+                bail!(
+                    "{key}: {given} entries for objects.count = {} objects (they are cycled when fewer, never dropped)",
+                    self.objects.count
+                );
+            }
+        }
         let volume = |shape: &[usize]| shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s));
         let objects = volume(&self.objects.shape).and_then(|v| v.checked_mul(self.objects.count));
         let world = volume(&self.world.shape).unwrap_or(usize::MAX);

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 use common::{tmp, umwelt};
 use proptest::prelude::*;
-use proptest::test_runner::TestRunner;
+use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
 use umwelt::config::Config;
 use umwelt_explore::{Agent, Algorithm};
 use umwelt_world::{
@@ -45,7 +45,7 @@ fn world<const D: usize>(max_extent: usize) -> impl Strategy<Value = (WorldSpec<
         any::<u64>(),
     )
         .prop_flat_map(|(shape, values, count, p_env, shift, seed)| {
-            let object: [usize; D] = std::array::from_fn(|k| (shape[k] / 2).max(3));
+            let object: [usize; D] = std::array::from_fn(|k| (shape[k] / 3).max(3));
             let image = |extent: [usize; D]| {
                 proptest::collection::vec(1..=values, volume(extent))
                     .prop_map(move |v| Grid::from_values(extent, v))
@@ -89,18 +89,19 @@ fn world<const D: usize>(max_extent: usize) -> impl Strategy<Value = (WorldSpec<
         })
 }
 
-/// On `CASES` random worlds, the fast and literal explorers count the same
+/// On `CASES` random worlds (a fixed sequence, so that how many can be built
+/// is the same at every run), the fast and literal explorers count the same
 /// whenever the world can be built (objects placed, shapes not empty, some
 /// salient state), and most can.
 fn fast_equals_literal<const D: usize>(max_extent: usize) {
-    const CASES: u32 = 64;
+    const CASES: u32 = 256;
     let built = AtomicU32::new(0);
     let config = ProptestConfig {
         cases: CASES,
         failure_persistence: None,
         ..ProptestConfig::default()
     };
-    TestRunner::new(config)
+    TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha))
         .run(&world::<D>(max_extent), |(spec, seed)| {
             let Ok(agent) = Agent::new(spec, seed, 1) else {
                 return Ok(());
@@ -260,4 +261,32 @@ fn the_truth_follows_the_masks() {
             "a disc leaves its corners out"
         );
     }
+}
+
+#[test]
+fn shapes_are_one_name_or_a_list_and_survive_a_round_trip() {
+    for (set, expected) in [
+        ("objects.shapes=disc", vec![Shape::Disc]),
+        (
+            r#"objects.shapes=["L", "blob"]"#,
+            vec![Shape::L, Shape::Blob],
+        ),
+    ] {
+        let config = Config::preset("sim2", &[set]).unwrap();
+        assert_eq!(
+            config.world_spec::<2>().unwrap().appearance.shapes,
+            expected
+        );
+        let table = toml::Table::try_from(&config).unwrap();
+        assert_eq!(Config::from_table(table).unwrap(), config);
+    }
+    // The paper's presets serialise without the new keys.
+    let sim2 = toml::Table::try_from(Config::preset("sim2", &[]).unwrap()).unwrap();
+    assert!(!sim2["objects"].as_table().unwrap().contains_key("shapes"));
+    assert!(
+        !sim2["world"]
+            .as_table()
+            .unwrap()
+            .contains_key("image_changes")
+    );
 }
