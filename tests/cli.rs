@@ -92,7 +92,11 @@ fn a_large_memory_is_clustered_sparse_and_writes_no_derivable_matrix() {
             "auto",
         ],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     let n = summary["memory_size"].as_u64().unwrap() as usize;

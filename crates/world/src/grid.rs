@@ -13,12 +13,24 @@
 //! ```
 
 /// A box-shaped array of element values, row-major (the last axis is contiguous).
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// Two grids are equal when their shapes and values are.
+#[derive(Clone, Debug)]
 pub struct Grid<const D: usize> {
     shape: [usize; D],
     strides: [usize; D],
     values: Vec<u8>,
+    /// Whether some element may be 0, so that [`Grid::paste`] must skip
+    /// elements of this grid rather than copy its rows whole.
+    holes: bool,
 }
+
+impl<const D: usize> PartialEq for Grid<D> {
+    fn eq(&self, other: &Self) -> bool {
+        self.shape == other.shape && self.values == other.values
+    }
+}
+
+impl<const D: usize> Eq for Grid<D> {}
 
 /// Row-major strides of `shape`.
 pub fn strides<const D: usize>(shape: [usize; D]) -> [usize; D] {
@@ -71,6 +83,7 @@ impl<const D: usize> Grid<D> {
         Self {
             shape,
             strides: strides(shape),
+            holes: values.contains(&0),
             values,
         }
     }
@@ -104,13 +117,16 @@ impl<const D: usize> Grid<D> {
     pub fn copy_from(&mut self, other: &Grid<D>) {
         debug_assert_eq!(self.shape, other.shape);
         self.values.copy_from_slice(&other.values);
+        self.holes = other.holes;
     }
 
     /// Copies `patch` over this grid with its origin at `origin`; the patch must fit.
+    /// A patch element of value 0 is transparent (outside the patch's mask:
+    /// element values are `1..=V`, never 0) and leaves this grid's element as it was.
     pub fn paste(&mut self, patch: &Grid<D>, origin: [usize; D]) {
         debug_assert!((0..D).all(|k| origin[k] + patch.shape[k] <= self.shape[k]));
         let Some(&row_len) = patch.shape.last() else {
-            self.values[0] = patch.values[0];
+            overlay(&mut self.values[..1], &patch.values);
             return;
         };
         let rows = patch.values.len() / row_len.max(1);
@@ -122,9 +138,23 @@ impl<const D: usize> Grid<D> {
                 at[k] += origin[k];
             }
             let start = self.index(at);
-            self.values[start..start + row_len]
-                .copy_from_slice(&patch.values[row * row_len..(row + 1) * row_len]);
+            let (to, from) = (
+                &mut self.values[start..start + row_len],
+                &patch.values[row * row_len..(row + 1) * row_len],
+            );
+            if patch.holes {
+                overlay(to, from);
+            } else {
+                to.copy_from_slice(from);
+            }
         }
+    }
+}
+
+/// `to[i] = from[i]` where `from[i]` is not 0 (a select the compiler vectorises).
+fn overlay(to: &mut [u8], from: &[u8]) {
+    for (t, &f) in to.iter_mut().zip(from) {
+        *t = if f == 0 { *t } else { f };
     }
 }
 
@@ -150,6 +180,13 @@ mod tests {
         assert_eq!(world.get([2, 3, 2]), 4);
         assert_eq!(world.get([2, 3, 3]), 5);
         assert_eq!(world.values().iter().filter(|&&v| v != 1).count(), 4);
+    }
+
+    #[test]
+    fn paste_leaves_zero_cells_of_the_patch_transparent() {
+        let mut world = Grid::from_values([2, 3], vec![1, 2, 3, 4, 5, 6]);
+        world.paste(&Grid::from_values([2, 2], vec![0, 9, 8, 0]), [0, 1]);
+        assert_eq!(world.values(), [1, 2, 9, 4, 8, 6]);
     }
 
     #[test]
