@@ -11,10 +11,11 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use ndarray::{Array2, ArrayView2};
+use ndarray::Array2;
 use umwelt_explore::{Agent, Counts};
 use umwelt_figures::{
-    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Scene, binary_map, heatmap, scene,
+    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Matrix, Scene, binary_map, heatmap,
+    scene,
 };
 use umwelt_world::Scale;
 
@@ -24,6 +25,18 @@ use crate::output::write_bytes;
 pub(crate) fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<()> {
     let png = png.with_context(|| format!("cannot draw {}", path.display()))?;
     write_bytes(path, &png)
+}
+
+/// A function that writes row `i` of a matrix.
+type Fill<'a> = Box<dyn Fn(usize, &mut [f64]) + Sync + 'a>;
+
+/// An `n × n` matrix whose row `i` `fill` writes.
+fn rows<'a>(n: usize, fill: &'a (dyn Fn(usize, &mut [f64]) + Sync)) -> Matrix<'a> {
+    Matrix::Rows {
+        rows: n,
+        cols: n,
+        fill,
+    }
 }
 
 /// A D-dimensional array of extent `shape` as a 2D view for drawing: 1D as one
@@ -111,16 +124,22 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }
     }
 
-    let c: Vec<(String, Array2<f64>)> = panels
+    // Every matrix panel is read row by row from the counts and the memory,
+    // reduced to block means on the way: no n × n matrix is built.
+    let n = agent.memory.len();
+    let fills: Vec<(String, Fill)> = panels
         .history
         .iter()
-        .map(|(end, counts)| (format!("after scene {end}"), counts.probability()))
+        .map(|(end, counts)| {
+            let fill = move |i: usize, row: &mut [f64]| counts.probability_row(i, row);
+            (format!("after scene {end}"), Box::new(fill) as Box<_>)
+        })
         .collect();
-    let c_panels: Vec<HeatmapPanel> = c
+    let c_panels: Vec<HeatmapPanel> = fills
         .iter()
-        .map(|(subtitle, c)| HeatmapPanel {
+        .map(|(subtitle, fill)| HeatmapPanel {
             subtitle,
-            ..HeatmapPanel::new(c.view())
+            ..HeatmapPanel::new(rows(n, fill.as_ref()))
         })
         .collect();
     save(
@@ -137,22 +156,32 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }),
     )?;
 
-    let memory = &agent.memory;
-    let n = memory.len();
-    let t: Vec<Array2<f64>> = (0..D)
-        .map(|k| Array2::from_shape_fn((n, n), |(i, j)| f64::from(memory.transition(i, j)[k])))
+    let motor: Vec<[i32; D]> = agent.memory.entries().iter().map(|e| e.motor).collect();
+    // The largest |m_j − m_i| is the widest spread of the positions along an axis.
+    let reach = (0..D)
+        .map(|k| {
+            let (lo, hi) = motor
+                .iter()
+                .fold((i32::MAX, i32::MIN), |(lo, hi), m| (lo.min(m[k]), hi.max(m[k])));
+            f64::from(hi.saturating_sub(lo))
+        })
+        .fold(1.0f64, f64::max);
+    let axes: Vec<(String, Fill)> = (0..D)
+        .map(|k| {
+            let motor = &motor;
+            let fill = move |i: usize, row: &mut [f64]| {
+                for (x, m) in row.iter_mut().zip(motor) {
+                    *x = f64::from(m[k] - motor[i][k]);
+                }
+            };
+            (format!("Δm along axis {}", k + 1), Box::new(fill) as Box<_>)
+        })
         .collect();
-    let reach = t
+    let t_panels: Vec<HeatmapPanel> = axes
         .iter()
-        .flat_map(|a| a.iter())
-        .fold(1.0f64, |m, &x| m.max(x.abs()));
-    let names: Vec<String> = (0..D).map(|k| format!("Δm along axis {}", k + 1)).collect();
-    let t_panels: Vec<HeatmapPanel> = t
-        .iter()
-        .zip(&names)
-        .map(|(a, subtitle)| HeatmapPanel {
+        .map(|(subtitle, fill)| HeatmapPanel {
             subtitle: if D == 1 { "" } else { subtitle },
-            ..HeatmapPanel::new(a.view())
+            ..HeatmapPanel::new(rows(n, fill.as_ref()))
         })
         .collect();
     save(
@@ -169,15 +198,21 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }),
     )?;
 
-    let last = &c.last().expect("at least one snapshot").1;
+    let last = &panels.history.last().expect("at least one snapshot").1;
     let order = panels.order;
-    let reordered = Array2::from_shape_fn((n, n), |(i, j)| last[[order[i], order[j]]]);
+    let reordered = |i: usize, row: &mut [f64]| {
+        let mut original = vec![0.0; n];
+        last.probability_row(order[i], &mut original);
+        for (x, &j) in row.iter_mut().zip(order) {
+            *x = original[j];
+        }
+    };
     save(
         &dir.join("C_reordered.png"),
         heatmap(&Heatmap {
             panels: &[HeatmapPanel {
                 boundaries: panels.boundaries,
-                ..HeatmapPanel::new(ArrayView2::from(&reordered))
+                ..HeatmapPanel::new(rows(n, &reordered))
             }],
             title: &format!("C reordered by spectral clustering (k = {})", panels.k),
             x_label: "memory entry j (by cluster)",
