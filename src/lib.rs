@@ -8,7 +8,7 @@
 //! This crate is the command line and its facade: configuration, presets and
 //! the dispatch on the world's dimension ([`config`]), one agent's pipeline
 //! ([`agent`]), `run` and its outputs ([`run`], [`panels`], [`output`]),
-//! Monte Carlo studies ([`study`]), block metrics ([`metrics`]), memory
+//! Monte Carlo studies ([`study`]), their distribution over MPI ranks ([`mpi`]), block metrics ([`metrics`]), memory
 //! estimates ([`budget`]), exit codes ([`error`]) and where the time goes
 //! ([`profile`]). The worlds live in [`umwelt_world`], the agent's
 //! exploration in [`umwelt_explore`].
@@ -32,6 +32,7 @@ pub mod budget;
 pub mod config;
 pub mod error;
 pub mod metrics;
+pub mod mpi;
 pub mod output;
 pub mod panels;
 pub mod profile;

@@ -8,8 +8,8 @@ use umwelt::config::{Config, PRESETS};
 use umwelt::error::{AtRunTime, classified, exit_code, one_line};
 use umwelt::explore::Algorithm;
 use umwelt::output::{StagedDir, check_replaceable, write_npy};
-use umwelt::run::{RunOptions, Summary, run};
-use umwelt::study::{RecordAgents, StudyOptions, merge, study};
+use umwelt::run::{RunOptions, Summary};
+use umwelt::study::{RecordAgents, StudyOptions, merge};
 
 /// mimalloc keeps freed pages for reuse: every agent allocates and frees
 /// matrices of about a megabyte, which glibc's allocator returns to the system
@@ -317,15 +317,29 @@ fn distinct_outputs(configs: &[String]) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // Under an MPI launcher every rank runs this; rank 0 alone speaks. MPI is
+    // finalised when the session drops, after everything else.
+    let _mpi = match umwelt::mpi::init() {
+        Ok(session) => session,
+        Err(e) => {
+            eprintln!("error: {}", one_line(&e));
+            return ExitCode::from(1);
+        }
+    };
+    let root = umwelt::mpi::rank() == 0;
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
             // --help and --version
-            print!("{}", e.render());
+            if root {
+                print!("{}", e.render());
+            }
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            eprintln!("error: {}", usage_line(&e));
+            if root {
+                eprintln!("error: {}", usage_line(&e));
+            }
             return ExitCode::from(2);
         }
     };
@@ -345,6 +359,11 @@ fn main() -> ExitCode {
             if several && record.is_some() {
                 anyhow::bail!("--record takes one config: a log records one run");
             }
+            if record.is_some() && umwelt::mpi::size() > 1 {
+                anyhow::bail!(
+                    "--record under MPI: a log is written by one process (record without mpirun)"
+                );
+            }
             distinct_outputs(&configs)?;
             for source in configs {
                 let out = match (&out, several) {
@@ -353,7 +372,7 @@ fn main() -> ExitCode {
                     }
                     (dir, _) => dir.clone(),
                 };
-                let summary = run(&RunOptions {
+                let summary = umwelt::mpi::run(&RunOptions {
                     source,
                     seed: common.seed,
                     out,
@@ -366,6 +385,9 @@ fn main() -> ExitCode {
                     record: record.clone(),
                     max_memory: common.max_memory,
                 })?;
+                let Some(summary) = summary else {
+                    continue; // another rank's share: rank 0 reports
+                };
                 report(&summary);
                 if profile {
                     let transitions = summary.findings.memory_size * summary.findings.memory_size;
@@ -386,7 +408,7 @@ fn main() -> ExitCode {
             record,
             record_agents,
         } => start(&common).and_then(|_trace| {
-            let done = study(&StudyOptions {
+            let done = umwelt::mpi::study(&StudyOptions {
                 source: config,
                 agents,
                 sweeps,
@@ -400,6 +422,15 @@ fn main() -> ExitCode {
                 record_agents,
                 max_memory: common.max_memory,
             })?;
+            let Some(done) = done else {
+                return Ok(()); // another rank's share: rank 0 reports
+            };
+            if let Some(g) = &done.gathered {
+                println!(
+                    "MPI: {} ranks; rank 0 received {} bytes of blocks from the others in {:.3} s",
+                    g.ranks, g.bytes, g.seconds
+                );
+            }
             match shard {
                 Some((i, n)) if n > 1 => println!(
                     "shard {i}/{n}: {} agents computed; outputs in {} (combine the shards with umwelt merge)",
@@ -428,7 +459,9 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            if root {
+                eprintln!("error: {}", one_line(&e));
+            }
             ExitCode::from(exit_code(&e))
         }
     }

@@ -230,7 +230,8 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
 
     let bar = progress_bar(scenes as u64, "scenes", options.progress);
     let progress = |done: usize| bar.inc(done as u64);
-    let history = run.explore(
+    let history = crate::mpi::explore(
+        &mut run,
         &batches,
         &ends,
         options.algorithm,

@@ -215,6 +215,19 @@ pub struct Done {
     pub computed: usize,
     /// Where the outputs are.
     pub out: PathBuf,
+    /// Over MPI, what rank 0 received from the other ranks.
+    pub gathered: Option<Gathered>,
+}
+
+/// What rank 0 of an MPI study received from the other ranks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gathered {
+    /// The ranks of the job.
+    pub ranks: usize,
+    /// Bytes received (the blocks' text and its framing).
+    pub bytes: u64,
+    /// Seconds spent receiving them.
+    pub seconds: f64,
 }
 
 /// Most agents a study may hold (sweep points × `--agents`): its rows are
@@ -235,7 +248,9 @@ impl ForDimension for WorldCheck<'_> {
     }
 }
 
-fn manifest_of(options: &StudyOptions) -> Result<(Manifest, Budget)> {
+/// Checks a study's options and makes its manifest: every sweep point a valid
+/// config whose world fits the memory budget.
+pub fn manifest(options: &StudyOptions) -> Result<Manifest> {
     if options.agents == 0 {
         bail!("--agents must be at least 1");
     }
@@ -283,12 +298,47 @@ fn manifest_of(options: &StudyOptions) -> Result<(Manifest, Budget)> {
         let config = manifest.point_config(&point)?;
         config.dispatch(WorldCheck(&config, budget))?;
     }
-    Ok((manifest, budget))
+    Ok(manifest)
 }
 
-/// Runs (or resumes) a study and writes its outputs.
-pub fn study(options: &StudyOptions) -> Result<Done> {
-    let (manifest, budget) = manifest_of(options)?;
+/// The work of a study, once its directory is set up: its manifest and the
+/// blocks still to compute (in order). What [`setup`] decides, and what the
+/// ranks of an MPI study share.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Plan {
+    /// The study.
+    pub manifest: Manifest,
+    /// The blocks of this shard that are not on disk yet.
+    pub todo: Vec<usize>,
+}
+
+impl Plan {
+    /// The agents of `blocks`.
+    pub fn agents(&self, blocks: &[usize]) -> usize {
+        blocks
+            .iter()
+            .map(|&b| block_items(&self.manifest, b).len())
+            .sum()
+    }
+}
+
+/// A study's directory, set up and locked: its [`Plan`], where its blocks go,
+/// and what ends it.
+#[derive(Debug)]
+pub struct Setup {
+    /// The blocks to compute.
+    pub plan: Plan,
+    /// The output directory.
+    pub out: PathBuf,
+    shards: usize,
+    _lock: std::fs::File,
+}
+
+/// Checks a study's options and sets up its directory: takes its lock, writes
+/// (or, with `--resume`, checks) `study.json`, and finds the blocks of the
+/// shard that are not on disk yet.
+pub fn setup(options: &StudyOptions) -> Result<Setup> {
+    let manifest = manifest(options)?;
     let out = options
         .out
         .clone()
@@ -301,7 +351,7 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("--record: cannot create {}", dir.display()))?;
     }
-    let _lock = lock(&out)?;
+    let lock = lock(&out)?;
     let manifest_path = out.join("study.json");
     match read_manifest(&out)? {
         Some(_) if !options.resume => bail!(
@@ -318,26 +368,66 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
     std::fs::create_dir_all(out.join("parts"))
         .with_context(|| format!("cannot create {}", out.join("parts").display()))
         .at_run_time()?;
+    let todo: Vec<usize> = (0..manifest.blocks())
+        .filter(|b| b % shards == shard)
+        .filter(|&b| read_block(&out, &manifest, b).is_err())
+        .collect();
+    Ok(Setup {
+        plan: Plan { manifest, todo },
+        out,
+        shards,
+        _lock: lock,
+    })
+}
 
+impl Setup {
+    /// Writes block `block`, as [`compute`] made it.
+    pub fn write_block(&self, block: usize, text: &str) -> Result<()> {
+        let _span = tracing::info_span!("block", block).entered();
+        write_text(&block_path(&self.out, block), text)
+    }
+
+    /// Ends the study once every block of [`Plan::todo`] is written, `computed`
+    /// agents of them in this invocation: merges the blocks into `runs.csv`,
+    /// `summary.csv` and `figures/` (unless this is one shard of several).
+    pub fn finish(self, computed: usize) -> Result<Done> {
+        let rows = if self.shards == 1 {
+            finish(
+                std::slice::from_ref(&self.out),
+                &self.plan.manifest,
+                &self.out,
+            )?
+        } else {
+            0
+        };
+        Ok(Done {
+            rows,
+            computed,
+            out: self.out,
+            gathered: None,
+        })
+    }
+}
+
+/// Computes `blocks` of `plan` in parallel and hands each finished block, as
+/// the text of its file, to `done(block, text)` (on the thread that finished
+/// it). Blocks are the unit of writing; agents, the unit of parallel work (so
+/// the last blocks do not leave a core idle).
+pub fn compute(
+    plan: &Plan,
+    blocks: &[usize],
+    options: &StudyOptions,
+    done: &(dyn Fn(usize, String) -> Result<()> + Sync),
+) -> Result<()> {
+    let manifest = &plan.manifest;
+    let budget = Budget::new(options.max_memory);
     let points = manifest.points();
     let configs = points
         .iter()
         .map(|p| manifest.point_config(p))
         .collect::<Result<Vec<_>>>()?;
-    let mine: Vec<usize> = (0..manifest.blocks())
-        .filter(|b| b % shards == shard)
-        .collect();
-    let todo: Vec<usize> = mine
-        .iter()
-        .copied()
-        .filter(|&b| read_block(&out, &manifest, b).is_err())
-        .collect();
-    let agents: usize = todo.iter().map(|&b| block_items(&manifest, b).len()).sum();
-    let bar = progress_bar(agents as u64, "agents", options.progress);
-    // Blocks are the unit of writing; agents, the unit of parallel work (so the
-    // last blocks do not leave a core idle).
-    todo.par_iter().try_for_each(|&block| -> Result<()> {
-        let rows = block_items(&manifest, block)
+    blocks.par_iter().try_for_each(|&block| -> Result<()> {
+        let rows = block_items(manifest, block)
             .into_par_iter()
             .map(|item| {
                 let (point, agent) = (item / manifest.agents, item % manifest.agents);
@@ -356,23 +446,23 @@ pub fn study(options: &StudyOptions) -> Result<Done> {
                 })
             })
             .collect::<Result<Vec<Row>>>()?;
-        let text = to_csv(&manifest, &points, &rows)?;
-        let _span = tracing::info_span!("block", block).entered();
-        write_text(&block_path(&out, block), &text)?;
-        bar.inc(block_items(&manifest, block).len() as u64);
+        done(block, to_csv(manifest, &points, &rows)?)
+    })
+}
+
+/// Runs (or resumes) a study and writes its outputs.
+pub fn study(options: &StudyOptions) -> Result<Done> {
+    let setup = setup(options)?;
+    let plan = &setup.plan;
+    let agents = plan.agents(&plan.todo);
+    let bar = progress_bar(agents as u64, "agents", options.progress);
+    compute(plan, &plan.todo, options, &|block, text| {
+        setup.write_block(block, &text)?;
+        bar.inc(block_items(&plan.manifest, block).len() as u64);
         Ok(())
     })?;
     bar.finish_and_clear();
-    let rows = if shards == 1 {
-        finish(std::slice::from_ref(&out), &manifest, &out)?
-    } else {
-        0
-    };
-    Ok(Done {
-        rows,
-        computed: agents,
-        out,
-    })
+    setup.finish(agents)
 }
 
 /// Combines the parts of the study directories `dirs` (shards of one study)
