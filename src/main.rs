@@ -52,7 +52,8 @@ struct Common {
     #[arg(long, value_name = "SIZE", value_parser = parse_memory)]
     max_memory: Option<u64>,
     /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per stage and per
-    /// parallel batch or agent, one track per thread.
+    /// parallel batch or agent, one track per thread. Under MPI, rank R > 0 writes
+    /// FILE.rank-R.json.
     #[arg(long, value_name = "FILE.json")]
     trace: Option<PathBuf>,
 }
@@ -191,11 +192,14 @@ fn start(common: &Common) -> anyhow::Result<Option<umwelt::profile::FlushGuard>>
             .build_global()
             .at_run_time()?;
     }
-    common
-        .trace
-        .as_deref()
-        .map(umwelt::profile::trace)
-        .transpose()
+    let trace = match umwelt::mpi::rank() {
+        0 => common.trace.clone(),
+        rank => common
+            .trace
+            .as_ref()
+            .map(|t| t.with_extension(format!("rank-{rank}.json"))),
+    };
+    trace.as_deref().map(umwelt::profile::trace).transpose()
 }
 
 /// A few lines for a person: what was found and where the files are.
