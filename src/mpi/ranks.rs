@@ -444,11 +444,11 @@ fn explore_share<const D: usize>(
         .flat_map(|(_, c)| std::iter::once(c.scenes()).chain(c.valid().iter().copied()))
         .collect();
     run.timing.time(Stage::Merge, || {
-        let _span = tracing::info_span!("reduce", bytes = 4 * local.len()).entered();
         let comm = comm();
         let root = comm.process_at_rank(0);
         // Every rank is here before the (blocking) reduction moves the data.
-        barrier();
+        tracing::info_span!("barrier").in_scope(barrier);
+        let _span = tracing::info_span!("reduce", bytes = 4 * local.len()).entered();
         if world.rank != 0 {
             root.reduce_into(&local[..], SystemOperation::sum());
             return None;
