@@ -61,7 +61,8 @@ struct Common {
 #[derive(Subcommand)]
 enum Command {
     /// Runs one agent per config (a preset or a TOML file): explores, clusters C and writes
-    /// summary.json, the .npy matrices and figures/*.png.
+    /// summary.json, the .npy matrices and figures/*.png. Under mpirun (a build with
+    /// --features mpi) the ranks share each run's scenes and rank 0 writes the outputs.
     Run {
         /// Presets (see `umwelt presets`) or FILE.toml, e.g. `sim1 sim1-changing sim2`.
         #[arg(required = true, value_name = "PRESET|FILE.toml")]
@@ -99,7 +100,8 @@ enum Command {
     },
     /// Runs a Monte Carlo study: N agents per sweep point (the Cartesian product of the
     /// sweeps), writing runs.csv (a row per agent), summary.csv (mean, std, 95 % interval per
-    /// point and metric) and figures/*.png. Resumable and shardable.
+    /// point and metric) and figures/*.png. Resumable and shardable; under mpirun (a build
+    /// with --features mpi) the ranks share the agents and rank 0 writes the outputs.
     Study {
         /// A preset name or a FILE.toml.
         #[arg(value_name = "PRESET|FILE.toml")]
@@ -347,6 +349,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if !root && !matches!(cli.command, Command::Run { .. } | Command::Study { .. }) {
+        return ExitCode::SUCCESS; // only run and study share their work over the ranks
+    }
     let result = match cli.command {
         Command::Run {
             configs,

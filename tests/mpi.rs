@@ -309,3 +309,13 @@ fn a_rank_killed_mid_study_ends_the_job_at_rank_0_and_the_study_resumes_without_
     assert_eq!(deterministic_runs(&killed), deterministic_runs(&fresh));
     assert_eq!(study_files(&killed), study_files(&fresh));
 }
+
+#[test]
+fn commands_that_share_no_work_run_once_at_rank_0() {
+    let Some(launcher) = mpirun() else { return };
+    let one = umwelt(&["presets"]);
+    ok(&one);
+    let two = umwelt2(launcher, &["presets"]);
+    ok(&two);
+    assert_eq!(one.stdout, two.stdout);
+}
