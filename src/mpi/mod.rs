@@ -19,9 +19,12 @@
 //!   an MPI reduction of integers, exact and in any order, so C and
 //!   everything after it are the bits of one process. `--record` is refused
 //!   under MPI by the command line (a log is one process's).
-//! - **Failures**: an error on any rank is printed by rank 0, which then
-//!   aborts the job; a rank that dies makes the launcher end the others, and
-//!   rank 0 says so (what is kept, and how to resume) before it exits.
+//! - **Failures**: bad input is one line, from rank 0 (the other ranks print
+//!   nothing and exit with its code). A study's rank that fails sends its error
+//!   to rank 0, which prints it and aborts the job; a run's rank that fails
+//!   prints its error and aborts. A rank that dies makes the launcher end the
+//!   others, and rank 0 says so (what is kept, and how to resume) before it
+//!   exits.
 //!
 //! ```
 //! use umwelt::study::StudyOptions;
