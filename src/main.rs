@@ -329,7 +329,7 @@ fn main() -> ExitCode {
         Ok(session) => session,
         Err(e) => {
             eprintln!("error: {}", one_line(&e));
-            return ExitCode::from(1);
+            return ExitCode::from(exit_code(&e));
         }
     };
     let root = umwelt::mpi::rank() == 0;

@@ -66,12 +66,29 @@ pub struct Session {
 }
 
 /// Starts MPI if this process was started by an MPI launcher (`mpirun`,
-/// `mpiexec`, `srun`) and the `mpi` feature is built; otherwise does nothing.
+/// `mpiexec`, `srun`) and the `mpi` feature is built; otherwise does nothing,
+/// except that a build without the feature refuses to be one of several
+/// ranks (each would run the whole command, into the same outputs).
 pub fn init() -> Result<Session> {
+    #[cfg(not(feature = "mpi"))]
+    if let Some(size) = launched_size().filter(|&size| size > 1) {
+        anyhow::bail!(
+            "started as one of {size} MPI ranks, but this umwelt was built without MPI: build it with --features mpi, or run it without mpirun"
+        );
+    }
     Ok(Session {
         #[cfg(feature = "mpi")]
         _universe: ranks::init()?,
     })
+}
+
+/// The job's size that an MPI launcher gave this process, if one started it
+/// (Open MPI's `mpirun`, and the PMI of MPICH's Hydra and of Slurm).
+#[cfg(not(feature = "mpi"))]
+fn launched_size() -> Option<usize> {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
 }
 
 /// This process's rank (0 without MPI).
