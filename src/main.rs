@@ -8,8 +8,8 @@ use umwelt::config::{Config, PRESETS};
 use umwelt::error::{AtRunTime, classified, exit_code, one_line};
 use umwelt::explore::Algorithm;
 use umwelt::output::{StagedDir, check_replaceable, write_counts, write_npy};
-use umwelt::run::{RunOptions, Summary, run};
-use umwelt::study::{RecordAgents, StudyOptions, merge, study};
+use umwelt::run::{RunOptions, Summary};
+use umwelt::study::{RecordAgents, StudyOptions, merge};
 
 /// mimalloc keeps freed pages for reuse: every agent allocates and frees
 /// matrices of about a megabyte, which glibc's allocator returns to the system
@@ -52,7 +52,8 @@ struct Common {
     #[arg(long, value_name = "SIZE", value_parser = parse_memory)]
     max_memory: Option<u64>,
     /// Writes a Chrome trace (Perfetto, chrome://tracing): a span per stage and per
-    /// parallel batch or agent, one track per thread.
+    /// parallel batch or agent, one track per thread. Under MPI, rank R > 0 writes
+    /// FILE.rank-R.json.
     #[arg(long, value_name = "FILE.json")]
     trace: Option<PathBuf>,
 }
@@ -60,7 +61,8 @@ struct Common {
 #[derive(Subcommand)]
 enum Command {
     /// Runs one agent per config (a preset or a TOML file): explores, clusters C and writes
-    /// summary.json, the .npy matrices and figures/*.png.
+    /// summary.json, the .npy matrices and figures/*.png. Under mpirun (a build with
+    /// --features mpi) the ranks share each run's scenes and rank 0 writes the outputs.
     Run {
         /// Presets (see `umwelt presets`) or FILE.toml, e.g. `sim1 sim1-changing sim2`.
         #[arg(required = true, value_name = "PRESET|FILE.toml")]
@@ -98,7 +100,8 @@ enum Command {
     },
     /// Runs a Monte Carlo study: N agents per sweep point (the Cartesian product of the
     /// sweeps), writing runs.csv (a row per agent), summary.csv (mean, std, 95 % interval per
-    /// point and metric) and figures/*.png. Resumable and shardable.
+    /// point and metric) and figures/*.png. Resumable and shardable; under mpirun (a build
+    /// with --features mpi) the ranks share the agents and rank 0 writes the outputs.
     Study {
         /// A preset name or a FILE.toml.
         #[arg(value_name = "PRESET|FILE.toml")]
@@ -191,11 +194,14 @@ fn start(common: &Common) -> anyhow::Result<Option<umwelt::profile::FlushGuard>>
             .build_global()
             .at_run_time()?;
     }
-    common
-        .trace
-        .as_deref()
-        .map(umwelt::profile::trace)
-        .transpose()
+    let trace = match umwelt::mpi::rank() {
+        0 => common.trace.clone(),
+        rank => common
+            .trace
+            .as_ref()
+            .map(|t| t.with_extension(format!("rank-{rank}.json"))),
+    };
+    trace.as_deref().map(umwelt::profile::trace).transpose()
 }
 
 /// A few lines for a person: what was found and where the files are.
@@ -317,18 +323,35 @@ fn distinct_outputs(configs: &[String]) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // Under an MPI launcher every rank runs this; rank 0 alone speaks. MPI is
+    // finalised when the session drops, after everything else.
+    let _mpi = match umwelt::mpi::init() {
+        Ok(session) => session,
+        Err(e) => {
+            eprintln!("error: {}", one_line(&e));
+            return ExitCode::from(exit_code(&e));
+        }
+    };
+    let root = umwelt::mpi::rank() == 0;
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
             // --help and --version
-            print!("{}", e.render());
+            if root {
+                print!("{}", e.render());
+            }
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            eprintln!("error: {}", usage_line(&e));
+            if root {
+                eprintln!("error: {}", usage_line(&e));
+            }
             return ExitCode::from(2);
         }
     };
+    if !root && !matches!(cli.command, Command::Run { .. } | Command::Study { .. }) {
+        return ExitCode::SUCCESS; // only run and study share their work over the ranks
+    }
     let result = match cli.command {
         Command::Run {
             configs,
@@ -345,6 +368,11 @@ fn main() -> ExitCode {
             if several && record.is_some() {
                 anyhow::bail!("--record takes one config: a log records one run");
             }
+            if record.is_some() && umwelt::mpi::size() > 1 {
+                anyhow::bail!(
+                    "--record under MPI: a log is written by one process (record without mpirun)"
+                );
+            }
             distinct_outputs(&configs)?;
             for source in configs {
                 let out = match (&out, several) {
@@ -353,7 +381,7 @@ fn main() -> ExitCode {
                     }
                     (dir, _) => dir.clone(),
                 };
-                let summary = run(&RunOptions {
+                let summary = umwelt::mpi::run(&RunOptions {
                     source,
                     seed: common.seed,
                     out,
@@ -366,6 +394,9 @@ fn main() -> ExitCode {
                     record: record.clone(),
                     max_memory: common.max_memory,
                 })?;
+                let Some(summary) = summary else {
+                    continue; // another rank's share: rank 0 reports
+                };
                 report(&summary);
                 if profile {
                     let transitions = summary.findings.memory_size * summary.findings.memory_size;
@@ -386,7 +417,7 @@ fn main() -> ExitCode {
             record,
             record_agents,
         } => start(&common).and_then(|_trace| {
-            let done = study(&StudyOptions {
+            let done = umwelt::mpi::study(&StudyOptions {
                 source: config,
                 agents,
                 sweeps,
@@ -400,6 +431,15 @@ fn main() -> ExitCode {
                 record_agents,
                 max_memory: common.max_memory,
             })?;
+            let Some(done) = done else {
+                return Ok(()); // another rank's share: rank 0 reports
+            };
+            if let Some(g) = &done.gathered {
+                println!(
+                    "MPI: {} ranks; rank 0 received {} bytes of blocks from the others in {:.3} s",
+                    g.ranks, g.bytes, g.seconds
+                );
+            }
             match shard {
                 Some((i, n)) if n > 1 => println!(
                     "shard {i}/{n}: {} agents computed; outputs in {} (combine the shards with umwelt merge)",
@@ -428,7 +468,9 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            if root {
+                eprintln!("error: {}", one_line(&e));
+            }
             ExitCode::from(exit_code(&e))
         }
     }

@@ -160,9 +160,9 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
     // The largest |m_j − m_i| is the widest spread of the positions along an axis.
     let reach = (0..D)
         .map(|k| {
-            let (lo, hi) = motor
-                .iter()
-                .fold((i32::MAX, i32::MIN), |(lo, hi), m| (lo.min(m[k]), hi.max(m[k])));
+            let (lo, hi) = motor.iter().fold((i32::MAX, i32::MIN), |(lo, hi), m| {
+                (lo.min(m[k]), hi.max(m[k]))
+            });
             f64::from(hi.saturating_sub(lo))
         })
         .fold(1.0f64, f64::max);
