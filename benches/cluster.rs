@@ -10,6 +10,10 @@
 //! * `eigen/sparse_auto/n`: 11 leading eigenvalues, what `spectral` asks for
 //!   first with `K::Auto` (`max_k = 10`).
 //! * `spectral/auto/350`: the whole default call on a simulation-2-sized C.
+//! * `spectral/sim2/fixed4` and `spectral/sim2/auto`: clustering the sim2
+//!   preset's own C (327 entries) as `umwelt run sim2` does (affinity from
+//!   the dense matrix, then `spectral_affinity`), with the preset's `k = 4`
+//!   and with `K::Auto`, on one thread.
 //! * `run/sim2`: `umwelt run sim2` end to end (world, exploration on all
 //!   threads, clustering, `.npy` outputs, figures and summary).
 //!
@@ -22,12 +26,17 @@
 //! benchmark near a minute.
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
+use ndarray::Array2;
 use std::hint::black_box;
 use std::time::Duration;
+use umwelt::agent::AgentRun;
+use umwelt::config::Config;
+use umwelt::explore::Algorithm;
+use umwelt::run::{batches, snapshot_ends};
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::eigen::{Solver, leading_eigenpairs};
 use umwelt_cluster::synthetic::PlantedBlocks;
-use umwelt_cluster::{SpectralOptions, spectral};
+use umwelt_cluster::{K, SpectralOptions, spectral, spectral_affinity};
 
 /// Four blocks of about `n / 4` entries: three objects (intra 0.65), a background
 /// (intra 0.03), noise up to 0.01 between blocks. Every pair is stored up to
@@ -48,6 +57,23 @@ fn sim2_like(n: usize) -> PlantedBlocks {
             ..blocks
         }
     }
+}
+
+/// The sim2 preset's C (seed 1, 327 entries), explored as `umwelt run sim2`
+/// explores it.
+fn sim2_c() -> Array2<f64> {
+    let config = Config::preset("sim2", &[]).expect("the sim2 preset");
+    let mut run = AgentRun::<2>::new(&config, 0).expect("the sim2 agent");
+    let scenes = run.agent.plan.len();
+    let ends = snapshot_ends(scenes);
+    let history = run.explore(
+        &batches(scenes, &ends),
+        &ends,
+        Algorithm::Fast,
+        &|_| {},
+        None,
+    );
+    run.merged(&history)
 }
 
 fn eigensolvers(c: &mut Criterion) {
@@ -86,6 +112,19 @@ fn whole_call(c: &mut Criterion) {
             spectral(black_box(&similarity), &SpectralOptions::default()).expect("clustering")
         });
     });
+    let c = sim2_c();
+    for (name, k) in [("sim2/fixed4", K::Fixed(4)), ("sim2/auto", K::Auto)] {
+        let options = SpectralOptions {
+            k,
+            ..SpectralOptions::default()
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let affinity = NormalisedAffinity::from_dense(black_box(&c).view()).expect("valid");
+                spectral_affinity(&affinity, &options).expect("clustering")
+            });
+        });
+    }
     group.finish();
 }
 

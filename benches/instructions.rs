@@ -9,7 +9,9 @@
 //!   cliques, the n × n validity bits);
 //! * `merge::sim2_counts`: adding one batch's counts into another's;
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
-//!   simulation 2's (normalised affinity, leading eigenvectors, k-means);
+//!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
+//!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
+//!   sim2 preset's own C (327 entries), with its `k = 4` and with `K::Auto`;
 //! * `record::sim2_scene`: encoding one scene's log messages (scene and
 //!   outcomes) and handing them to the log's writer, for scene 1 (right after
 //!   the first scene, nearly every row of the validity holds: the densest
@@ -26,10 +28,12 @@
 use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
+use umwelt::agent::AgentRun;
 use umwelt::config::Config;
+use umwelt::run::{batches, snapshot_ends};
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
-use umwelt_cluster::{Clustering, SpectralOptions, spectral_affinity};
+use umwelt_cluster::{Clustering, K, SpectralOptions, spectral_affinity};
 use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Validity};
 use umwelt_record::Recorder;
 use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
@@ -126,18 +130,41 @@ fn merge((mut total, batch): (Counts, Counts)) -> Counts {
     black_box(total)
 }
 
-fn spectral_setup() -> ndarray::Array2<f64> {
+fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {
     // Three objects and a background, as in simulation 2's C.
     let blocks = PlantedBlocks::dense(vec![87, 87, 87, 89], vec![0.65, 0.65, 0.65, 0.03], 0.005);
-    blocks.sample(1).to_dense()
+    (blocks.sample(1).to_dense(), k)
+}
+
+/// Simulation 2's C itself (the preset, seed 1: 327 entries), as `umwelt run
+/// sim2` clusters it.
+fn sim2_c_setup(k: K) -> (ndarray::Array2<f64>, K) {
+    let config = Config::preset("sim2", &[]).unwrap();
+    let mut run = AgentRun::<2>::new(&config, 0).unwrap();
+    let scenes = run.agent.plan.len();
+    let ends = snapshot_ends(scenes);
+    let history = run.explore(
+        &batches(scenes, &ends),
+        &ends,
+        Algorithm::Fast,
+        &|_| {},
+        None,
+    );
+    (run.merged(&history), k)
 }
 
 #[library_benchmark]
-#[bench::c_350(setup = spectral_setup)]
-fn spectral_clustering(c: ndarray::Array2<f64>) -> Clustering {
+#[bench::c_350(args = (K::Auto), setup = spectral_setup)]
+#[bench::sim2_fixed4(args = (K::Fixed(4)), setup = sim2_c_setup)]
+#[bench::sim2_auto(args = (K::Auto), setup = sim2_c_setup)]
+fn spectral_clustering((c, k): (ndarray::Array2<f64>, K)) -> Clustering {
     // As `umwelt` clusters C: the affinity straight from the dense matrix.
     let affinity = NormalisedAffinity::from_dense(c.view()).unwrap();
-    black_box(spectral_affinity(&affinity, &SpectralOptions::default()).unwrap())
+    let options = SpectralOptions {
+        k,
+        ..SpectralOptions::default()
+    };
+    black_box(spectral_affinity(&affinity, &options).unwrap())
 }
 
 struct Log {

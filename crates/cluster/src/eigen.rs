@@ -221,6 +221,53 @@ pub fn leading_eigenpairs(
     vectors: usize,
     solver: Solver,
 ) -> Result<Eigenpairs, ClusterError> {
+    solve(affinity, count, vectors, solver, None)
+}
+
+/// [`leading_eigenpairs`] again, from an earlier solve of the same affinity
+/// whose eigenvectors are not all accurate (the eigenvalues that [`K::Auto`]
+/// computes first): the sparse solver starts from `earlier`'s leading
+/// vectors, restricted to each component (its starting block padded with
+/// random columns), rather than from a random block, so the work already
+/// done is not repeated. The dense solver ignores `earlier`. The result
+/// meets the same tolerances as [`leading_eigenpairs`]'s; its values agree
+/// with it within them, not bit for bit.
+///
+/// ```
+/// use umwelt_cluster::affinity::NormalisedAffinity;
+/// use umwelt_cluster::eigen::{leading_eigenpairs, refine_eigenpairs, Solver};
+/// use umwelt_cluster::synthetic::PlantedBlocks;
+/// let similarity = PlantedBlocks::dense(vec![90, 80, 100], vec![0.8, 0.6, 0.7], 0.01).sample(1);
+/// let affinity = NormalisedAffinity::new(&similarity).unwrap();
+/// let values = leading_eigenpairs(&affinity, 11, 0, Solver::Sparse).unwrap();
+/// let refined = refine_eigenpairs(&affinity, &values, 3, 3, Solver::Sparse).unwrap();
+/// let fresh = leading_eigenpairs(&affinity, 3, 3, Solver::Sparse).unwrap();
+/// assert_eq!(refined.accurate, 3);
+/// for (r, f) in refined.values.iter().zip(&fresh.values) {
+///     assert!((r - f).abs() < 1e-9);
+/// }
+/// ```
+///
+/// [`K::Auto`]: crate::K::Auto
+pub fn refine_eigenpairs(
+    affinity: &NormalisedAffinity,
+    earlier: &Eigenpairs,
+    count: usize,
+    vectors: usize,
+    solver: Solver,
+) -> Result<Eigenpairs, ClusterError> {
+    solve(affinity, count, vectors, solver, Some(earlier))
+}
+
+/// [`leading_eigenpairs`], the sparse solver starting from `warm`'s vectors
+/// when given.
+fn solve(
+    affinity: &NormalisedAffinity,
+    count: usize,
+    vectors: usize,
+    solver: Solver,
+    warm: Option<&Eigenpairs>,
+) -> Result<Eigenpairs, ClusterError> {
     let n = affinity.n();
     let count = count.min(n);
     let mut spectra = Vec::with_capacity(affinity.components().len());
@@ -242,7 +289,13 @@ pub fn leading_eigenpairs(
                         accurate: wanted,
                     })
                 }
-                Solver::Sparse => block_lanczos(&op, wanted, vectors.min(wanted)),
+                Solver::Sparse => {
+                    let start = warm.map(|warm| {
+                        let columns = warm.values.len();
+                        Mat::from_fn(members.len(), columns, |l, j| warm.vector(j)[members[l]])
+                    });
+                    block_lanczos(&op, wanted, vectors.min(wanted), start.as_ref())
+                }
             };
             let mut spectrum = solved.ok_or(ClusterError::NoConvergence {
                 solver,
@@ -327,7 +380,15 @@ fn dense_leading(a: MatRef<'_, f64>, count: usize) -> Option<(Vec<f64>, Mat<f64>
 /// vectors and grows the basis again from their residuals `R = L Y − Y Θ`,
 /// so that `L Y = Y Θ + R` holds in the new basis and nothing the basis knew
 /// about the wanted pairs is lost.
-fn block_lanczos(op: &Operator, count: usize, tight: usize) -> Option<Spectrum> {
+///
+/// The starting block is random, or `start`'s leading columns (those that
+/// are not zero on the component) padded with random ones, up to `block`.
+fn block_lanczos(
+    op: &Operator,
+    count: usize,
+    tight: usize,
+    start: Option<&Mat<f64>>,
+) -> Option<Spectrum> {
     let n = op.n();
     let block = n.min(count + OVERSAMPLING);
     // A component that stores most of its pairs (C is dense by construction)
@@ -340,7 +401,16 @@ fn block_lanczos(op: &Operator, count: usize, tight: usize) -> Option<Spectrum> 
     let mut aq = Mat::<f64>::zeros(n, max_dim);
     let mut d = 0;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
-    let mut next = Mat::from_fn(n, block, |_, _| rng.random_range(-1.0..1.0));
+    let warm: Vec<usize> = start.map_or(Vec::new(), |start| {
+        (0..start.ncols())
+            .filter(|&j| start.col(j).iter().any(|&x| x != 0.0))
+            .take(block)
+            .collect()
+    });
+    let mut next = Mat::from_fn(n, block, |i, j| match (start, warm.get(j)) {
+        (Some(start), Some(&w)) => start[(i, w)],
+        _ => rng.random_range(-1.0..1.0),
+    });
     for _ in 0..MAX_RESTARTS {
         // Grow the basis from `next`.
         let mut invariant = false;
@@ -632,7 +702,7 @@ mod tests {
                 .unwrap();
             let op = affinity.component_operator(largest);
             prop_assume!(op.n() > 64);
-            let lanczos = block_lanczos(&op, count, count).unwrap();
+            let lanczos = block_lanczos(&op, count, count, None).unwrap();
             prop_assert_eq!(lanczos.accurate, count);
             let oracle = faer_leading(&op, count);
             for (j, (b, f)) in lanczos.values.iter().zip(&oracle).enumerate() {

@@ -42,7 +42,7 @@
 
 use crate::ClusterError;
 use crate::affinity::NormalisedAffinity;
-use crate::eigen::{Solver, leading_eigenpairs};
+use crate::eigen::{Solver, leading_eigenpairs, refine_eigenpairs};
 use crate::kmeans::kmeans;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -172,7 +172,8 @@ pub fn spectral_affinity(
         }
         K::Auto => {
             // The eigenvalues first; eigenvectors once k is known, unless the
-            // solver already made enough of them accurate. The search grows
+            // solver already made enough of them accurate, by a solve that
+            // starts from the first one's vectors. The search grows
             // while it looks truncated (see [`truncated`]): its ceiling
             // doubles, up to n - 1.
             let mut max_k = opts.max_k;
@@ -188,7 +189,7 @@ pub fn spectral_affinity(
             let pairs = if pairs.accurate >= k {
                 pairs
             } else {
-                leading_eigenpairs(affinity, k, k, solver)?
+                refine_eigenpairs(affinity, &pairs, k, k, solver)?
             };
             (k, eigenvalues, pairs)
         }

@@ -4,7 +4,8 @@ use ndarray::Array2;
 use proptest::prelude::*;
 use sprs::{CsMat, TriMat};
 use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
-use umwelt_cluster::eigen::leading_eigenpairs;
+use umwelt_cluster::eigen::{RESIDUAL_TOLERANCE, leading_eigenpairs, refine_eigenpairs};
+use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{
     ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, cluster_means,
     objects_recovered, order_by_cluster, permute, spectral, spectral_affinity,
@@ -223,5 +224,38 @@ proptest! {
             })
         };
         prop_assert_eq!(pairs(&dense), pairs(&sparse));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// `K::Auto`'s second solve, started from its first one's vectors,
+    /// gives the labels of a fresh solve (`K::Fixed` with the k found) and
+    /// eigenpairs as accurate, on planted blocks like simulation 2's C with
+    /// 3 to 6 objects and a background.
+    #[test]
+    fn auto_reuses_its_first_solve_without_changing_the_labels(
+        sizes in prop::collection::vec(60usize..110, 3..=6),
+        inter in 0.001f64..0.01,
+        seed in any::<u64>(),
+    ) {
+        let mut intra = vec![0.65; sizes.len()];
+        *intra.last_mut().unwrap() = 0.03;
+        let c = PlantedBlocks::dense(sizes, intra, inter).sample(seed);
+        let affinity = NormalisedAffinity::new(&c).unwrap();
+        let auto = spectral_affinity(&affinity, &SpectralOptions::default()).unwrap();
+        let fixed = SpectralOptions {
+            k: K::Fixed(auto.k),
+            ..SpectralOptions::default()
+        };
+        prop_assert_eq!(&auto.labels, &spectral_affinity(&affinity, &fixed).unwrap().labels);
+        let first = leading_eigenpairs(&affinity, 11, 0, Solver::Sparse).unwrap();
+        let refined = refine_eigenpairs(&affinity, &first, auto.k, auto.k, Solver::Sparse).unwrap();
+        let fresh = leading_eigenpairs(&affinity, auto.k, auto.k, Solver::Sparse).unwrap();
+        prop_assert_eq!(refined.accurate, auto.k);
+        for (r, f) in refined.values.iter().zip(&fresh.values) {
+            prop_assert!((r - f).abs() <= 2.0 * RESIDUAL_TOLERANCE, "{} against {}", r, f);
+        }
     }
 }

@@ -94,7 +94,7 @@ fn nearest_neighbours(
     i: usize,
     keep: usize,
     values: &[f64],
-    candidates: &mut Vec<(usize, f64)>,
+    candidates: &mut Vec<(f64, u64, usize)>,
 ) -> Result<Vec<(usize, f64)>, ClusterError> {
     candidates.clear();
     for (col, &value) in values.iter().enumerate() {
@@ -105,24 +105,23 @@ fn nearest_neighbours(
             return Err(ClusterError::Negative { row: i, col, value });
         }
         if value > 0.0 && col != i {
-            candidates.push((col, value));
+            candidates.push((value, tie_key(i, col), col));
         }
     }
     if candidates.len() > keep {
-        candidates.select_nth_unstable_by(keep - 1, |a, b| closer(i, a, b));
+        candidates.select_nth_unstable_by(keep - 1, closer);
         candidates.truncate(keep);
     }
-    candidates.sort_unstable_by_key(|&(col, _)| col);
-    Ok(candidates.clone())
+    let mut nearest: Vec<(usize, f64)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
+    nearest.sort_unstable_by_key(|&(col, _)| col);
+    Ok(nearest)
 }
 
-/// The neighbour order in row `i`: the larger value first, then the lesser
-/// [`tie_key`], then the lower column (a total order on a row's candidates,
-/// whose columns are distinct).
-fn closer(i: usize, a: &(usize, f64), b: &(usize, f64)) -> Ordering {
-    b.1.total_cmp(&a.1)
-        .then(tie_key(i, a.0).cmp(&tie_key(i, b.0)))
-        .then(a.0.cmp(&b.0))
+/// The neighbour order of a row's candidates `(value, tie key, column)`: the
+/// larger value first, then the lesser [`tie_key`], then the lower column (a
+/// total order, the columns being distinct).
+fn closer(a: &(f64, u64, usize), b: &(f64, u64, usize)) -> Ordering {
+    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
 }
 
 /// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
