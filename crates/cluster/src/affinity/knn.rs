@@ -45,11 +45,21 @@ use rayon::prelude::*;
 use sprs::CsMat;
 use std::cmp::Ordering;
 
-/// The number of neighbours [`knn_similarity`] is meant to be called with: the
-/// smallest that gives the dense path's labels on the paper's presets and on
-/// larger simulation-2 worlds (`examples/knn_agreement.rs`, see the README's
-/// Performance section). Every object of those worlds spans well over this
-/// many memory entries.
+/// The number of neighbours [`knn_similarity`] is meant to be called with.
+///
+/// Measured with `examples/knn_agreement.rs` on the C of `umwelt run`: from
+/// 16 neighbours the kNN path gives the dense path's labels on every entry
+/// that is not *mixed* (truth −2, straddling an object's edge), with
+/// `K::Fixed` and `K::Auto`, on sim1, sim1-changing (n = 16: every pair is
+/// kept, the same eigenvalues bit for bit), sim2 (n = 327) and a 100² world
+/// with 4 objects (n = 1 416); on a 200² world with 8 objects (n = 5 613)
+/// 16 neighbours leave the `K::Auto` search running for minutes, while 24
+/// to 64 agree. 32 leaves a margin. Mixed entries, whose rows are nearly
+/// flat (every pair about one scene in all), follow their few larger
+/// values: at 32 neighbours 7 of sim2's 56 land in an object's cluster
+/// rather than the background's (ARI over all entries 0.936; 1 from 128
+/// neighbours). The eigenvalues beyond the first differ from the dense
+/// path's by 0.1–0.3: the graph is not the same one.
 pub const DEFAULT_NEIGHBOURS: usize = 32;
 
 /// The symmetric k-nearest-neighbour graph of the `n × n` similarity whose
