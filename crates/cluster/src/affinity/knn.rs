@@ -45,11 +45,21 @@ use rayon::prelude::*;
 use sprs::CsMat;
 use std::cmp::Ordering;
 
-/// The number of neighbours [`knn_similarity`] is meant to be called with: the
-/// smallest that gives the dense path's labels on the paper's presets and on
-/// larger simulation-2 worlds (`examples/knn_agreement.rs`, see the README's
-/// Performance section). Every object of those worlds spans well over this
-/// many memory entries.
+/// The number of neighbours [`knn_similarity`] is meant to be called with.
+///
+/// Measured with `examples/knn_agreement.rs` on the C of `umwelt run`: from
+/// 16 neighbours the kNN path gives the dense path's labels on every entry
+/// that is not *mixed* (truth −2, straddling an object's edge), with
+/// `K::Fixed` and `K::Auto`, on sim1, sim1-changing (n = 16: every pair is
+/// kept, the same eigenvalues bit for bit), sim2 (n = 327) and a 100² world
+/// with 4 objects (n = 1 416); on a 200² world with 8 objects (n = 5 613)
+/// 16 neighbours leave the `K::Auto` search running for minutes, while 24
+/// to 64 agree. 32 leaves a margin. Mixed entries, whose rows are nearly
+/// flat (every pair about one scene in all), follow their few larger
+/// values: at 32 neighbours 7 of sim2's 56 land in an object's cluster
+/// rather than the background's (ARI over all entries 0.936; 1 from 128
+/// neighbours). The eigenvalues beyond the first differ from the dense
+/// path's by 0.1–0.3: the graph is not the same one.
 pub const DEFAULT_NEIGHBOURS: usize = 32;
 
 /// The symmetric k-nearest-neighbour graph of the `n × n` similarity whose
@@ -94,7 +104,7 @@ fn nearest_neighbours(
     i: usize,
     keep: usize,
     values: &[f64],
-    candidates: &mut Vec<(usize, f64)>,
+    candidates: &mut Vec<(f64, u64, usize)>,
 ) -> Result<Vec<(usize, f64)>, ClusterError> {
     candidates.clear();
     for (col, &value) in values.iter().enumerate() {
@@ -105,24 +115,23 @@ fn nearest_neighbours(
             return Err(ClusterError::Negative { row: i, col, value });
         }
         if value > 0.0 && col != i {
-            candidates.push((col, value));
+            candidates.push((value, tie_key(i, col), col));
         }
     }
     if candidates.len() > keep {
-        candidates.select_nth_unstable_by(keep - 1, |a, b| closer(i, a, b));
+        candidates.select_nth_unstable_by(keep - 1, closer);
         candidates.truncate(keep);
     }
-    candidates.sort_unstable_by_key(|&(col, _)| col);
-    Ok(candidates.clone())
+    let mut nearest: Vec<(usize, f64)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
+    nearest.sort_unstable_by_key(|&(col, _)| col);
+    Ok(nearest)
 }
 
-/// The neighbour order in row `i`: the larger value first, then the lesser
-/// [`tie_key`], then the lower column (a total order on a row's candidates,
-/// whose columns are distinct).
-fn closer(i: usize, a: &(usize, f64), b: &(usize, f64)) -> Ordering {
-    b.1.total_cmp(&a.1)
-        .then(tie_key(i, a.0).cmp(&tie_key(i, b.0)))
-        .then(a.0.cmp(&b.0))
+/// The neighbour order of a row's candidates `(value, tie key, column)`: the
+/// larger value first, then the lesser [`tie_key`], then the lower column (a
+/// total order, the columns being distinct).
+fn closer(a: &(f64, u64, usize), b: &(f64, u64, usize)) -> Ordering {
+    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
 }
 
 /// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
