@@ -1,6 +1,8 @@
 //! The explorer against its floor: per-scene and whole-run times of the fast
 //! and literal paths on sim2, a scan-only baseline that renders every scene and
-//! reads every sensor position once, and a 200-agent batch on 1 and 2 threads.
+//! reads every sensor position once, a 200-agent batch on 1 and 2 threads, and
+//! sim2 read through sensor noise (`noise.p = 0.02`) with exact and tolerant
+//! matching (`matching.cells = 1`) against exact sim2.
 //!
 //! `cargo bench --bench explore`
 
@@ -10,8 +12,8 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use umwelt::config::Config;
-use umwelt_explore::{Agent, Algorithm};
-use umwelt_world::{ScanBuffer, SceneBuffer, WorldSpec};
+use umwelt_explore::{Agent, Algorithm, Tolerance};
+use umwelt_world::{NoiseKind, NoiseSpec, ScanBuffer, SceneBuffer, WorldSpec};
 
 fn sim2() -> WorldSpec<2> {
     Config::preset("sim2", &[]).unwrap().world_spec().unwrap()
@@ -51,6 +53,32 @@ fn single_agent(c: &mut Criterion) {
     group.finish();
 }
 
+/// The whole fast exploration of one sim2 agent, exact and read through noise
+/// with exact and tolerant matching (the bound: tolerant within 3× of
+/// exact).
+fn noisy_tolerant(c: &mut Criterion) {
+    let noise = NoiseSpec {
+        p: 0.02,
+        kind: NoiseKind::Uniform,
+    };
+    let one_cell = Tolerance { cells: 1, delta: 0 };
+    let mut group = c.benchmark_group("explore/sim2-noise");
+    for (name, noise, tolerance) in [
+        ("exact", NoiseSpec::default(), Tolerance::EXACT),
+        ("p0.02-exact-matching", noise, Tolerance::EXACT),
+        ("p0.02-cells1", noise, one_cell),
+    ] {
+        let agent = Agent::sensing(sim2(), noise, tolerance, 1, 0).unwrap();
+        let scenes = agent.plan.len();
+        group.throughput(Throughput::Elements(scenes as u64));
+        group.bench_function(name, |b| {
+            let explorer = agent.explorer(Algorithm::Fast);
+            b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
+        });
+    }
+    group.finish();
+}
+
 fn many_agents(c: &mut Criterion) {
     let spec = sim2();
     let mut group = c.benchmark_group("explore/sim2-200-agents");
@@ -85,6 +113,6 @@ fn many_agents(c: &mut Criterion) {
 criterion_group! {
     name = explore;
     config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
-    targets = single_agent, many_agents
+    targets = single_agent, noisy_tolerant, many_agents
 }
 criterion_main!(explore);

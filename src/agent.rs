@@ -87,9 +87,12 @@ impl<const D: usize> AgentRun<D> {
     pub fn new(config: &Config, id: u64) -> Result<Self> {
         let mut timing = Timing::default();
         let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
+            let (noise, tolerance) = (config.noise.spec(), config.matching.tolerance());
+            let spec = config.world_spec::<D>()?;
             let agent =
-                Agent::new(config.world_spec::<D>()?, config.seed, id).map_err(|e| match e {
+                Agent::sensing(spec, noise, tolerance, config.seed, id).map_err(|e| match e {
                     ExploreError::World(e) => world_error(e),
+                    ExploreError::Tolerance { .. } => key_error("matching.cells", e),
                     ExploreError::EmptyMemory => key_error("saliency.threshold", e),
                 })?;
             let truth = agent.truth();

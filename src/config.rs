@@ -14,9 +14,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
+use umwelt_explore::Tolerance;
 pub use umwelt_world::ForDimension;
 use umwelt_world::{
-    DIMENSIONS, Filter, Rational, Saliency, Scale, Sensor, WorldError, WorldSpec, with_dimension,
+    DIMENSIONS, Filter, NoiseKind, NoiseSpec, Rational, Saliency, Scale, Sensor, WorldError,
+    WorldSpec, with_dimension,
 };
 
 /// The built-in presets: name and TOML text.
@@ -60,11 +62,73 @@ pub struct Config {
     /// The spectral clustering of C.
     #[serde(default)]
     pub cluster: ClusterConfig,
+    /// The sensor's noise (left out of the resolved config while it is the
+    /// default, so that a preset's outputs do not change).
+    #[serde(default, skip_serializing_if = "NoiseConfig::is_default")]
+    pub noise: NoiseConfig,
+    /// How readings match memory states (left out of the resolved config
+    /// while it is the default).
+    #[serde(default, skip_serializing_if = "MatchingConfig::is_default")]
+    pub matching: MatchingConfig,
     /// The `--record` log (left out of the resolved config while it is the
     /// default, so that a preset's outputs do not change; `/config` logs the
     /// scene period in its own field).
     #[serde(default, skip_serializing_if = "RecordConfig::is_default")]
     pub record: RecordConfig,
+}
+
+/// `[noise]`: each cell of each reading is corrupted with probability `p`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Probability that a cell of a reading is corrupted, in `[0, 1]`.
+    #[serde(default)]
+    pub p: f64,
+    /// What a corrupted cell reads: `uniform` (a value of `1..=V`) or
+    /// `jitter` (±1, clamped).
+    #[serde(default)]
+    pub kind: NoiseKind,
+}
+
+impl NoiseConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The world crate's noise spec.
+    pub fn spec(&self) -> NoiseSpec {
+        NoiseSpec {
+            p: self.p,
+            kind: self.kind,
+        }
+    }
+}
+
+/// `[matching]`: a reading matches a memory state when at most `cells` of
+/// its cells differ by more than `delta`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MatchingConfig {
+    /// `h`: most cells that may differ (at most the sensor's cells).
+    #[serde(default)]
+    pub cells: usize,
+    /// `d`: two cell values differing by at most this count as equal.
+    #[serde(default)]
+    pub delta: u8,
+}
+
+impl MatchingConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The explorer's tolerance.
+    pub fn tolerance(&self) -> Tolerance {
+        Tolerance {
+            cells: self.cells,
+            delta: self.delta,
+        }
+    }
 }
 
 /// `[record]`
@@ -385,6 +449,7 @@ pub fn world_error(error: WorldError) -> anyhow::Error {
         WorldError::InexactSaliency => "saliency",
         WorldError::NoSalientState { .. } => "saliency.threshold",
         WorldError::Probability(_) => "scenes.p_env",
+        WorldError::NoiseProbability(_) => "noise.p",
     };
     key_error(key, error)
 }
@@ -449,6 +514,17 @@ impl Config {
             MAX_PLACEMENT_TRIES,
         )?;
         at_most("cluster.restarts", self.cluster.restarts, MAX_RESTARTS)?;
+        if !(0.0..=1.0).contains(&self.noise.p) {
+            bail!("noise.p = {} is not a probability in [0, 1]", self.noise.p);
+        }
+        let cells: usize = self.sensor.shape.iter().product();
+        if self.matching.cells > cells {
+            bail!(
+                "matching.cells = {} is above the {cells} cells of sensor.shape {:?}",
+                self.matching.cells,
+                self.sensor.shape
+            );
+        }
         let volume = |shape: &[usize]| shape.iter().try_fold(1usize, |v, &s| v.checked_mul(s));
         let objects = volume(&self.objects.shape).and_then(|v| v.checked_mul(self.objects.count));
         let world = volume(&self.world.shape).unwrap_or(usize::MAX);

@@ -35,10 +35,10 @@
 use std::ops::{Add, Range};
 
 use rayon::prelude::*;
-use umwelt_world::{Grid, Layout, SceneBuffer, Truth, World, WorldSpec};
+use umwelt_world::{Grid, Layout, Noise, NoiseSpec, SceneBuffer, Truth, World, WorldSpec};
 
 use crate::stages::Lap;
-use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Validity, literal};
+use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Tolerance, Validity, literal};
 
 /// Which implementation decides validity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -57,21 +57,49 @@ pub struct Agent<const D: usize> {
     pub world: World<D>,
     /// The layout of every scene.
     pub plan: Vec<Layout<D>>,
-    /// The memory of the first scene.
+    /// The memory of the first scene (what the sensor read there).
     pub memory: Memory<D>,
+    /// The sensor's noise.
+    pub noise: Noise,
+    /// How readings match memory states.
+    pub tolerance: Tolerance,
 }
 
 impl<const D: usize> Agent<D> {
-    /// Builds agent `agent`'s world under `seed`, plans its scenes and memorises the first.
+    /// Builds agent `agent`'s world under `seed`, plans its scenes and
+    /// memorises the first, with an exact sensor and exact matching.
     pub fn new(spec: WorldSpec<D>, seed: u64, agent: u64) -> Result<Self, ExploreError> {
+        Self::sensing(spec, NoiseSpec::default(), Tolerance::EXACT, seed, agent)
+    }
+
+    /// [`Agent::new`] with a noisy sensor (every reading, the first scene's
+    /// too, goes through `noise`) and tolerant matching; an error if the
+    /// tolerance allows more differing cells than the sensor has.
+    pub fn sensing(
+        spec: WorldSpec<D>,
+        noise: NoiseSpec,
+        tolerance: Tolerance,
+        seed: u64,
+        agent: u64,
+    ) -> Result<Self, ExploreError> {
         let world = World::new(spec, seed, agent)?;
+        let sensor = world.sensor();
+        if tolerance.cells > sensor.cell_count() {
+            return Err(ExploreError::Tolerance {
+                cells: tolerance.cells,
+                sensor: sensor.cell_count(),
+            });
+        }
+        let noise = Noise::new(noise, sensor, world.spec().values, seed, agent)?;
         let plan = world.plan()?;
         let first = SceneBuffer::new(&world).render(&plan[0]).clone();
-        let memory = Memory::from_scene(world.sensor(), world.saliency(), &first)?;
+        let memory = Memory::from_readings(sensor, world.saliency(), noise.scene(0), &first)?;
         Ok(Self {
             world,
             plan,
             memory,
+            noise,
+            tolerance,
         })
     }
 
@@ -97,6 +125,8 @@ impl<const D: usize> Agent<D> {
             world: &self.world,
             plan: &self.plan,
             memory: &self.memory,
+            noise: &self.noise,
+            tolerance: self.tolerance,
             algorithm,
         }
     }
@@ -108,21 +138,27 @@ pub struct Explorer<'a, const D: usize> {
     world: &'a World<D>,
     plan: &'a [Layout<D>],
     memory: &'a Memory<D>,
+    noise: &'a Noise,
+    tolerance: Tolerance,
     algorithm: Algorithm,
 }
 
 impl<'a, const D: usize> Explorer<'a, D> {
-    /// An explorer of `plan`'s scenes in `world` against `memory`.
+    /// An explorer of `plan`'s scenes in `world` against `memory`, read
+    /// through `noise` and matched under `tolerance`.
     pub fn new(
         world: &'a World<D>,
         plan: &'a [Layout<D>],
         memory: &'a Memory<D>,
+        (noise, tolerance): (&'a Noise, Tolerance),
         algorithm: Algorithm,
     ) -> Self {
         Self {
             world,
             plan,
             memory,
+            noise,
+            tolerance,
             algorithm,
         }
     }
@@ -151,20 +187,24 @@ impl<'a, const D: usize> Explorer<'a, D> {
         let mut tally = Tally::new(n, scenes.len() as u32);
         let mut validity = Validity::new(n);
         let mut matcher = match self.algorithm {
-            Algorithm::Fast => Some(Matcher::new(self.memory, sensor)),
+            Algorithm::Fast => Some(Matcher::with_tolerance(self.memory, sensor, self.tolerance)),
             Algorithm::Literal => None,
         };
         stages.matching += lap.next();
         for index in scenes {
             let scene = buffer.render(&self.plan[index]);
+            let noise = self.noise.scene(index);
             stages.world += lap.next();
             match &mut matcher {
                 Some(m) => {
-                    m.sense(sensor, saliency, scene);
+                    m.sense_through(sensor, saliency, noise, scene);
                     stages.scan += lap.next();
                     m.check(self.memory, &mut validity);
                 }
-                None => validity = literal(self.memory, sensor, scene),
+                None => {
+                    let (memory, tolerance) = (self.memory, self.tolerance);
+                    validity = literal(memory, sensor, saliency, noise, tolerance, scene);
+                }
             }
             stages.matching += lap.next();
             tally.add(&validity);

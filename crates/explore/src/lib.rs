@@ -33,12 +33,14 @@ mod counts;
 mod explorer;
 mod memory;
 mod stages;
+mod tolerance;
 mod validity;
 
 pub use counts::{Counts, Tally};
 pub use explorer::{Agent, Algorithm, Explored, Explorer, snapshots, split};
 pub use memory::{Entry, Memory};
 pub use stages::Stages;
+pub use tolerance::{Neighbours, Tolerance};
 pub use validity::{Matcher, Validity, literal, ones};
 
 use thiserror::Error;
@@ -50,6 +52,14 @@ pub enum ExploreError {
     /// The world is not valid.
     #[error(transparent)]
     World(#[from] WorldError),
+    /// The tolerance allows more differing cells than the sensor has.
+    #[error("a reading may differ in {cells} cells, but the sensor has {sensor}")]
+    Tolerance {
+        /// `h`, the cells that may differ.
+        cells: usize,
+        /// The sensor's cells.
+        sensor: usize,
+    },
     /// The first scene has no salient position.
     #[error("the first scene has no salient position: lower the threshold or change the filter")]
     EmptyMemory,

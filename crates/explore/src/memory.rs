@@ -20,7 +20,7 @@
 //! ```
 
 use rustc_hash::FxHashMap;
-use umwelt_world::{Grid, Motor, Saliency, ScanBuffer, Sensor, State};
+use umwelt_world::{Grid, Motor, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State};
 
 use crate::ExploreError;
 
@@ -56,8 +56,21 @@ impl<const D: usize> Memory<D> {
         saliency: &Saliency,
         scene: &Grid<D>,
     ) -> Result<Self, ExploreError> {
+        Self::from_readings(sensor, saliency, Noise::none().scene(0), scene)
+    }
+
+    /// The memory of `scene` read through `noise`: one entry per position
+    /// whose reading is salient, holding the reading (what the agent sensed);
+    /// an error if there is none.
+    pub fn from_readings(
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        noise: SceneNoise<'_>,
+        scene: &Grid<D>,
+    ) -> Result<Self, ExploreError> {
         let mut entries = Vec::new();
-        sensor.scan(
+        noise.scan(
+            sensor,
             scene,
             saliency,
             &mut ScanBuffer::default(),
@@ -140,6 +153,18 @@ impl<const D: usize> Memory<D> {
     /// Number of distinct states.
     pub fn classes(&self) -> usize {
         self.members.len()
+    }
+
+    /// The entries of class `class` (classes are numbered `0..classes()`
+    /// in the order of their first entry).
+    #[inline]
+    pub fn class_members(&self, class: usize) -> &[u32] {
+        &self.members[class]
+    }
+
+    /// The state of class `class`.
+    pub fn class_state(&self, class: usize) -> State {
+        self.entries[self.members[class][0] as usize].state
     }
 
     /// `Δm_ij = m_j − m_i`.

@@ -3,19 +3,23 @@
 //!
 //! Transition `(i, j)` is valid in a scene iff there is a position `p` with
 //! `S(p) = s_i` such that `p + Δm_ij` is a sensor position with `S(p + Δm_ij) = s_j`.
+//! With sensor noise `S(p)` is the position's (noisy) reading in the scene;
+//! only salient readings are processed; and with a [`Tolerance`],
+//! `S(p) = s_i` means that the reading matches the state under it.
 //!
 //! - [`literal`] is the paper's active checking: at every position whose state
 //!   equals some `s_i`, perform every `Δm_ij` and compare what is sensed with `s_j`.
 //! - [`Matcher`] is the fast form: `(i, j)` is valid iff the offset sets
 //!   `{p − m_i : S(p) = s_i}` and `{q − m_j : S(q) = s_j}` intersect. Each offset
 //!   shared by several entries is a *clique* of valid transitions (a rigid object
-//!   moved by `d` puts all its entries on offset `d`). Since saliency depends on
-//!   the state alone, only salient positions can match a memory state, so the
-//!   fast form looks up salient positions only.
+//!   moved by `d` puts all its entries on offset `d`). Only salient readings are
+//!   processed, so the fast form looks up salient positions only: exactly in
+//!   the memory's classes ([`Memory::members`]), or, under a tolerance, through
+//!   the multi-index [`Neighbours`].
 //!
 //! ```
-//! use umwelt_explore::{Matcher, Memory, Validity, literal};
-//! use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor};
+//! use umwelt_explore::{Matcher, Memory, Tolerance, Validity, literal};
+//! use umwelt_world::{Filter, Grid, Noise, Rational, Saliency, Scale, Sensor};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
 //! let saliency = Saliency::new(&filter, Rational::new(2, 5), Scale::MinMax, 10).unwrap();
 //! let sensor = Sensor::new([10], [3], 10).unwrap();
@@ -24,8 +28,9 @@
 //! // The pattern moved right by 2: both entries are still 5 apart, on offset 2.
 //! let moved = Grid::from_values([10], vec![1, 1, 1, 9, 1, 1, 1, 1, 8, 1]);
 //! let mut fast = Validity::new(memory.len());
+//! let (exact, none) = (Tolerance::EXACT, Noise::none());
 //! Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, &moved, &mut fast);
-//! assert_eq!(fast, literal(&memory, &sensor, &moved));
+//! assert_eq!(fast, literal(&memory, &sensor, &saliency, none.scene(1), exact, &moved));
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
 //! // Both rows hold a valid transition; clearing touches only listed rows.
 //! assert_eq!(fast.nonempty_rows().len(), 2);
@@ -33,9 +38,9 @@
 //! assert_eq!(fast, Validity::new(memory.len()));
 //! ```
 
-use umwelt_world::{Grid, Saliency, ScanBuffer, Sensor, State, strides, volume};
+use umwelt_world::{Grid, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State, strides, volume};
 
-use crate::Memory;
+use crate::{Memory, Neighbours, Tolerance};
 
 /// The positions of the set bits of `word`, ascending (bit 0 is the least
 /// significant).
@@ -183,27 +188,39 @@ impl Validity {
 
 /// The paper's active checking, literally: for every position `p` and every
 /// entry `i` with `S(p) = s_i`, perform every `Δm_ij` and compare with `s_j`.
+///
+/// `S(p)` is what the sensor reads at `p` in this scene (through `noise`,
+/// one reading per position), only salient readings are processed (the
+/// paper's "a sensory state is considered salient and processed by the agent
+/// if …"), and `S(p) = s_i` means that the reading matches the state under
+/// `tolerance`. Without noise and tolerance this is the paper's rule; a
+/// reading equal to a memory state is then salient by itself.
 pub fn literal<const D: usize>(
     memory: &Memory<D>,
     sensor: &Sensor<D>,
+    saliency: &Saliency,
+    noise: SceneNoise<'_>,
+    tolerance: Tolerance,
     scene: &Grid<D>,
 ) -> Validity {
     let entries = memory.entries();
+    let readings: Vec<Vec<u8>> = (0..sensor.len())
+        .map(|p| sensor.cells(noise.reading(sensor, scene, p)))
+        .collect();
+    let salient: Vec<bool> = readings.iter().map(|r| saliency.is_salient(r)).collect();
+    let states: Vec<Vec<u8>> = entries.iter().map(|e| sensor.cells(e.state)).collect();
+    let senses = |p: usize, i: usize| salient[p] && tolerance.matches(&readings[p], &states[i]);
     let mut validity = Validity::new(entries.len());
     for p in 0..sensor.len() {
-        let sensed = sensor.state(scene, p);
         let m = sensor.motor(p);
-        for (i, entry) in entries.iter().enumerate() {
-            if entry.state != sensed {
+        for i in 0..entries.len() {
+            if !senses(p, i) {
                 continue;
             }
-            for (j, target) in entries.iter().enumerate() {
+            for j in 0..entries.len() {
                 let dm = memory.transition(i, j);
                 let q = std::array::from_fn(|k| m[k] + dm[k]);
-                if sensor
-                    .index(q)
-                    .is_some_and(|q| sensor.state(scene, q) == target.state)
-                {
+                if sensor.index(q).is_some_and(|q| senses(q, j)) {
                     validity.set(i, j);
                 }
             }
@@ -225,20 +242,29 @@ pub struct Matcher {
     entry_keys: Vec<usize>,
     /// Added to `position_key − entry_key` to make it non-negative.
     shift: usize,
-    /// Per offset: the scene stamp (high 32 bits) and the clique id (low 32 bits).
-    slots: Vec<u64>,
-    stamp: u64,
-    cliques: Vec<Vec<u32>>,
-    used: usize,
+    cliques: Cliques,
     members: Vec<u64>,
     scan: ScanBuffer,
-    /// The salient positions of the scene last sensed, with their states.
+    /// The salient positions of the scene last sensed, with their readings.
     sensed: Vec<(u32, State)>,
+    /// The tolerant index of the memory's classes (`None`: exact matching,
+    /// through [`Memory::members`]).
+    neighbours: Option<Neighbours>,
 }
 
 impl Matcher {
-    /// Scratch space for `memory` under `sensor`.
+    /// Scratch space for `memory` under `sensor`, matching states exactly.
     pub fn new<const D: usize>(memory: &Memory<D>, sensor: &Sensor<D>) -> Self {
+        Self::with_tolerance(memory, sensor, Tolerance::EXACT)
+    }
+
+    /// Scratch space for `memory` under `sensor`, matching readings to
+    /// states under `tolerance`.
+    pub fn with_tolerance<const D: usize>(
+        memory: &Memory<D>,
+        sensor: &Sensor<D>,
+        tolerance: Tolerance,
+    ) -> Self {
         let span = sensor.motor_shape().map(|p| 2 * p - 1);
         let key_strides = strides(span);
         let key = |m: [i32; D]| -> usize { (0..D).map(|k| m[k] as usize * key_strides[k]).sum() };
@@ -247,18 +273,21 @@ impl Matcher {
             position_keys: (0..sensor.len()).map(|p| key(sensor.motor(p))).collect(),
             entry_keys: memory.entries().iter().map(|e| key(e.motor)).collect(),
             shift,
-            slots: vec![0; volume(span)],
-            stamp: 0,
-            cliques: Vec::new(),
-            used: 0,
+            cliques: Cliques {
+                slots: vec![0; volume(span)],
+                stamp: 0,
+                cliques: Vec::new(),
+                used: 0,
+            },
             members: vec![0; memory.len().div_ceil(64)],
             scan: ScanBuffer::default(),
             sensed: Vec::new(),
+            neighbours: (!tolerance.is_exact()).then(|| Neighbours::new(memory, sensor, tolerance)),
         }
     }
 
-    /// Writes the validity of every transition in `scene` into `out`:
-    /// [`Matcher::sense`] then [`Matcher::check`].
+    /// Writes the validity of every transition in `scene` (read without
+    /// noise) into `out`: [`Matcher::sense`] then [`Matcher::check`].
     pub fn validity<const D: usize>(
         &mut self,
         memory: &Memory<D>,
@@ -271,17 +300,29 @@ impl Matcher {
         self.check(memory, out);
     }
 
-    /// Reads `scene` with the sensor: the position and state of every salient
-    /// position, kept for [`Matcher::check`].
+    /// Reads `scene` with the sensor, without noise: [`Matcher::sense_through`].
     pub fn sense<const D: usize>(
         &mut self,
         sensor: &Sensor<D>,
         saliency: &Saliency,
         scene: &Grid<D>,
     ) {
+        self.sense_through(sensor, saliency, Noise::none().scene(0), scene);
+    }
+
+    /// Reads `scene` with the sensor through `noise`: the position and
+    /// reading of every position whose reading is salient, kept for
+    /// [`Matcher::check`].
+    pub fn sense_through<const D: usize>(
+        &mut self,
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        noise: SceneNoise<'_>,
+        scene: &Grid<D>,
+    ) {
         let sensed = &mut self.sensed;
         sensed.clear();
-        sensor.scan(scene, saliency, &mut self.scan, |p, state| {
+        noise.scan(sensor, scene, saliency, &mut self.scan, |p, state| {
             sensed.push((p as u32, state));
         });
     }
@@ -289,45 +330,36 @@ impl Matcher {
     /// Writes into `out` the validity of every transition in the scene last
     /// read by [`Matcher::sense`].
     pub fn check<const D: usize>(&mut self, memory: &Memory<D>, out: &mut Validity) {
-        if self.stamp == u64::from(u32::MAX) {
-            self.slots.fill(0);
-            self.stamp = 0;
-        }
-        self.stamp += 1;
-        self.used = 0;
         let Self {
             position_keys,
             entry_keys,
             shift,
-            slots,
-            stamp,
             cliques,
-            used,
             sensed,
+            neighbours,
             ..
         } = self;
-        for &(p, state) in sensed.iter() {
-            let Some(members) = memory.members(state) else {
-                continue;
-            };
-            for &i in members {
-                let slot = &mut slots[position_keys[p as usize] + *shift - entry_keys[i as usize]];
-                let clique = if *slot >> 32 == *stamp {
-                    *slot as u32 as usize
-                } else {
-                    *slot = *stamp << 32 | *used as u64;
-                    if *used == cliques.len() {
-                        cliques.push(Vec::new());
+        cliques.start();
+        let offset = |p: u32| position_keys[p as usize] + *shift;
+        match neighbours {
+            None => {
+                for &(p, state) in sensed.iter() {
+                    if let Some(members) = memory.members(state) {
+                        cliques.join(offset(p), entry_keys, members);
                     }
-                    cliques[*used].clear();
-                    *used += 1;
-                    *used - 1
-                };
-                cliques[clique].push(i);
+                }
+            }
+            Some(index) => {
+                for &(p, state) in sensed.iter() {
+                    for &class in index.matches(state) {
+                        let members = memory.class_members(class as usize);
+                        cliques.join(offset(p), entry_keys, members);
+                    }
+                }
             }
         }
         out.clear();
-        for clique in &self.cliques[..self.used] {
+        for clique in &self.cliques.cliques[..self.cliques.used] {
             self.members.fill(0);
             for &i in clique {
                 self.members[i as usize / 64] |= 1 << (i % 64);
@@ -335,6 +367,51 @@ impl Matcher {
             for &i in clique {
                 out.set_row(i as usize, &self.members);
             }
+        }
+    }
+}
+
+/// The offset cliques of one scene: a dense table over every offset, stamped
+/// per scene so that it is never cleared.
+#[derive(Clone, Debug)]
+struct Cliques {
+    /// Per offset: the scene stamp (high 32 bits) and the clique id (low 32 bits).
+    slots: Vec<u64>,
+    stamp: u64,
+    cliques: Vec<Vec<u32>>,
+    used: usize,
+}
+
+impl Cliques {
+    /// Starts a scene: no clique.
+    fn start(&mut self) {
+        if self.stamp == u64::from(u32::MAX) {
+            self.slots.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.used = 0;
+    }
+
+    /// Entries `members`, sensed at the position of offset key `position`
+    /// (shifted to be non-negative), join the cliques of their offsets
+    /// `p − m_i`.
+    #[inline(always)]
+    fn join(&mut self, position: usize, entry_keys: &[usize], members: &[u32]) {
+        for &i in members {
+            let slot = &mut self.slots[position - entry_keys[i as usize]];
+            let clique = if *slot >> 32 == self.stamp {
+                *slot as u32 as usize
+            } else {
+                *slot = self.stamp << 32 | self.used as u64;
+                if self.used == self.cliques.len() {
+                    self.cliques.push(Vec::new());
+                }
+                self.cliques[self.used].clear();
+                self.used += 1;
+                self.used - 1
+            };
+            self.cliques[clique].push(i);
         }
     }
 }

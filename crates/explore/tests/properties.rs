@@ -3,9 +3,10 @@
 
 use proptest::prelude::*;
 use umwelt_explore::{
-    Agent, Algorithm, Counts, Matcher, Memory, Tally, Validity, literal, snapshots, split,
+    Agent, Algorithm, Counts, Matcher, Memory, Tally, Tolerance, Validity, literal, snapshots,
+    split,
 };
-use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
+use umwelt_world::{Filter, Grid, Noise, Rational, Saliency, Scale, Sensor, WorldSpec, volume};
 
 /// A random filter with small integer coefficients; threshold 0.
 fn saliency(coefficients: &[i64], values: u8) -> Option<Saliency> {
@@ -62,8 +63,14 @@ fn both<const D: usize>(
     let saliency = saliency(filter, values)?;
     let memory = Memory::from_scene(&sensor, &saliency, first).ok()?;
     let mut fast = Validity::new(memory.len());
-    Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, scene, &mut fast);
-    Some((fast, literal(&memory, &sensor, scene)))
+    let none = Noise::none();
+    let matcher = &mut Matcher::new(&memory, &sensor);
+    matcher.validity(&memory, &sensor, &saliency, scene, &mut fast);
+    let exact = Tolerance::EXACT;
+    Some((
+        fast,
+        literal(&memory, &sensor, &saliency, none.scene(1), exact, scene),
+    ))
 }
 
 /// `scene` with a box of `first` copied to another place (a moved "object").

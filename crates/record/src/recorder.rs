@@ -91,6 +91,13 @@ pub enum RecordError {
         /// Scenes planned.
         scenes: usize,
     },
+    /// The agent reads through sensor noise or matches with a tolerance,
+    /// which the log's schema does not hold yet, so that `replay` could not
+    /// rebuild its counts.
+    #[error(
+        "a noisy sensor or tolerant matching (noise.p, matching.cells, matching.delta) cannot be          recorded yet: replay would not rebuild the counts"
+    )]
+    Unrecordable,
     /// The finished log could not be moved from its temporary name to its path.
     #[error("cannot move the finished log {} to {}: {source}", from.display(), to.display())]
     Rename {
@@ -113,7 +120,8 @@ impl RecordError {
         match self {
             RecordError::Json { .. }
             | RecordError::ScenePeriod { .. }
-            | RecordError::Mismatch(_) => true,
+            | RecordError::Mismatch(_)
+            | RecordError::Unrecordable => true,
             RecordError::Create { .. }
             | RecordError::Write { .. }
             | RecordError::Thread(_)
@@ -479,6 +487,9 @@ impl<const D: usize> Recorder<D> {
         agent: &Agent<D>,
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
+        if !agent.noise.is_none() || !agent.tolerance.is_exact() {
+            return Err(RecordError::Unrecordable);
+        }
         check_json("config", config_json)?;
         // A device (or any path that is not a regular file) cannot be replaced by a rename.
         let in_place = std::fs::metadata(path).is_ok_and(|m| !m.is_file());

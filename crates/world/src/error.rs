@@ -81,4 +81,7 @@ pub enum WorldError {
     /// The probability that the environment changes is outside `[0, 1]`.
     #[error("the probability that the environment changes, {0}, is not in [0, 1]")]
     Probability(f64),
+    /// The probability that a sensor cell is corrupted is outside `[0, 1]`.
+    #[error("the probability that a sensor cell is corrupted, {0}, is not in [0, 1]")]
+    NoiseProbability(f64),
 }

@@ -33,6 +33,7 @@
 mod dimension;
 mod error;
 mod grid;
+mod noise;
 mod saliency;
 mod scene;
 mod sensor;
@@ -41,7 +42,8 @@ mod stream;
 pub use dimension::{DIMENSIONS, ForDimension, with_dimension};
 pub use error::WorldError;
 pub use grid::{Grid, boxes_overlap, strides, unravel, volume};
+pub use noise::{Noise, NoiseKind, NoiseSpec, SceneNoise};
 pub use saliency::{Filter, Rational, Saliency, Scale};
 pub use scene::{Layout, SceneBuffer, Truth, World, WorldSpec};
 pub use sensor::{Motor, ScanBuffer, Sensor, State};
-pub use stream::{Purpose, mix, stream};
+pub use stream::{Purpose, key, mix, stream};

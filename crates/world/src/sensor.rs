@@ -43,6 +43,11 @@ pub struct ScanBuffer {
     salient: Vec<u32>,
     count: usize,
     words: Vec<u32>,
+    /// The clean scan's salient positions and states, for a noisy scan
+    /// ([`SceneNoise::scan`](crate::SceneNoise::scan)).
+    pub(crate) sensed: Vec<(u32, State)>,
+    /// Room for the positions whose reading is corrupted (a noisy scan).
+    pub(crate) corrupted: Vec<u32>,
 }
 
 /// An integer lane for filter responses.
@@ -255,6 +260,11 @@ impl<const D: usize> Sensor<D> {
         self.offsets.len()
     }
 
+    /// Bits per cell in a [`State`] (a power of two).
+    pub fn bits(&self) -> u32 {
+        self.bits
+    }
+
     /// Flat world offsets of the cells from the sensor's origin, row-major.
     pub fn offsets(&self) -> &[usize] {
         &self.offsets
@@ -289,6 +299,17 @@ impl<const D: usize> Sensor<D> {
             })
         };
         State(u128::from(half(&self.low)) | u128::from(half(&self.high)) << 64)
+    }
+
+    /// The state of these cell values (row-major, one per cell).
+    pub fn pack_cells(&self, cells: &[u8]) -> State {
+        debug_assert_eq!(cells.len(), self.cell_count());
+        State(
+            cells
+                .iter()
+                .enumerate()
+                .fold(0, |s, (k, &x)| s | u128::from(x) << (k as u32 * self.bits)),
+        )
     }
 
     /// The sensory state at position `index`.

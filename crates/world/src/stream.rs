@@ -30,6 +30,8 @@ pub enum Purpose {
     PasteOrder = 4,
     /// Whether the environment is redrawn at a scene change.
     EnvironmentChange = 5,
+    /// The sensor's noise (each position's stream is keyed further by the position).
+    Noise = 6,
 }
 
 /// SplitMix64's finaliser: a bijection of `u64` with good avalanche.
@@ -40,16 +42,19 @@ pub fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The stream for `(seed, agent, scene, purpose)`.
-///
-/// The four keys are chained through [`mix`] (each step a bijection, so two keys
-/// that differ in their last component never collide) and the result seeds a
+/// The key of `(seed, agent, scene, purpose)`: the four chained through
+/// [`mix`] (each step a bijection, so two keys that differ in their last
+/// component never collide).
+pub fn key(seed: u64, agent: u64, scene: u64, purpose: Purpose) -> u64 {
+    [agent, scene, purpose as u64]
+        .into_iter()
+        .fold(mix(seed), |state, part| mix(state ^ part))
+}
+
+/// The stream for `(seed, agent, scene, purpose)`: its [`key`] seeds a
 /// xoshiro256++ generator through SplitMix64.
 pub fn stream(seed: u64, agent: u64, scene: u64, purpose: Purpose) -> Xoshiro256PlusPlus {
-    let key = [agent, scene, purpose as u64]
-        .into_iter()
-        .fold(mix(seed), |state, part| mix(state ^ part));
-    Xoshiro256PlusPlus::seed_from_u64(key)
+    Xoshiro256PlusPlus::seed_from_u64(key(seed, agent, scene, purpose))
 }
 
 #[cfg(test)]
