@@ -141,13 +141,17 @@ impl<const D: usize> Memory<D> {
     /// The entries whose state is `state`, if any.
     #[inline]
     pub fn members(&self, state: State) -> Option<&[u32]> {
+        self.class(state).map(|c| self.members[c].as_slice())
+    }
+
+    /// The class whose state is `state`, if any.
+    #[inline]
+    pub fn class(&self, state: State) -> Option<usize> {
         let bucket = self.bucket(state);
         if self.filter[bucket / 64] >> (bucket % 64) & 1 == 0 {
             return None;
         }
-        self.classes
-            .get(&state)
-            .map(|&c| self.members[c as usize].as_slice())
+        self.classes.get(&state).map(|&c| c as usize)
     }
 
     /// Number of distinct states.

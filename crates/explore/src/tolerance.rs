@@ -19,7 +19,9 @@
 //! candidate found is verified against the definition. With `d > 0` the
 //! groups are kept to at most 4 cells (`G = max(h + 1, ⌈cells / 4⌉)`), so a
 //! class has at most 16 keys per group. When `h` is at least the number of
-//! cells, every class matches every reading.
+//! cells, every class matches every reading. A reading equal to a memory
+//! state (most readings of a rigid object) is answered from a list made once
+//! per class, with one exact lookup.
 //!
 //! ```
 //! use umwelt_explore::{Memory, Neighbours, Tolerance};
@@ -35,11 +37,13 @@
 //! assert!(one_cell.matches(&[3, 9, 1], &[1, 9, 1]));
 //! let mut index = Neighbours::new(&memory, &sensor, one_cell);
 //! let reading = sensor.pack_cells(&[3, 9, 1]);
-//! assert_eq!(index.matches(reading).len(), 2);
+//! assert_eq!(index.matches(&memory, reading).len(), 2);
 //! let within_one = Tolerance { cells: 0, delta: 1 };
 //! let mut index = Neighbours::new(&memory, &sensor, within_one);
-//! assert_eq!(index.matches(sensor.pack_cells(&[1, 8, 2])).len(), 2);
-//! assert_eq!(index.matches(sensor.pack_cells(&[3, 8, 2])).to_vec(), vec![1]);
+//! assert_eq!(index.matches(&memory, sensor.pack_cells(&[1, 8, 2])).len(), 2);
+//! assert_eq!(index.matches(&memory, sensor.pack_cells(&[3, 8, 2])), [1]);
+//! // A memory state matches itself and the states within the tolerance.
+//! assert_eq!(index.matches(&memory, sensor.pack_cells(&[1, 9, 1])).len(), 2);
 //! ```
 
 use rustc_hash::FxHashMap;
@@ -108,6 +112,11 @@ pub struct Neighbours {
     lists: Vec<u32>,
     /// The state of each class.
     states: Vec<State>,
+    /// Per class `c`: the range of `near_lists` holding the classes that
+    /// `c`'s own state matches (a reading equal to a memory state, the
+    /// common case, needs no group lookup).
+    near: Vec<(u32, u32)>,
+    near_lists: Vec<u32>,
     /// Per class: the lookup that last saw it as a candidate.
     seen: Vec<u32>,
     lookup: u32,
@@ -185,7 +194,7 @@ impl Neighbours {
                 filter[bit / 64] |= 1 << (bit % 64);
             }
         }
-        Self {
+        let mut index = Self {
             tolerance,
             bits,
             cells,
@@ -200,7 +209,16 @@ impl Neighbours {
             states,
             lookup: 0,
             found: Vec::new(),
+            near: Vec::new(),
+            near_lists: Vec::new(),
+        };
+        for class in 0..index.states.len() {
+            let start = index.near_lists.len() as u32;
+            index.lookup_groups(index.states[class]);
+            index.near_lists.extend_from_slice(&index.found);
+            index.near.push((start, index.found.len() as u32));
         }
+        index
     }
 
     /// Whether `reading` matches `state`: [`Tolerance::matches`] on packed states.
@@ -242,12 +260,24 @@ impl Neighbours {
         })
     }
 
-    /// The classes that `reading` matches, in no particular order.
-    pub fn matches(&mut self, reading: State) -> &[u32] {
+    /// The classes of `memory` (the memory this index was built from) that
+    /// `reading` matches, in no particular order.
+    #[inline]
+    pub fn matches<const D: usize>(&mut self, memory: &Memory<D>, reading: State) -> &[u32] {
+        if let Some(class) = memory.class(reading) {
+            let (start, len) = self.near[class];
+            return &self.near_lists[start as usize..(start + len) as usize];
+        }
+        self.lookup_groups(reading);
+        &self.found
+    }
+
+    /// Finds into `found` the classes that `reading` matches, through the groups.
+    fn lookup_groups(&mut self, reading: State) {
         self.found.clear();
         if self.groups.is_empty() {
             self.found.extend(0..self.states.len() as u32);
-            return &self.found;
+            return;
         }
         if self.lookup == u32::MAX {
             self.seen.fill(0);
@@ -272,6 +302,5 @@ impl Neighbours {
                 }
             }
         }
-        &self.found
     }
 }

@@ -351,7 +351,7 @@ impl Matcher {
             }
             Some(index) => {
                 for &(p, state) in sensed.iter() {
-                    for &class in index.matches(state) {
+                    for &class in index.matches(memory, state) {
                         let members = memory.class_members(class as usize);
                         cliques.join(offset(p), entry_keys, members);
                     }

@@ -137,15 +137,17 @@ proptest! {
             position: k,
             state: sensor.pack_cells(s),
         }).collect();
+        let memory_states = memory.clone();
         let memory = Memory::from_entries(entries);
         let tolerance = Tolerance { cells: h, delta: d };
         let mut index = Neighbours::new(&memory, &sensor, tolerance);
-        for reading in &readings {
+        // Readings of the memory's own states too (answered from their lists).
+        for reading in readings.iter().chain(&memory_states) {
             let expected: Vec<u32> = (0..memory.classes())
                 .filter(|&c| tolerance.matches(reading, &sensor.cells(memory.class_state(c))))
                 .map(|c| c as u32)
                 .collect();
-            let mut found = index.matches(sensor.pack_cells(reading)).to_vec();
+            let mut found = index.matches(&memory, sensor.pack_cells(reading)).to_vec();
             found.sort_unstable();
             prop_assert_eq!(found, expected);
         }

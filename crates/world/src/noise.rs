@@ -187,7 +187,8 @@ impl SceneNoise<'_> {
             if u < t[rest] {
                 break;
             }
-            let gap = t[1..rest].partition_point(|&t_g| u < t_g);
+            // A branchless count (the thresholds decrease, so it is a prefix).
+            let gap: usize = t[1..rest].iter().map(|&t_g| usize::from(u < t_g)).sum();
             cell += gap;
             let v = draws.next();
             cells[cell] = match noise.spec.kind {
