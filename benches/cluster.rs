@@ -73,7 +73,7 @@ fn sim2_c() -> Array2<f64> {
         &|_| {},
         None,
     );
-    run.merged(&history)
+    history.last().expect("every scene").1.probability()
 }
 
 fn eigensolvers(c: &mut Criterion) {

@@ -150,7 +150,7 @@ fn sim2_c_setup(k: K) -> (ndarray::Array2<f64>, K) {
         &|_| {},
         None,
     );
-    (run.merged(&history), k)
+    (history.last().unwrap().1.probability(), k)
 }
 
 #[library_benchmark]

@@ -115,6 +115,9 @@ pub enum WorldError {
         /// The largest element value.
         values: u8,
     },
+    /// The probability that a sensor cell is corrupted is outside `[0, 1]`.
+    #[error("the probability that a sensor cell is corrupted, {0}, is not in [0, 1]")]
+    NoiseProbability(f64),
 }
 
 /// What an image of the world shows.
