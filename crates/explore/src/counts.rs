@@ -37,7 +37,7 @@
 use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 
-use crate::{Validity, ones};
+use crate::Validity;
 
 /// A count matrix in the smallest unsigned type that holds its capacity in
 /// scenes: `u8` up to 255 scenes, `u16` up to 65 535, `u32` beyond.
@@ -408,14 +408,24 @@ impl Tally {
     }
 }
 
-/// Adds one row of bit-sliced counters (`[word][plane]`) into `row`.
+/// Adds one row of bit-sliced counters (`[word][plane]`) into `row`: for each
+/// word of 64 counters, the planes are summed lane by lane (`bit b of plane k`
+/// is worth `2^k` to counter `b`), a loop the compiler vectorises, and words
+/// whose planes are all zero are skipped.
 fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
-    for (w, planes) in counters.chunks_exact(planes).enumerate() {
+    for (chunk, planes) in row.chunks_mut(64).zip(counters.chunks_exact(planes)) {
+        if planes.iter().all(|&plane| plane == 0) {
+            continue;
+        }
+        let mut sums = [0u32; 64];
         for (k, &plane) in planes.iter().enumerate() {
-            for b in ones(plane) {
-                let count = &mut row[w * 64 + b];
-                *count = T::narrow(count.wide() + (1 << k));
+            for (b, sum) in sums.iter_mut().enumerate() {
+                *sum += ((plane >> b) as u32 & 1) << k;
             }
+        }
+        // Bits past the memory's last entry are never set: the last chunk may be short.
+        for (count, &sum) in chunk.iter_mut().zip(&sums) {
+            *count = T::narrow(count.wide() + sum);
         }
     }
 }
