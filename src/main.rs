@@ -89,7 +89,7 @@ enum Command {
     },
     /// Replays an MCAP log: rebuilds the counts and C from the logged outcomes, re-derives
     /// them by re-running the explorer on the logged scenes and memory, and checks both
-    /// against the logged counts; writes counts.npy and C.npy. Exit 0 when all three agree.
+    /// against the logged counts; writes counts.npy and, below 5000 entries, C.npy. Exit 0 when all three agree.
     Replay {
         /// The log, from `umwelt run --record FILE.mcap`.
         #[arg(value_name = "FILE.mcap")]
@@ -257,10 +257,14 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
         &staged.path().join("counts.npy"),
         replayed.from_outcomes.valid(),
     )?;
-    write_npy(
-        &staged.path().join("C.npy"),
-        &replayed.from_outcomes.probability(),
-    )?;
+    // As a run: C.npy, which follows from the counts, below `LARGE` entries only.
+    let with_c = replayed.memory_size < umwelt::agent::LARGE;
+    if with_c {
+        write_npy(
+            &staged.path().join("C.npy"),
+            &replayed.from_outcomes.probability(),
+        )?;
+    }
     staged.commit()?;
     let same = |a: &umwelt::explore::Counts| {
         if a == &replayed.logged {
@@ -270,13 +274,14 @@ fn replay_log(log: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()>
         }
     };
     println!(
-        "{}: {}D world, {} entries, {} scenes; counts from outcomes {}, re-derived {} (to the logged counts); counts.npy and C.npy in {}",
+        "{}: {}D world, {} entries, {} scenes; counts from outcomes {}, re-derived {} (to the logged counts); counts.npy{} in {}",
         log.display(),
         replayed.dimension,
         replayed.memory_size,
         replayed.scenes,
         same(&replayed.from_outcomes),
         same(&replayed.rederived),
+        if with_c { " and C.npy" } else { "" },
         out.display()
     );
     if !replayed.agrees() {
