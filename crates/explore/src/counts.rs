@@ -293,13 +293,26 @@ impl Counts {
 
     /// Row `i` of C into `out` (length `n`): the same values as
     /// [`Counts::probability`], without the `n × n` matrix.
+    ///
+    /// A row longer than the scene count reads each quotient `c / scenes`
+    /// from a table of the `scenes + 1` possible ones (the same bits, one
+    /// division per count value instead of one per entry).
     pub fn probability_row(&self, i: usize, out: &mut [f64]) {
         let scenes = f64::from(self.scenes.max(1));
-        each!(&self.valid, a => {
-            for (o, &c) in out.iter_mut().zip(a.row(i)) {
-                *o = f64::from(c.wide()) / scenes;
-            }
-        });
+        if self.len() > self.scenes as usize {
+            let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
+            each!(&self.valid, a => {
+                for (o, &c) in out.iter_mut().zip(a.row(i)) {
+                    *o = quotients[c.wide() as usize];
+                }
+            });
+        } else {
+            each!(&self.valid, a => {
+                for (o, &c) in out.iter_mut().zip(a.row(i)) {
+                    *o = f64::from(c.wide()) / scenes;
+                }
+            });
+        }
     }
 }
 
@@ -455,6 +468,27 @@ mod tests {
         }
         assert_eq!(tally.counts(), plain);
         assert!(plain.valid().to_u32().iter().any(|&c| c == 300));
+    }
+
+    #[test]
+    fn rows_of_c_are_the_rows_of_the_dense_c_bit_for_bit() {
+        // Both ways of reading a row: divided (n ≤ scenes) and looked up (n > scenes).
+        for (n, scenes) in [(5, 7u32), (40, 7), (3, 300), (300, 299)] {
+            let valid = Array2::from_shape_fn((n, n), |(i, j)| {
+                (umwelt_world::mix((i * n + j) as u64) % u64::from(scenes + 1)) as u32
+            });
+            let counts = Counts::from_parts(scenes, valid);
+            let c = counts.probability();
+            let mut row = vec![0.0; n];
+            for i in 0..n {
+                counts.probability_row(i, &mut row);
+                let same = row
+                    .iter()
+                    .zip(c.row(i))
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "n = {n}, scenes = {scenes}, row {i}");
+            }
+        }
     }
 
     #[test]
