@@ -101,6 +101,16 @@ fn value() -> impl Strategy<Value = String> {
         Just("[1000000, 1000000]".to_string()),
         Just("[0]".to_string()),
         Just("{}".to_string()),
+        Just("\"disc\"".to_string()),
+        Just("[\"ring\", \"blob\", \"L\"]".to_string()),
+        Just("\"data/images/star-20.png\"".to_string()),
+        Just("\"data/images/waves-50.png\"".to_string()),
+        Just("\"Cargo.toml\"".to_string()),
+        Just("\"knn\"".to_string()),
+        Just("\"jitter\"".to_string()),
+        Just("\"shift\"".to_string()),
+        Just("0.5".to_string()),
+        Just("9".to_string()),
         any::<i64>().prop_map(|v| v.to_string()),
         any::<f64>().prop_map(|v| format!("{v:?}")),
     ]
@@ -122,10 +132,20 @@ const KEYS: &[&str] = &[
     "cluster.k",
     "cluster.restarts",
     "cluster.max_k",
+    "cluster.affinity",
+    "cluster.neighbours",
+    "world.image",
+    "world.image_changes",
+    "objects.shapes",
+    "objects.images",
+    "noise.p",
+    "noise.kind",
+    "matching.cells",
+    "matching.delta",
 ];
 
 /// Validates a config as far as a run does before it explores: the keys, the
-/// world (objects drawn) and the memory estimate of the world.
+/// memory estimate of the world, and the agent (world, plan, noise, memory).
 struct Build<'a>(&'a Config);
 
 impl ForDimension for Build<'_> {
@@ -133,7 +153,8 @@ impl ForDimension for Build<'_> {
     fn call<const D: usize>(self) -> anyhow::Result<()> {
         let config = self.0;
         umwelt::budget::Budget::new(Some(64 << 20)).check_world(config)?;
-        umwelt::world::World::new(config.world_spec::<D>()?, config.seed, 0)?;
+        // The world, its plan, the sensor's noise and the first scene's memory.
+        umwelt::agent::AgentRun::<D>::new(config, 0)?;
         Ok(())
     }
 }
