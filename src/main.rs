@@ -473,10 +473,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let code = exit_code(&e);
+            umwelt::mpi::ending(code);
             if root {
                 eprintln!("error: {}", one_line(&e));
             }
-            ExitCode::from(exit_code(&e))
+            ExitCode::from(code)
         }
     }
 }

@@ -100,6 +100,17 @@ pub fn rank() -> usize {
     0
 }
 
+/// Notes that this process ends with `code` and is printing why: a
+/// launcher's `SIGTERM` that comes after (it ends the ranks that remain once
+/// one has exited) is then ignored, and the process exits on its own with
+/// its code and its one line.
+pub fn ending(code: u8) {
+    #[cfg(feature = "mpi")]
+    ranks::ending(code);
+    #[cfg(not(feature = "mpi"))]
+    let _ = code;
+}
+
 /// The number of ranks (1 without MPI).
 pub fn size() -> usize {
     #[cfg(feature = "mpi")]

@@ -32,7 +32,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use signal_hook::consts::SIGTERM;
 use signal_hook::iterator::Signals;
-use umwelt_explore::{Algorithm, Counts};
+use umwelt_explore::{Algorithm, CountMatrix, Counts};
 
 pub use mpi::environment::Universe;
 
@@ -80,7 +80,13 @@ pub fn init() -> Result<Option<Universe>> {
     if world.size > 1 {
         let mut signals = Signals::new([SIGTERM]).context("MPI: cannot handle SIGTERM")?;
         std::thread::spawn(move || {
-            if signals.forever().next().is_some() {
+            for _ in signals.forever() {
+                // A rank that has already said how it ends (its error being
+                // printed) finishes on its own: the launcher ends the ranks
+                // that remain once one has exited, and no second line is due.
+                if ENDING.get().is_some() {
+                    continue;
+                }
                 if world.rank == 0 {
                     let kept = ON_END.lock().map_or_else(|_| String::new(), |k| k.clone());
                     eprintln!(
@@ -93,6 +99,14 @@ pub fn init() -> Result<Option<Universe>> {
         WORLD.set(world).expect("MPI is initialised once");
     }
     Ok(Some(universe))
+}
+
+/// The exit code this rank has decided on, once it has.
+static ENDING: OnceLock<u8> = OnceLock::new();
+
+/// Notes that this rank ends with `code` and is saying why.
+pub fn ending(code: u8) {
+    let _ = ENDING.set(code);
 }
 
 /// What rank 0 says is kept when the job is ended early.
@@ -438,23 +452,36 @@ fn explore_share<const D: usize>(
     } else {
         run.explore(&mine, &job.ends, algorithm, progress, None)
     };
-    // Per end: its scenes, then its n × n counts.
-    let local: Vec<u32> = history
-        .iter()
-        .flat_map(|(_, c)| std::iter::once(c.scenes()).chain(c.valid().to_u32()))
-        .collect();
     run.timing.time(Stage::Merge, || {
         let comm = comm();
         let root = comm.process_at_rank(0);
-        // Every rank is here before the (blocking) reduction moves the data.
+        // Every rank is here before the (blocking) reductions move the data.
         tracing::info_span!("barrier").in_scope(barrier);
-        let _span = tracing::info_span!("reduce", bytes = 4 * local.len()).entered();
+        // One end at a time, in the type that holds every rank's scenes up to
+        // it: the same type at every rank, and no u32 copy of a large memory.
+        let mut summed = Vec::with_capacity(job.ends.len());
+        for (&end, (_, local)) in job.ends.iter().zip(&history) {
+            let scenes: usize = job
+                .batches
+                .iter()
+                .filter(|b| b.end <= end)
+                .map(ExactSizeIterator::len)
+                .sum();
+            let scenes = u32::try_from(scenes).expect("at most u32::MAX scenes");
+            let local = local.valid().with_capacity(scenes);
+            let _span = tracing::info_span!(
+                "reduce",
+                end,
+                bytes = local.len() * local.len() * local.element_bytes()
+            )
+            .entered();
+            if let Some(sum) = reduce_at_root(&root, world.rank, &local) {
+                summed.push((end, Counts::from_matrix(scenes, sum)));
+            }
+        }
         if world.rank != 0 {
-            root.reduce_into(&local[..], SystemOperation::sum());
             return None;
         }
-        let mut sum = vec![0u32; local.len()];
-        root.reduce_into_root(&local[..], &mut sum[..], SystemOperation::sum());
         let others: usize = job
             .batches
             .iter()
@@ -462,16 +489,35 @@ fn explore_share<const D: usize>(
             .sum::<usize>()
             - mine.iter().map(ExactSizeIterator::len).sum::<usize>();
         progress(others);
-        Some(
-            job.ends
-                .iter()
-                .zip(sum.chunks_exact(1 + n * n))
-                .map(|(&end, part)| {
-                    let valid = Array2::from_shape_vec((n, n), part[1..].to_vec())
-                        .expect("n × n counts per end");
-                    (end, Counts::from_parts(part[0], valid))
-                })
-                .collect(),
-        )
+        Some(summed)
     })
+}
+
+/// Sums `local` over the ranks at rank 0 (an MPI reduction, exact in
+/// integers): the sum at rank 0, `None` elsewhere.
+fn reduce_at_root(
+    root: &mpi::topology::Process<'_>,
+    rank: usize,
+    local: &CountMatrix,
+) -> Option<CountMatrix> {
+    fn sum<T: mpi::datatype::Equivalence + Copy + Default>(
+        root: &mpi::topology::Process<'_>,
+        rank: usize,
+        local: &Array2<T>,
+    ) -> Option<Array2<T>> {
+        let data = local.as_slice().expect("standard layout");
+        if rank != 0 {
+            root.reduce_into(data, SystemOperation::sum());
+            return None;
+        }
+        let mut total = Array2::<T>::default(local.raw_dim());
+        let out = total.as_slice_mut().expect("standard layout");
+        root.reduce_into_root(data, out, SystemOperation::sum());
+        Some(total)
+    }
+    match local {
+        CountMatrix::U8(a) => sum(root, rank, a).map(CountMatrix::U8),
+        CountMatrix::U16(a) => sum(root, rank, a).map(CountMatrix::U16),
+        CountMatrix::U32(a) => sum(root, rank, a).map(CountMatrix::U32),
+    }
 }

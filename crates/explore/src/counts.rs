@@ -220,6 +220,16 @@ impl Counts {
         Self { scenes, valid }
     }
 
+    /// Counts over `scenes` scenes held in `valid` (`valid.get(i, j) ≤ scenes`;
+    /// its type must hold them).
+    ///
+    /// # Panics
+    /// If `valid`'s type cannot hold `scenes`.
+    pub fn from_matrix(scenes: u32, valid: CountMatrix) -> Self {
+        assert!(scenes <= valid.capacity(), "counts capacity exceeded");
+        Self { scenes, valid }
+    }
+
     /// Number of scenes counted.
     pub fn scenes(&self) -> u32 {
         self.scenes
