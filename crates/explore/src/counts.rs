@@ -149,15 +149,6 @@ impl CountMatrix {
         }
     }
 
-    /// Row `i` as `u32` into `out` (length `n`).
-    pub fn row_into(&self, i: usize, out: &mut [u32]) {
-        each!(self, a => {
-            for (o, &c) in out.iter_mut().zip(a.row(i)) {
-                *o = c.wide();
-            }
-        });
-    }
-
     /// Every count, row by row, as `u32`.
     pub fn to_u32(&self) -> Array2<u32> {
         each!(self, a => a.mapv(Count::wide))
