@@ -348,6 +348,7 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(e) => {
+            umwelt::mpi::ending(2);
             if root {
                 eprintln!("error: {}", usage_line(&e));
             }
