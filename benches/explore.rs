@@ -2,7 +2,9 @@
 //! and literal paths on sim2, a scan-only baseline that renders every scene and
 //! reads every sensor position once, a 200-agent batch on 1 and 2 threads, and
 //! sim2 read through sensor noise (`noise.p = 0.02`) with exact and tolerant
-//! matching (`matching.cells = 1`) against exact sim2.
+//! matching (`matching.cells = 1`) against exact sim2, and a memory that
+//! keeps learning (`memory.mode = "continuous"`) against the first-scene
+//! memory, from building the agent to the last scene.
 //!
 //! `cargo bench --bench explore`
 
@@ -12,7 +14,7 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use umwelt::config::Config;
-use umwelt_explore::{Agent, Algorithm, Tolerance};
+use umwelt_explore::{Agent, Algorithm, MemoryMode, Tolerance};
 use umwelt_world::{NoiseKind, NoiseSpec, ScanBuffer, SceneBuffer, WorldSpec};
 
 fn sim2() -> WorldSpec<2> {
@@ -68,12 +70,38 @@ fn noisy_tolerant(c: &mut Criterion) {
         ("p0.02-exact-matching", noise, Tolerance::EXACT),
         ("p0.02-cells1", noise, one_cell),
     ] {
-        let agent = Agent::sensing(sim2(), noise, tolerance, 1, 0).unwrap();
+        let agent =
+            Agent::sensing(sim2(), (noise, tolerance), MemoryMode::FirstScene, 1, 0).unwrap();
         let scenes = agent.plan.len();
         group.throughput(Throughput::Elements(scenes as u64));
         group.bench_function(name, |b| {
             let explorer = agent.explorer(Algorithm::Fast);
             b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
+        });
+    }
+    group.finish();
+}
+
+/// One sim2 agent built and explored, with the paper's memory and with a
+/// memory that keeps learning (its timeline pass and its larger memory).
+fn memory_modes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("explore/sim2-memory");
+    group.sample_size(10);
+    let exact = (NoiseSpec::default(), Tolerance::EXACT);
+    for (name, mode) in [
+        ("first-scene", MemoryMode::FirstScene),
+        ("continuous", MemoryMode::Continuous { max_entries: 2000 }),
+    ] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let agent = Agent::sensing(sim2(), exact, mode, 1, 0).unwrap();
+                let scenes = agent.plan.len();
+                black_box(
+                    agent
+                        .explorer(Algorithm::Fast)
+                        .batch(0..scenes, |_, _, _| {}),
+                )
+            });
         });
     }
     group.finish();
@@ -113,6 +141,6 @@ fn many_agents(c: &mut Criterion) {
 criterion_group! {
     name = explore;
     config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
-    targets = single_agent, noisy_tolerant, many_agents
+    targets = single_agent, noisy_tolerant, memory_modes, many_agents
 }
 criterion_main!(explore);

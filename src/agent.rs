@@ -96,10 +96,10 @@ impl<const D: usize> AgentRun<D> {
     pub fn new(config: &Config, id: u64) -> Result<Self> {
         let mut timing = Timing::default();
         let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
-            let (noise, tolerance) = (config.noise.spec(), config.matching.tolerance());
-            let spec = config.world_spec::<D>()?;
+            let sensing = (config.noise.spec(), config.matching.tolerance());
+            let (spec, mode) = (config.world_spec::<D>()?, config.memory.mode());
             let agent =
-                Agent::sensing(spec, noise, tolerance, config.seed, id).map_err(|e| match e {
+                Agent::sensing(spec, sensing, mode, config.seed, id).map_err(|e| match e {
                     ExploreError::World(e) => world_error(e),
                     ExploreError::Tolerance { .. } => key_error("matching.cells", e),
                     ExploreError::EmptyMemory => key_error("saliency.threshold", e),

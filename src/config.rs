@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use umwelt_explore::Tolerance;
+use umwelt_explore::{MemoryMode, Tolerance};
 pub use umwelt_world::ForDimension;
 use umwelt_world::{
     Appearance, DIMENSIONS, Filter, Grid, Image, ImageChanges, ImageOf, NoiseKind, NoiseSpec,
@@ -29,6 +29,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         include_str!("../data/presets/sim1-changing.toml"),
     ),
     ("sim2", include_str!("../data/presets/sim2.toml")),
+    (
+        "sim2-continuous",
+        include_str!("../data/presets/sim2-continuous.toml"),
+    ),
 ];
 
 /// Most scene changes a run may ask for (`scenes.changes`): counts are 32-bit
@@ -40,6 +44,9 @@ pub const MAX_PLACEMENT_TRIES: u32 = 1_000_000;
 pub const MAX_NEIGHBOURS: usize = 10_000;
 /// Most k-means restarts (`cluster.restarts`).
 pub const MAX_RESTARTS: usize = 1_000;
+/// Most entries a continuous memory may take in (`memory.max_entries`); the
+/// memory budget refuses far fewer on most machines.
+pub const MAX_ENTRIES: usize = 1_000_000;
 
 /// A complete run configuration (see the README's config reference).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,6 +79,10 @@ pub struct Config {
     /// while it is the default).
     #[serde(default, skip_serializing_if = "MatchingConfig::is_default")]
     pub matching: MatchingConfig,
+    /// How the memory is acquired (left out of the resolved config while it
+    /// is the default).
+    #[serde(default, skip_serializing_if = "MemoryConfig::is_default")]
+    pub memory: MemoryConfig,
     /// The `--record` log (left out of the resolved config while it is the
     /// default, so that a preset's outputs do not change; `/config` logs the
     /// scene period in its own field).
@@ -129,6 +140,62 @@ impl MatchingConfig {
         Tolerance {
             cells: self.cells,
             delta: self.delta,
+        }
+    }
+}
+
+/// `[memory]`: the paper's first-scene memory, or one that keeps learning.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MemoryConfig {
+    /// `first-scene` (the paper's) or `continuous`.
+    #[serde(default)]
+    pub mode: Learning,
+    /// The most entries a `continuous` memory takes in, the first scene's
+    /// included (unused by `first-scene`).
+    #[serde(default = "default_max_entries")]
+    pub max_entries: usize,
+}
+
+/// `memory.mode`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Learning {
+    /// The salient positions of the first scene (the paper's).
+    #[default]
+    FirstScene,
+    /// After each scene, its salient readings that match no state held before it.
+    Continuous,
+}
+
+/// The default `memory.max_entries`.
+pub const DEFAULT_MAX_ENTRIES: usize = 2000;
+
+fn default_max_entries() -> usize {
+    DEFAULT_MAX_ENTRIES
+}
+
+impl Default for MemoryConfig {
+    fn default() -> Self {
+        Self {
+            mode: Learning::FirstScene,
+            max_entries: DEFAULT_MAX_ENTRIES,
+        }
+    }
+}
+
+impl MemoryConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The explorer's memory mode.
+    pub fn mode(&self) -> MemoryMode {
+        match self.mode {
+            Learning::FirstScene => MemoryMode::FirstScene,
+            Learning::Continuous => MemoryMode::Continuous {
+                max_entries: self.max_entries,
+            },
         }
     }
 }
@@ -632,6 +699,10 @@ impl Config {
                     self.objects.count
                 );
             }
+        }
+        at_most("memory.max_entries", self.memory.max_entries, MAX_ENTRIES)?;
+        if self.memory.max_entries == 0 {
+            bail!("memory.max_entries: expected at least 1 entry");
         }
         if !(0.0..=1.0).contains(&self.noise.p) {
             bail!("noise.p = {} is not a probability in [0, 1]", self.noise.p);

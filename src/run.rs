@@ -279,6 +279,15 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             )?,
         )?;
         write_counts(&dir.join("counts.npy"), counts.valid())?;
+        // A memory that kept learning: each entry's acquisition scene, and
+        // the scenes each pair was explored (derived from them).
+        if !counts.uniform() {
+            let acquired = Array1::from_vec(memory.acquisitions());
+            write_npy(&dir.join("acquired.npy"), &acquired)?;
+            if n < LARGE {
+                write_counts(&dir.join("explored.npy"), &counts.explored_matrix())?;
+            }
+        }
         // C and T follow from the counts and the memory: written below `LARGE` entries only.
         if n < LARGE {
             write_npy(&dir.join("C.npy"), &counts.probability())?;

@@ -461,12 +461,13 @@ fn explore_share<const D: usize>(
         // it: the same type at every rank, and no u32 copy of a large memory.
         let mut summed = Vec::with_capacity(job.ends.len());
         for (&end, (_, local)) in job.ends.iter().zip(&history) {
-            let scenes: usize = job
+            let explored: Vec<_> = job
                 .batches
                 .iter()
                 .filter(|b| b.end <= end)
-                .map(ExactSizeIterator::len)
-                .sum();
+                .cloned()
+                .collect();
+            let scenes: usize = explored.iter().map(ExactSizeIterator::len).sum();
             let scenes = u32::try_from(scenes).expect("at most u32::MAX scenes");
             let local = local.valid().with_capacity(scenes);
             let _span = tracing::info_span!(
@@ -476,7 +477,8 @@ fn explore_share<const D: usize>(
             )
             .entered();
             if let Some(sum) = reduce_at_root(&root, world.rank, &local) {
-                summed.push((end, Counts::from_matrix(scenes, sum)));
+                let counts = Counts::from_matrix(scenes, sum).since(&explored, &run.agent.memory);
+                summed.push((end, counts));
             }
         }
         if world.rank != 0 {

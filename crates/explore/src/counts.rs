@@ -34,10 +34,12 @@
 //! assert_eq!(total.probability()[[2, 2]], 1.0);
 //! ```
 
+use std::ops::Range;
+
 use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 
-use crate::Validity;
+use crate::{Entry, Memory, Validity};
 
 /// A count matrix in the smallest unsigned type that holds its capacity in
 /// scenes: `u8` up to 255 scenes, `u16` up to 65 535, `u32` beyond.
@@ -161,6 +163,13 @@ impl CountMatrix {
         out
     }
 
+    /// An `n × n` matrix of `value(i, j) ≤ capacity`, in the type for `capacity`.
+    fn from_fn(n: usize, capacity: u32, value: impl Fn(usize, usize) -> u32) -> Self {
+        let mut out = Self::zeros(n, capacity);
+        each!(&mut out, a => a.indexed_iter_mut().for_each(|((i, j), c)| *c = Count::narrow(value(i, j))));
+        out
+    }
+
     /// Adds `other` element by element (the caller guarantees no overflow).
     fn add(&mut self, other: &CountMatrix) {
         each!(self, o => each!(other, a => add(o.view_mut(), a.view())));
@@ -188,19 +197,77 @@ impl Eq for CountMatrix {}
 /// The counts are held in the smallest type that holds the capacity given at
 /// creation ([`CountMatrix`]); two `Counts` are equal when they cover the same
 /// scenes with the same values, whatever their types.
+///
+/// A pair is counted over the scenes *explored* since both its entries were
+/// acquired ([`Counts::explored`]): every scene counted, for the paper's
+/// memory. With a memory that keeps learning ([`Counts::since`]), entry `i`
+/// is known in `e_i` of the counted scenes (those from its acquisition on),
+/// and the scenes since both of `i` and `j` are known are the smaller set:
+/// `explored(i, j) = min(e_i, e_j)`. Counts of any scenes merge by adding
+/// both the counts and the `e_i`. `C = counts / explored`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Counts {
     scenes: u32,
     valid: CountMatrix,
+    /// `e_i`, the counted scenes in which entry `i` was known; empty when
+    /// every entry was known in every scene counted.
+    exposed: Vec<u32>,
 }
 
 impl Counts {
     /// No scene for an `n`-entry memory, with room for `capacity` scenes.
     pub fn zeros(n: usize, capacity: u32) -> Self {
-        Self {
-            scenes: 0,
-            valid: CountMatrix::zeros(n, capacity),
-        }
+        Self::from_matrix(0, CountMatrix::zeros(n, capacity))
+    }
+
+    /// These counts as the counts of the scenes in `ranges` of `memory`'s
+    /// agent: each entry is known from the scene it was acquired in
+    /// ([`Counts::explored`]; no change for the paper's memory).
+    ///
+    /// # Panics
+    /// If the memory or the number of scenes differ.
+    pub fn since<const D: usize>(mut self, ranges: &[Range<usize>], memory: &Memory<D>) -> Self {
+        assert_eq!(memory.len(), self.len(), "counts of a different memory");
+        let scenes: usize = ranges.iter().map(Range::len).sum();
+        assert_eq!(scenes, self.scenes as usize, "counts of other scenes");
+        self.exposed = if memory.is_first_scene() {
+            Vec::new()
+        } else {
+            let known = |e: &Entry<D>, r: &Range<usize>| {
+                r.end.saturating_sub(r.start.max(e.scene as usize))
+            };
+            let exposure = |e: &Entry<D>| ranges.iter().map(|r| known(e, r)).sum::<usize>();
+            memory
+                .entries()
+                .iter()
+                .map(|e| exposure(e) as u32)
+                .collect()
+        };
+        self
+    }
+
+    /// `e_i`: the counted scenes in which entry `i` was known.
+    #[inline]
+    fn exposure(&self, i: usize) -> u32 {
+        self.exposed.get(i).copied().unwrap_or(self.scenes)
+    }
+
+    /// Scenes explored for pair `(i, j)`: the counted scenes in which both
+    /// entries were known (every scene counted, for the paper's memory).
+    #[inline]
+    pub fn explored(&self, i: usize, j: usize) -> u32 {
+        self.exposure(i).min(self.exposure(j))
+    }
+
+    /// [`Counts::explored`] of every pair, in the smallest type for the scenes.
+    pub fn explored_matrix(&self) -> CountMatrix {
+        CountMatrix::from_fn(self.len(), self.scenes, |i, j| self.explored(i, j))
+    }
+
+    /// Whether every pair is explored over every scene counted (the paper's
+    /// memory), so that `C = counts / scenes`.
+    pub fn uniform(&self) -> bool {
+        self.exposed.is_empty()
     }
 
     /// Counts over `scenes` scenes (`valid[[i, j]] ≤ scenes`), held in the
@@ -208,7 +275,7 @@ impl Counts {
     pub fn from_parts(scenes: u32, valid: Array2<u32>) -> Self {
         debug_assert!(valid.iter().all(|&c| c <= scenes));
         let valid = CountMatrix::U32(valid).with_capacity(scenes);
-        Self { scenes, valid }
+        Self::from_matrix(scenes, valid)
     }
 
     /// Counts over `scenes` scenes held in `valid` (`valid.get(i, j) ≤ scenes`;
@@ -218,7 +285,11 @@ impl Counts {
     /// If `valid`'s type cannot hold `scenes`.
     pub fn from_matrix(scenes: u32, valid: CountMatrix) -> Self {
         assert!(scenes <= valid.capacity(), "counts capacity exceeded");
-        Self { scenes, valid }
+        Self {
+            scenes,
+            valid,
+            exposed: Vec::new(),
+        }
     }
 
     /// Number of scenes counted.
@@ -263,6 +334,11 @@ impl Counts {
     /// If the memories differ or the counts' type cannot hold the sum.
     pub fn merge(&mut self, other: &Counts) {
         assert_eq!(self.len(), other.len(), "counts of different memories");
+        if !(self.uniform() && other.uniform()) {
+            self.exposed = (0..self.len())
+                .map(|i| self.exposure(i) + other.exposure(i))
+                .collect();
+        }
         self.reserve(other.scenes);
         self.valid.add(&other.valid);
         self.scenes += other.scenes;
@@ -273,6 +349,7 @@ impl Counts {
         Self {
             scenes: self.scenes,
             valid: self.valid.with_capacity(self.scenes),
+            exposed: self.exposed.clone(),
         }
     }
 
@@ -286,19 +363,35 @@ impl Counts {
         );
     }
 
-    /// `C = counts / scenes` (zeros before any scene).
+    /// `C = counts / explored` (`counts / scenes` for the paper's memory;
+    /// zero for a pair not explored yet).
     pub fn probability(&self) -> Array2<f64> {
-        let scenes = f64::from(self.scenes.max(1));
-        each!(&self.valid, a => a.mapv(|c| f64::from(c.wide()) / scenes))
+        if self.uniform() {
+            let scenes = f64::from(self.scenes.max(1));
+            return each!(&self.valid, a => a.mapv(|c| f64::from(c.wide()) / scenes));
+        }
+        let mut c = Array2::zeros((self.len(), self.len()));
+        for (i, mut row) in c.rows_mut().into_iter().enumerate() {
+            self.probability_row(i, row.as_slice_mut().expect("standard layout"));
+        }
+        c
     }
 
     /// Row `i` of C into `out` (length `n`): the same values as
     /// [`Counts::probability`], without the `n × n` matrix.
     ///
-    /// A row longer than the scene count reads each quotient `c / scenes`
+    /// For the paper's memory, a row longer than the scene count reads each quotient `c / scenes`
     /// from a table of the `scenes + 1` possible ones (the same bits, one
     /// division per count value instead of one per entry).
     pub fn probability_row(&self, i: usize, out: &mut [f64]) {
+        if !self.uniform() {
+            each!(&self.valid, a => {
+                for (j, (o, &c)) in out.iter_mut().zip(a.row(i)).enumerate() {
+                    *o = f64::from(c.wide()) / f64::from(self.explored(i, j).max(1));
+                }
+            });
+            return;
+        }
         let scenes = f64::from(self.scenes.max(1));
         if self.len() > self.scenes as usize {
             let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
@@ -397,14 +490,17 @@ impl Tally {
         ((1u64 << self.planes) - 1).min(u64::from(u32::MAX)) as u32
     }
 
-    /// Adds the counts accumulated so far into `counts` (of the same memory),
+    /// Adds the counts accumulated so far into `counts` (of the same memory,
+    /// every entry known in every scene: [`Counts::since`] applies after),
     /// without an `n × n` matrix of its own; rows are spread over rayon's
     /// threads when the memory is large.
     ///
     /// # Panics
-    /// If the memories differ or `counts`' type cannot hold the sum.
+    /// If the memories differ, `counts` are not [`Counts::uniform`], or
+    /// `counts`' type cannot hold the sum.
     pub fn add_to(&self, counts: &mut Counts) {
         assert_eq!(counts.len(), self.n, "counts of different memories");
+        assert!(counts.uniform(), "a tally adds into uniform counts");
         counts.reserve(self.scenes);
         if self.n > 0 {
             let (n, planes, stride) = (self.n, self.planes, self.words * self.planes);

@@ -41,7 +41,9 @@ use rayon::prelude::*;
 use umwelt_world::{Grid, Layout, Noise, NoiseSpec, SceneBuffer, Truth, World, WorldSpec};
 
 use crate::stages::Lap;
-use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Tolerance, Validity, literal};
+use crate::{
+    Counts, ExploreError, Matcher, Memory, MemoryMode, Stages, Tally, Tolerance, Validity, literal,
+};
 
 /// Which implementation decides validity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -53,14 +55,15 @@ pub enum Algorithm {
     Fast,
 }
 
-/// One agent: its world, its scene plan, and the memory of its first scene.
+/// One agent: its world, its scene plan, and its memory.
 #[derive(Clone, Debug)]
 pub struct Agent<const D: usize> {
     /// The agent's world.
     pub world: World<D>,
     /// The layout of every scene.
     pub plan: Vec<Layout<D>>,
-    /// The memory of the first scene (what the sensor read there).
+    /// The memory: of the first scene (what the sensor read there), or
+    /// acquired over the scenes ([`MemoryMode`]).
     pub memory: Memory<D>,
     /// The sensor's noise.
     pub noise: Noise,
@@ -72,16 +75,18 @@ impl<const D: usize> Agent<D> {
     /// Builds agent `agent`'s world under `seed`, plans its scenes and
     /// memorises the first, with an exact sensor and exact matching.
     pub fn new(spec: WorldSpec<D>, seed: u64, agent: u64) -> Result<Self, ExploreError> {
-        Self::sensing(spec, NoiseSpec::default(), Tolerance::EXACT, seed, agent)
+        let exact = (NoiseSpec::default(), Tolerance::EXACT);
+        Self::sensing(spec, exact, MemoryMode::FirstScene, seed, agent)
     }
 
     /// [`Agent::new`] with a noisy sensor (every reading, the first scene's
-    /// too, goes through `noise`) and tolerant matching; an error if the
-    /// tolerance allows more differing cells than the sensor has.
+    /// too, goes through `noise`), tolerant matching and a memory acquired
+    /// under `mode` ([`Memory::learn`]); an error if the tolerance allows
+    /// more differing cells than the sensor has.
     pub fn sensing(
         spec: WorldSpec<D>,
-        noise: NoiseSpec,
-        tolerance: Tolerance,
+        (noise, tolerance): (NoiseSpec, Tolerance),
+        mode: MemoryMode,
         seed: u64,
         agent: u64,
     ) -> Result<Self, ExploreError> {
@@ -95,8 +100,7 @@ impl<const D: usize> Agent<D> {
         }
         let noise = Noise::new(noise, sensor, world.spec().values, seed, agent)?;
         let plan = world.plan()?;
-        let first = SceneBuffer::new(&world).render(&plan[0]).clone();
-        let memory = Memory::from_readings(sensor, world.saliency(), noise.scene(0), &first)?;
+        let memory = Memory::learn(&world, &plan, &noise, (tolerance, mode), Algorithm::Fast)?;
         Ok(Self {
             world,
             plan,
@@ -111,14 +115,22 @@ impl<const D: usize> Agent<D> {
         SceneBuffer::new(&self.world).render(&self.plan[0]).clone()
     }
 
-    /// The ground truth of each entry in the first scene: the object all its
-    /// cells lay on, the background, or mixed.
+    /// The ground truth of each entry in the scene in which it was acquired
+    /// (the first, for the paper's memory): the object all its cells lay
+    /// on, the background, or mixed.
     pub fn truth(&self) -> Vec<Truth> {
-        let owners = self.world.owners(&self.plan[0]);
+        let mut owners = (0, self.world.owners(&self.plan[0]));
+        // Entries come in acquisition order: one scene's owners at a time.
         self.memory
             .entries()
             .iter()
-            .map(|e| self.world.owner_of_position(&owners, e.position))
+            .map(|e| {
+                let scene = e.scene as usize;
+                if owners.0 != scene {
+                    owners = (scene, self.world.owners(&self.plan[scene]));
+                }
+                self.world.owner_of_position(&owners.1, e.position)
+            })
             .collect()
     }
 
@@ -183,9 +195,9 @@ impl<'a, const D: usize> Explorer<'a, D> {
         observe: impl FnMut(usize, &Grid<D>, &Validity),
     ) -> (Counts, Stages) {
         let mut tally = Tally::new(self.memory.len(), scenes.len() as u32);
-        let mut stages = self.tally(scenes, &mut tally, observe);
+        let mut stages = self.tally(scenes.clone(), &mut tally, observe);
         let mut lap = Lap::start();
-        let counts = tally.counts();
+        let counts = tally.counts().since(&[scenes], self.memory);
         stages.count += lap.next();
         (counts, stages)
     }
@@ -217,11 +229,11 @@ impl<'a, const D: usize> Explorer<'a, D> {
                 Some(m) => {
                     m.sense_through(sensor, saliency, noise, scene);
                     stages.scan += lap.next();
-                    m.check(self.memory, &mut validity);
+                    m.check_at(self.memory, index, &mut validity);
                 }
                 None => {
                     let (memory, tolerance) = (self.memory, self.tolerance);
-                    validity = literal(memory, sensor, saliency, noise, tolerance, scene);
+                    validity = literal(memory, sensor, saliency, (noise, tolerance), scene, index);
                 }
             }
             stages.matching += lap.next();
@@ -278,7 +290,8 @@ impl<'a, const D: usize> Explorer<'a, D> {
     {
         let n = self.memory.len();
         let scenes: usize = batches.iter().map(Range::len).sum();
-        let mut total = Counts::zeros(n, u32::try_from(scenes).expect("at most u32::MAX scenes"));
+        let capacity = u32::try_from(scenes).expect("at most u32::MAX scenes");
+        let mut total = Counts::zeros(n, capacity);
         let mut explored = Explored {
             counts: Vec::with_capacity(ends.len()),
             stages: Stages::default(),
@@ -315,13 +328,16 @@ impl<'a, const D: usize> Explorer<'a, D> {
                 tally.add_to(&mut total);
             }
             if e + 1 < ends.len() {
-                explored.counts.push(total.compact());
+                let explored_so_far = &batches[..batches.len() - rest.len()];
+                explored
+                    .counts
+                    .push(total.compact().since(explored_so_far, self.memory));
             }
             explored.merge += clock.elapsed();
         }
         assert!(rest.is_empty(), "a batch lies beyond the last end");
         if !ends.is_empty() {
-            explored.counts.push(total);
+            explored.counts.push(total.since(batches, self.memory));
         }
         explored
     }

@@ -39,7 +39,7 @@ mod validity;
 
 pub use counts::{CountMatrix, Counts, Tally};
 pub use explorer::{Agent, Algorithm, Explored, Explorer, split};
-pub use memory::{Entry, Memory};
+pub use memory::{Entry, Memory, MemoryMode};
 pub use stages::Stages;
 pub use tolerance::{Neighbours, Tolerance};
 pub use validity::{Matcher, Validity, literal, ones};

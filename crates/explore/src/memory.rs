@@ -5,6 +5,14 @@
 //! that a sensed state is looked up once per position. The transition from
 //! entry `i` to entry `j` is `Δm_ij = m_j − m_i`.
 //!
+//! Beyond the paper, a memory can keep learning ([`MemoryMode::Continuous`],
+//! built by [`Memory::learn`]): after each scene it takes in the salient
+//! readings of that scene that match no state it held before the scene, with
+//! all their positions there, in position order, until it holds `max_entries`.
+//! Each entry remembers the scene in which it was acquired
+//! ([`Entry::scene`]), entries are numbered in acquisition order, and the
+//! paper's memory is the first step of the same rule.
+//!
 //! ```
 //! use umwelt_explore::Memory;
 //! use umwelt_world::{Filter, Grid, Rational, Saliency, Scale, Sensor};
@@ -20,11 +28,13 @@
 //! ```
 
 use rustc_hash::FxHashMap;
-use umwelt_world::{Grid, Motor, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State};
+use umwelt_world::{
+    Grid, Layout, Motor, Noise, Saliency, ScanBuffer, SceneBuffer, SceneNoise, Sensor, State, World,
+};
 
-use crate::ExploreError;
+use crate::{Algorithm, ExploreError, Neighbours, Tolerance};
 
-/// One memory entry: a salient position of the first scene and its state.
+/// One memory entry: a salient position of a scene and its state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Entry<const D: usize> {
     /// The motor configuration `m_i`.
@@ -33,6 +43,24 @@ pub struct Entry<const D: usize> {
     pub position: usize,
     /// The sensory state `s_i`.
     pub state: State,
+    /// The scene in which the entry was acquired (0, the first, for the
+    /// paper's memory).
+    pub scene: u32,
+}
+
+/// How the memory is acquired.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MemoryMode {
+    /// The paper's: the salient positions of the first scene, and nothing after.
+    #[default]
+    FirstScene,
+    /// After each scene, the salient readings that match no state held
+    /// before it (under the matching tolerance), with all their positions,
+    /// until the memory holds `max_entries`.
+    Continuous {
+        /// The most entries the memory takes in, the first scene's included.
+        max_entries: usize,
+    },
 }
 
 /// The agent's memory of its first scene.
@@ -41,6 +69,8 @@ pub struct Memory<const D: usize> {
     entries: Vec<Entry<D>>,
     classes: FxHashMap<State, u32>,
     members: Vec<Vec<u32>>,
+    /// The scene in which each class was acquired (that of its entries).
+    acquired: Vec<u32>,
     /// A one-hash Bloom filter of the classes' states: bit [`Memory::bucket`]
     /// is set for each, so that most states no entry has (about 70 % of a
     /// sim2 scene's salient states) are refused without probing `classes`.
@@ -79,6 +109,7 @@ impl<const D: usize> Memory<D> {
                     motor: sensor.motor(position),
                     position,
                     state,
+                    scene: 0,
                 });
             },
         );
@@ -88,16 +119,106 @@ impl<const D: usize> Memory<D> {
         Ok(Self::from_entries(entries))
     }
 
+    /// The memory an agent acquires over `plan`'s scenes of `world`, read
+    /// through `noise`, under `mode`: for [`MemoryMode::FirstScene`] the
+    /// memory of scene 0 ([`Memory::from_readings`]); for
+    /// [`MemoryMode::Continuous`] that memory (its first `max_entries`
+    /// entries), then, scene after scene until it holds `max_entries`, the
+    /// positions whose salient reading matches no state held before the
+    /// scene under `tolerance`, in position order. An error if scene 0 has
+    /// no salient position.
+    ///
+    /// [`Algorithm::Literal`] tests "matches no state" entry by entry, as
+    /// written; [`Algorithm::Fast`] asks the memory's classes (exact
+    /// matching) or a [`Neighbours`] index (tolerant matching). Each scene is
+    /// rendered and read once, in order, and only while the memory grows.
+    pub fn learn(
+        world: &World<D>,
+        plan: &[Layout<D>],
+        noise: &Noise,
+        (tolerance, mode): (Tolerance, MemoryMode),
+        algorithm: Algorithm,
+    ) -> Result<Self, ExploreError> {
+        let (sensor, saliency) = (world.sensor(), world.saliency());
+        let mut scenes = SceneBuffer::new(world);
+        let first = Self::from_readings(sensor, saliency, noise.scene(0), scenes.render(&plan[0]))?;
+        let MemoryMode::Continuous { max_entries } = mode else {
+            return Ok(first);
+        };
+        let mut memory = first;
+        if memory.len() > max_entries {
+            memory.entries.truncate(max_entries);
+            memory = Self::from_entries(memory.entries);
+        }
+        let (mut scan, mut sensed) = (ScanBuffer::default(), Vec::new());
+        let mut index: Option<Neighbours> = None;
+        for (scene, layout) in plan.iter().enumerate().skip(1) {
+            let room = max_entries.saturating_sub(memory.len());
+            if room == 0 {
+                break;
+            }
+            sensed.clear();
+            let grid = scenes.render(layout);
+            noise
+                .scene(scene)
+                .scan(sensor, grid, saliency, &mut scan, |p, s| {
+                    sensed.push((p, s));
+                });
+            let mut known = |state: State| match algorithm {
+                Algorithm::Literal => {
+                    let reading = sensor.cells(state);
+                    memory
+                        .entries
+                        .iter()
+                        .any(|e| tolerance.matches(&reading, &sensor.cells(e.state)))
+                }
+                Algorithm::Fast if tolerance.is_exact() => memory.class(state).is_some(),
+                Algorithm::Fast => !index
+                    .get_or_insert_with(|| Neighbours::new(&memory, sensor, tolerance))
+                    .matches(&memory, state)
+                    .is_empty(),
+            };
+            let fresh: Vec<Entry<D>> = sensed
+                .iter()
+                .filter(|&&(_, state)| !known(state))
+                .take(room)
+                .map(|&(position, state)| Entry {
+                    motor: sensor.motor(position),
+                    position,
+                    state,
+                    scene: scene as u32,
+                })
+                .collect();
+            if !fresh.is_empty() {
+                let mut entries = std::mem::take(&mut memory.entries);
+                entries.extend(fresh);
+                memory = Self::from_entries(entries);
+                index = None;
+            }
+        }
+        Ok(memory)
+    }
+
     /// A memory of the given entries (they need not come from one scene).
+    ///
+    /// # Panics
+    /// If two entries of one state were acquired in different scenes (a
+    /// state is acquired once, with all its positions in that scene).
     pub fn from_entries(entries: Vec<Entry<D>>) -> Self {
         let mut classes = FxHashMap::default();
         let mut members: Vec<Vec<u32>> = Vec::new();
+        let mut acquired = Vec::new();
         for (i, entry) in entries.iter().enumerate() {
             let next = members.len() as u32;
             let class = *classes.entry(entry.state).or_insert(next);
             if class == next {
                 members.push(Vec::new());
+                acquired.push(entry.scene);
             }
+            assert_eq!(
+                acquired[class as usize], entry.scene,
+                "a state acquired in two scenes"
+            );
             members[class as usize].push(i as u32);
         }
         let bits = (16 * members.len()).next_power_of_two().max(64);
@@ -105,6 +226,7 @@ impl<const D: usize> Memory<D> {
             entries,
             classes,
             members,
+            acquired,
             filter: vec![0; bits / 64],
             shift: 64 - bits.trailing_zeros(),
         };
@@ -142,6 +264,22 @@ impl<const D: usize> Memory<D> {
     #[inline]
     pub fn members(&self, state: State) -> Option<&[u32]> {
         self.class(state).map(|c| self.members[c].as_slice())
+    }
+
+    /// The scene in which class `class` was acquired.
+    #[inline]
+    pub fn class_scene(&self, class: usize) -> usize {
+        self.acquired[class] as usize
+    }
+
+    /// Whether every entry comes from the first scene (the paper's memory).
+    pub fn is_first_scene(&self) -> bool {
+        self.acquired.iter().all(|&s| s == 0)
+    }
+
+    /// The scene in which each entry was acquired, in entry order.
+    pub fn acquisitions(&self) -> Vec<u32> {
+        self.entries.iter().map(|e| e.scene).collect()
     }
 
     /// The class whose state is `state`, if any.

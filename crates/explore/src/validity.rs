@@ -30,7 +30,7 @@
 //! let mut fast = Validity::new(memory.len());
 //! let (exact, none) = (Tolerance::EXACT, Noise::none());
 //! Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, &moved, &mut fast);
-//! assert_eq!(fast, literal(&memory, &sensor, &saliency, none.scene(1), exact, &moved));
+//! assert_eq!(fast, literal(&memory, &sensor, &saliency, (none.scene(1), exact), &moved, 1));
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
 //! // Both rows hold a valid transition; clearing touches only listed rows.
 //! assert_eq!(fast.nonempty_rows().len(), 2);
@@ -189,19 +189,20 @@ impl Validity {
 /// The paper's active checking, literally: for every position `p` and every
 /// entry `i` with `S(p) = s_i`, perform every `Δm_ij` and compare with `s_j`.
 ///
-/// `S(p)` is what the sensor reads at `p` in this scene (through `noise`,
-/// one reading per position), only salient readings are processed (the
-/// paper's "a sensory state is considered salient and processed by the agent
-/// if …"), and `S(p) = s_i` means that the reading matches the state under
-/// `tolerance`. Without noise and tolerance this is the paper's rule; a
-/// reading equal to a memory state is then salient by itself.
+/// `S(p)` is what the sensor reads at `p` in scene `index` (`scene`, through
+/// `noise`, one reading per position), only salient readings are processed
+/// (the paper's "a sensory state is considered salient and processed by the
+/// agent if …"), `S(p) = s_i` means that the reading matches the state under
+/// `tolerance`, and only entries acquired by scene `index` take part (all of
+/// them in the paper's memory). Without noise and tolerance this is the
+/// paper's rule; a reading equal to a memory state is then salient by itself.
 pub fn literal<const D: usize>(
     memory: &Memory<D>,
     sensor: &Sensor<D>,
     saliency: &Saliency,
-    noise: SceneNoise<'_>,
-    tolerance: Tolerance,
+    (noise, tolerance): (SceneNoise<'_>, Tolerance),
     scene: &Grid<D>,
+    index: usize,
 ) -> Validity {
     let entries = memory.entries();
     let readings: Vec<Vec<u8>> = (0..sensor.len())
@@ -209,7 +210,9 @@ pub fn literal<const D: usize>(
         .collect();
     let salient: Vec<bool> = readings.iter().map(|r| saliency.is_salient(r)).collect();
     let states: Vec<Vec<u8>> = entries.iter().map(|e| sensor.cells(e.state)).collect();
-    let senses = |p: usize, i: usize| salient[p] && tolerance.matches(&readings[p], &states[i]);
+    let known = |i: usize| entries[i].scene as usize <= index;
+    let senses =
+        |p: usize, i: usize| known(i) && salient[p] && tolerance.matches(&readings[p], &states[i]);
     let mut validity = Validity::new(entries.len());
     for p in 0..sensor.len() {
         let m = sensor.motor(p);
@@ -328,8 +331,19 @@ impl Matcher {
     }
 
     /// Writes into `out` the validity of every transition in the scene last
-    /// read by [`Matcher::sense`].
+    /// read by [`Matcher::sense`], every entry of the memory known.
     pub fn check<const D: usize>(&mut self, memory: &Memory<D>, out: &mut Validity) {
+        self.check_at(memory, usize::MAX, out);
+    }
+
+    /// [`Matcher::check`] for scene `scene`: only the entries acquired by
+    /// then take part (all of them in the paper's memory).
+    pub fn check_at<const D: usize>(
+        &mut self,
+        memory: &Memory<D>,
+        scene: usize,
+        out: &mut Validity,
+    ) {
         let Self {
             position_keys,
             entry_keys,
@@ -343,6 +357,9 @@ impl Matcher {
         let offset = |p: u32| position_keys[p as usize] + *shift;
         match neighbours {
             None => {
+                // No state is read, salient, before the scene that acquired
+                // it (it would have been acquired then), so every class
+                // sensed is known.
                 for &(p, state) in sensed.iter() {
                     if let Some(members) = memory.members(state) {
                         cliques.join(offset(p), entry_keys, members);
@@ -351,7 +368,11 @@ impl Matcher {
             }
             Some(index) => {
                 for &(p, state) in sensed.iter() {
+                    // A reading may match states acquired after it.
                     for &class in index.matches(memory, state) {
+                        if memory.class_scene(class as usize) > scene {
+                            continue;
+                        }
                         let members = memory.class_members(class as usize);
                         cliques.join(offset(p), entry_keys, members);
                     }

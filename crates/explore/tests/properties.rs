@@ -70,7 +70,14 @@ fn both<const D: usize>(
     let exact = Tolerance::EXACT;
     Some((
         fast,
-        literal(&memory, &sensor, &saliency, none.scene(1), exact, scene),
+        literal(
+            &memory,
+            &sensor,
+            &saliency,
+            (none.scene(1), exact),
+            scene,
+            1,
+        ),
     ))
 }
 

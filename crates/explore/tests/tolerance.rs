@@ -6,7 +6,11 @@
 
 use proptest::prelude::*;
 use umwelt_explore::split;
-use umwelt_explore::{Agent, Algorithm, Matcher, Memory, Neighbours, Tolerance, Validity, literal};
+use umwelt_explore::{
+    Agent, Algorithm, Matcher, Memory, MemoryMode, Neighbours, Tolerance, Validity, literal,
+};
+
+const FIRST: MemoryMode = MemoryMode::FirstScene;
 use umwelt_world::{
     Appearance, Filter, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, Sensor,
     WorldSpec, volume,
@@ -92,7 +96,14 @@ fn check<const D: usize>(
         let noise = noise.scene(index);
         matcher.sense_through(&sensor, &saliency, noise, scene);
         matcher.check(&memory, &mut fast);
-        let literal = literal(&memory, &sensor, &saliency, noise, tolerance, scene);
+        let literal = literal(
+            &memory,
+            &sensor,
+            &saliency,
+            (noise, tolerance),
+            scene,
+            index,
+        );
         prop_assert_eq!(&fast, &literal);
     }
     Ok(())
@@ -137,6 +148,7 @@ proptest! {
             motor: [k as i32],
             position: k,
             state: sensor.pack_cells(s),
+            scene: 0,
         }).collect();
         let memory_states = memory.clone();
         let memory = Memory::from_entries(entries);
@@ -185,7 +197,7 @@ proptest! {
     ) {
         let kind = if jitter { NoiseKind::Jitter } else { NoiseKind::Uniform };
         let tolerance = Tolerance { cells: h, delta: d };
-        let agent = Agent::sensing(sim2_like(8), NoiseSpec { p, kind }, tolerance, seed, 3).unwrap();
+        let agent = Agent::sensing(sim2_like(8), (NoiseSpec { p, kind }, tolerance), FIRST, seed, 3).unwrap();
         let fast = agent.explorer(Algorithm::Fast).batch(0..9, |_, _, _| {});
         let literal = agent.explorer(Algorithm::Literal).batch(0..9, |_, _, _| {});
         prop_assert_eq!(fast, literal);
@@ -199,7 +211,7 @@ fn noisy_explorations_are_the_same_for_any_thread_count_and_batch() {
         kind: NoiseKind::Uniform,
     };
     let tolerance = Tolerance { cells: 1, delta: 0 };
-    let agent = Agent::sensing(sim2_like(60), noise, tolerance, 4, 0).unwrap();
+    let agent = Agent::sensing(sim2_like(60), (noise, tolerance), FIRST, 4, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let run = |threads: usize, batch: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -224,11 +236,17 @@ fn noise_reaches_the_memory_and_tolerance_recovers_matches() {
         p: 0.05,
         kind: NoiseKind::Uniform,
     };
-    let noisy = Agent::sensing(sim2_like(30), noise, Tolerance::EXACT, 8, 0).unwrap();
+    let noisy = Agent::sensing(sim2_like(30), (noise, Tolerance::EXACT), FIRST, 8, 0).unwrap();
     // The first scene is read through the noise too: its memory differs.
     assert_ne!(exact.memory.entries(), noisy.memory.entries());
-    let tolerant =
-        Agent::sensing(sim2_like(30), noise, Tolerance { cells: 1, delta: 0 }, 8, 0).unwrap();
+    let tolerant = Agent::sensing(
+        sim2_like(30),
+        (noise, Tolerance { cells: 1, delta: 0 }),
+        FIRST,
+        8,
+        0,
+    )
+    .unwrap();
     assert_eq!(noisy.memory.entries(), tolerant.memory.entries());
     let valid = |agent: &Agent<2>| -> u64 {
         let counts = agent.explorer(Algorithm::Fast).batch(0..31, |_, _, _| {});
@@ -239,11 +257,14 @@ fn noise_reaches_the_memory_and_tolerance_recovers_matches() {
     assert!(
         Agent::sensing(
             sim2_like(3),
-            noise,
-            Tolerance {
-                cells: 10,
-                delta: 0
-            },
+            (
+                noise,
+                Tolerance {
+                    cells: 10,
+                    delta: 0
+                }
+            ),
+            FIRST,
             8,
             0
         )

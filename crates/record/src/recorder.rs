@@ -91,11 +91,11 @@ pub enum RecordError {
         /// Scenes planned.
         scenes: usize,
     },
-    /// The agent reads through sensor noise or matches with a tolerance,
-    /// which the log's schema does not hold yet, so that `replay` could not
+    /// The agent reads through sensor noise, matches with a tolerance or
+    /// keeps learning, which the log's schema does not hold yet, so that `replay` could not
     /// rebuild its counts.
     #[error(
-        "a noisy sensor or tolerant matching (noise.p, matching.cells, matching.delta) cannot be          recorded yet: replay would not rebuild the counts"
+        "a noisy sensor, tolerant matching or a memory that keeps learning (noise.p, matching.cells, matching.delta, memory.mode) cannot be recorded yet: replay would not rebuild the counts"
     )]
     Unrecordable,
     /// The finished log could not be moved from its temporary name to its path.
@@ -487,7 +487,7 @@ impl<const D: usize> Recorder<D> {
         agent: &Agent<D>,
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
-        if !agent.noise.is_none() || !agent.tolerance.is_exact() {
+        if !agent.noise.is_none() || !agent.tolerance.is_exact() || !agent.memory.is_first_scene() {
             return Err(RecordError::Unrecordable);
         }
         check_json("config", config_json)?;

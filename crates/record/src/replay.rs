@@ -278,6 +278,7 @@ fn memory<const D: usize>(
                 motor,
                 position,
                 state,
+                scene: 0,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
