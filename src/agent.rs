@@ -1,5 +1,5 @@
 //! One agent's pipeline, written once for `run` and `study`: build its world
-//! and first-scene memory, explore its scenes in batches and merge their
+//! and memory, explore its scenes in batches and merge their
 //! counts into C, cluster C and measure the clusters against the truth. Each
 //! step is timed in the agent's [`Timing`].
 //!
@@ -59,7 +59,8 @@ pub struct AgentRun<const D: usize> {
 /// that is its result (the rest says how it was run).
 #[derive(Clone, Debug, Serialize)]
 pub struct Findings {
-    /// Number of memory entries (salient positions of the first scene).
+    /// Number of memory entries (salient positions of the first scene, or
+    /// all the entries a continuous memory acquired).
     pub memory_size: usize,
     /// Number of scenes explored (the first one and one per change).
     pub scenes: usize,

@@ -31,7 +31,7 @@ use umwelt_record::{RecordStats, Recorder};
 
 use crate::agent::{AgentRun, Findings, LARGE, dense};
 use crate::budget::{Budget, peak_bytes};
-use crate::config::{ClusterCount, Config, ForDimension, Source, set};
+use crate::config::{ClusterCount, Config, ForDimension, Learning, Source, set};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_counts, write_json, write_npy};
 use crate::panels::{Panels, draw};
@@ -219,9 +219,11 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             Some(D),
         ),
         || {
-            format!(
-                "the memory's {n} entries (set by world.shape, sensor.shape and saliency.threshold)"
-            )
+            let set_by = match config.memory.mode {
+                Learning::FirstScene => "world.shape, sensor.shape and saliency.threshold",
+                Learning::Continuous => "memory.max_entries",
+            };
+            format!("the memory's {n} entries (set by {set_by})")
         },
     )?;
     let recorder = match &options.record {
