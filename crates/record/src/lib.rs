@@ -2,12 +2,16 @@
 //!
 //! MCAP logs of every sensorimotor triplet `(s_i, Δm_ij, s_j)` an umwelt agent
 //! checks, and their replay. A log holds the run's configuration and seed, the
-//! world (geometry, values, the exact saliency test, the objects), the memory
-//! of the first scene, every environment once, every scene (object placements,
-//! paste order, environment id: its element values are its environment's with
-//! the objects pasted) with every triplet's outcome in it and its counts, and
+//! world (geometry, values, the exact saliency test, the objects, and how the
+//! agent senses it: its sensor noise and matching tolerance), the memory of
+//! the first scene (what the sensor read there), every environment once,
+//! every scene (object placements, paste order, environment id: its element
+//! values are its environment's with the objects pasted) with every
+//! triplet's outcome in it and its counts, and
 //! the final counts: enough to rebuild `C` without the configuration or the
-//! code that drew the scenes. For viewers, each scene is also a Foxglove
+//! code that drew the scenes. Scenes are logged as the world is, before
+//! noise: replay reads them through the noise rebuilt from its spec, the
+//! logged agent and the seed. For viewers, each scene is also a Foxglove
 //! image with its salient positions and object boxes drawn over it
 //! ([`foxglove`]), scene `k` at log time `k ×` [`RecordOptions::scene_period`].
 //!

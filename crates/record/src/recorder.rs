@@ -15,7 +15,7 @@ use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
 use umwelt_explore::{Agent, Counts, Validity};
-use umwelt_world::{Grid, Layout, ScanBuffer, World};
+use umwelt_world::{Grid, Layout, Noise, NoiseKind, ScanBuffer, World};
 
 use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
@@ -91,13 +91,10 @@ pub enum RecordError {
         /// Scenes planned.
         scenes: usize,
     },
-    /// The agent reads through sensor noise or matches with a tolerance,
-    /// which the log's schema does not hold yet, so that `replay` could not
-    /// rebuild its counts.
-    #[error(
-        "a noisy sensor or tolerant matching (noise.p, matching.cells, matching.delta) cannot be          recorded yet: replay would not rebuild the counts"
-    )]
-    Unrecordable,
+    /// The agent has an option the log's schema does not hold (named
+    /// here), so that `replay` could not rebuild its counts.
+    #[error("{0} cannot be recorded yet: replay would not rebuild the counts")]
+    Unrecordable(String),
     /// The finished log could not be moved from its temporary name to its path.
     #[error("cannot move the finished log {} to {}: {source}", from.display(), to.display())]
     Rename {
@@ -121,7 +118,7 @@ impl RecordError {
             RecordError::Json { .. }
             | RecordError::ScenePeriod { .. }
             | RecordError::Mismatch(_)
-            | RecordError::Unrecordable => true,
+            | RecordError::Unrecordable(_) => true,
             RecordError::Create { .. }
             | RecordError::Write { .. }
             | RecordError::Thread(_)
@@ -339,6 +336,8 @@ pub struct Recorder<const D: usize> {
     recorded: AtomicUsize,
     plan: Vec<Layout<D>>,
     world: World<D>,
+    /// The sensor's noise: the salient positions are those of the readings.
+    noise: Noise,
     entries: usize,
     /// Scene period in nanoseconds.
     period: u64,
@@ -383,10 +382,39 @@ fn write_message<W: Write + Seek>(
     writer.write_to_known_channel(&header, &message.data)
 }
 
+/// Refuses an agent with an option the log does not carry. The log carries
+/// the sensor's noise as its spec and agent id, under the run's `seed` and
+/// the world's values (what [`Agent::sensing`] builds it from), and the
+/// matching tolerance.
+fn recordable<const D: usize>(agent: &Agent<D>, seed: u64) -> Result<(), RecordError> {
+    let world = &agent.world;
+    let (sensor, values) = (world.sensor(), world.spec().values);
+    let noise = &agent.noise;
+    if Noise::new(noise.spec(), sensor, values, seed, noise.agent())
+        .ok()
+        .as_ref()
+        != Some(noise)
+    {
+        return Err(RecordError::Unrecordable(format!(
+            "a sensor noise not keyed by the run's seed {seed} and the world's {values} values"
+        )));
+    }
+    Ok(())
+}
+
+/// `/world`'s name of a noise kind.
+pub(crate) fn noise_kind_name(kind: NoiseKind) -> &'static str {
+    match kind {
+        NoiseKind::Uniform => "uniform",
+        NoiseKind::Jitter => "jitter",
+    }
+}
+
 /// The `/world` message of an agent.
 fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
     let world = &agent.world;
     let spec = world.spec();
+    let (noise, tolerance) = (&agent.noise, agent.tolerance);
     schema::World {
         dimension: D as u32,
         shape: numbers(spec.shape),
@@ -403,6 +431,15 @@ fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
             .copied()
             .collect(),
         scenes: agent.plan.len() as u32,
+        noise_p: noise.spec().p,
+        noise_kind: if noise.is_none() {
+            String::new()
+        } else {
+            noise_kind_name(noise.spec().kind).into()
+        },
+        noise_agent: noise.agent(),
+        matching_cells: tolerance.cells as u32,
+        matching_delta: u32::from(tolerance.delta),
     }
 }
 
@@ -487,9 +524,7 @@ impl<const D: usize> Recorder<D> {
         agent: &Agent<D>,
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
-        if !agent.noise.is_none() || !agent.tolerance.is_exact() {
-            return Err(RecordError::Unrecordable);
-        }
+        recordable(agent, seed)?;
         check_json("config", config_json)?;
         // A device (or any path that is not a regular file) cannot be replaced by a rename.
         let in_place = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
@@ -617,6 +652,7 @@ impl<const D: usize> Recorder<D> {
             recorded: AtomicUsize::new(0),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
+            noise: agent.noise.clone(),
             entries: agent.memory.len(),
             period,
             channels,
@@ -722,7 +758,8 @@ impl<const D: usize> Recorder<D> {
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
         let Scratch { scan, salient } = scratch;
         salient.clear();
-        sensor.scan(scene, self.world.saliency(), scan, |p, _| salient.push(p));
+        let (noise, saliency) = (self.noise.scene(index), self.world.saliency());
+        noise.scan(sensor, scene, saliency, scan, |p, _| salient.push(p));
         let outcomes = schema::Outcomes::of(index, validity);
         let stats = schema::SceneStats {
             index: index as u32,

@@ -7,8 +7,11 @@ use std::time::Duration;
 
 use ndarray::Array2;
 use thiserror::Error;
-use umwelt_explore::{Counts, Entry, Matcher, Memory, Tally, Validity};
-use umwelt_world::{ForDimension, Grid, Rational, Saliency, Scale, Sensor, volume, with_dimension};
+use umwelt_explore::{Counts, Entry, Matcher, Memory, Tally, Tolerance, Validity};
+use umwelt_world::{
+    ForDimension, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, ScanBuffer,
+    SceneNoise, Sensor, volume, with_dimension,
+};
 
 use crate::read::{Contents, Damage, walk};
 use crate::schema;
@@ -89,6 +92,10 @@ pub struct Replay {
     pub scene_period: Duration,
     /// The run's seed.
     pub seed: u64,
+    /// The sensor's noise as logged (`p = 0` in logs written before noise was recorded).
+    pub noise: NoiseSpec,
+    /// The matching tolerance as logged (exact in logs written before tolerance was recorded).
+    pub tolerance: Tolerance,
     /// The run's summary as logged.
     pub summary_json: String,
 }
@@ -108,12 +115,16 @@ impl Replay {
 /// - adds up the logged `/outcomes` into [`Replay::from_outcomes`];
 /// - re-checks every triplet on the logged `/scene` values against the logged
 ///   `/memory` with the explorer's fast checker ([`Matcher`]), under the
-///   saliency test rebuilt from the logged integer weights and bound, into
-///   [`Replay::rederived`];
+///   saliency test rebuilt from the logged integer weights and bound, each
+///   scene read through the logged sensor noise (rebuilt from its spec, the
+///   logged agent and the seed of `/config`) and matched under the logged
+///   tolerance, into [`Replay::rederived`];
 /// - reads the logged final `/counts` into [`Replay::logged`].
 ///
-/// It also checks that the memory is the set of salient positions of scene 0,
-/// and that each scene shows its objects at their logged placements.
+/// It also checks that the memory is the set of salient readings of scene 0
+/// (through the noise), and that each scene shows its objects at their logged
+/// placements. A log written before noise and tolerance were recorded has
+/// neither field, and replays as an exact sensor with exact matching.
 ///
 /// ```
 /// use umwelt_explore::{Agent, Algorithm};
@@ -235,11 +246,52 @@ fn objects<const D: usize>(
     Ok(objects)
 }
 
+/// The sensor noise and the matching tolerance of `/world`, the noise keyed
+/// by the run's `seed`.
+fn sensing<const D: usize>(
+    world: &schema::World,
+    sensor: &Sensor<D>,
+    values: u8,
+    seed: u64,
+) -> Result<(Noise, Tolerance), Damage> {
+    let kind = match (world.noise_p == 0.0, world.noise_kind.as_str()) {
+        (true, "") => NoiseKind::default(),
+        (false, "uniform") => NoiseKind::Uniform,
+        (false, "jitter") => NoiseKind::Jitter,
+        (_, kind) => {
+            return Err(invalid(format!(
+                "/world noise p = {} with kind {kind:?}: a noisy sensor's kind is \"uniform\" \
+                 or \"jitter\", a noise-free one has none",
+                world.noise_p
+            )));
+        }
+    };
+    let spec = NoiseSpec {
+        p: world.noise_p,
+        kind,
+    };
+    let noise = Noise::new(spec, sensor, values, seed, world.noise_agent)
+        .map_err(|e| invalid(format!("/world noise: {e}")))?;
+    let cells = world.matching_cells as usize;
+    let delta = u8::try_from(world.matching_delta).ok();
+    let Some(delta) = delta.filter(|_| cells <= sensor.cell_count()) else {
+        return Err(invalid(format!(
+            "/world matching tolerance ({cells} cells, delta {}) does not fit a sensor of {} \
+             cells and values up to 255",
+            world.matching_delta,
+            sensor.cell_count()
+        )));
+    };
+    Ok((noise, Tolerance { cells, delta }))
+}
+
 /// The logged memory, its states packed as the sensor packs them where they
-/// lie in scene 0, and checked against the cells logged.
+/// lie in scene 0, and checked against the cells logged: what the sensor
+/// read there through `noise`.
 fn memory<const D: usize>(
     memory: &schema::Memory,
     sensor: &Sensor<D>,
+    noise: SceneNoise<'_>,
     first: &Grid<D>,
 ) -> Result<Memory<D>, Damage> {
     let n = memory.entries as usize;
@@ -268,10 +320,10 @@ fn memory<const D: usize>(
                     "/memory entry {i} has motor {motor:?} but position {position}"
                 )));
             }
-            let state = sensor.state(first, position);
+            let state = noise.reading(sensor, first, position);
             if sensor.cells(state) != memory.states[i * cells..(i + 1) * cells] {
                 return Err(invalid(format!(
-                    "/memory entry {i} is not the state scene 0 shows at its position"
+                    "/memory entry {i} is not the reading of scene 0 at its position"
                 )));
             }
             Ok(Entry {
@@ -436,6 +488,7 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         ));
     }
     let saliency = saliency(&world.weights, world.bound, values)?;
+    let (noise, tolerance) = sensing(world, &sensor, values, config.seed)?;
     let objects = objects(world, shape)?;
     let environments = environments(contents, shape, values)?;
     let grid = |index: u32, scene: &schema::Scene| -> Result<Grid<D>, Damage> {
@@ -450,11 +503,11 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             })?;
         compose(index, scene, environment, &objects)
     };
-    let memory = memory(logged_memory, &sensor, &grid(0, first)?)?;
-    let salient = Memory::from_scene(&sensor, &saliency, &grid(0, first)?)
+    let memory = memory(logged_memory, &sensor, noise.scene(0), &grid(0, first)?)?;
+    let salient = Memory::from_readings(&sensor, &saliency, noise.scene(0), &grid(0, first)?)
         .map_err(|e| invalid(format!("scene 0: {e}")))?;
     if salient.entries() != memory.entries() {
-        return Err(invalid("/memory is not the salient positions of scene 0"));
+        return Err(invalid("/memory is not the salient readings of scene 0"));
     }
     let n = memory.len();
     if counts.entries as usize != n
@@ -469,8 +522,8 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
 
     let mut from_outcomes = Tally::new(n, scenes as u32);
     let mut rederived = Tally::new(n, scenes as u32);
-    let mut matcher = Matcher::new(&memory, &sensor);
-    let mut validity = Validity::new(n);
+    let mut matcher = Matcher::with_tolerance(&memory, &sensor, tolerance);
+    let (mut validity, mut scan) = (Validity::new(n), ScanBuffer::default());
     let mut before: Option<&schema::Scene> = None;
     for (&index, scene) in &contents.scenes {
         let (outcomes, stats) = (&contents.outcomes[&index], &contents.stats[&index]);
@@ -486,13 +539,12 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
                 ))
             })?;
         from_outcomes.add(&logged);
-        matcher.validity(&memory, &sensor, &saliency, &grid, &mut validity);
+        let reading = noise.scene(index as usize);
+        matcher.sense_through(&sensor, &saliency, reading, &grid);
+        matcher.check(&memory, &mut validity);
         rederived.add(&validity);
-        let salient = sensor
-            .salient_map(&grid, &saliency)
-            .iter()
-            .filter(|&&s| s)
-            .count();
+        let mut salient = 0;
+        reading.scan(&sensor, &grid, &saliency, &mut scan, |_, _| salient += 1);
         let moved = before.map_or(0, |b| {
             let (now, then) = (scene.placements.chunks(D), b.placements.chunks(D));
             now.zip(then).filter(|(a, b)| a != b).count()
@@ -524,6 +576,8 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         config_json: config.config_json.clone(),
         scene_period: Duration::from_nanos(config.scene_period_ns),
         seed: config.seed,
+        noise: noise.spec(),
+        tolerance,
         summary_json: summary.summary_json.clone(),
     })
 }

@@ -49,6 +49,8 @@ pub enum Kind {
     Sint32,
     /// `sint64`.
     Sint64,
+    /// `double` (IEEE 754 binary64, exact).
+    Double,
     /// `string` (UTF-8).
     String,
     /// `bytes`.
@@ -66,6 +68,7 @@ impl Kind {
             Kind::Int32 => "int32",
             Kind::Sint32 => "sint32",
             Kind::Sint64 => "sint64",
+            Kind::Double => "double",
             Kind::String => "string",
             Kind::Bytes => "bytes",
         }
@@ -80,6 +83,7 @@ impl Kind {
             Kind::Int32 => Type::Int32,
             Kind::Sint32 => Type::Sint32,
             Kind::Sint64 => Type::Sint64,
+            Kind::Double => Type::Double,
             Kind::String => Type::String,
             Kind::Bytes => Type::Bytes,
         }
@@ -129,6 +133,7 @@ macro_rules! rust_type {
     (int32) => { i32 };
     (sint32) => { i32 };
     (sint64) => { i64 };
+    (double) => { f64 };
     (string) => { String };
     (bytes) => { Vec<u8> };
 }
@@ -154,6 +159,9 @@ macro_rules! kind {
     };
     (sint64) => {
         Kind::Sint64
+    };
+    (double) => {
+        Kind::Double
     };
     (string) => {
         Kind::String
@@ -232,7 +240,8 @@ messages! {
         scene_period_ns: single uint64 = 4,
     }
 
-    /// What replay needs to re-run the explorer: the world's geometry, values and saliency test.
+    /// What replay needs to re-run the explorer: the world's geometry, values and saliency test,
+    /// and how the agent senses it (sensor noise, tolerant matching).
     World on "/world" {
         /// Number of axes D (1, 2 or 3).
         dimension: single uint32 = 1,
@@ -255,6 +264,21 @@ messages! {
         object_values: single bytes = 9,
         /// Scenes planned: the first one and one per change.
         scenes: single uint32 = 10,
+        /// Sensor noise (noise.p): each cell of each reading is corrupted with this probability;
+        /// 0 (and in logs written before noise was recorded): the sensor reads the scene as it is.
+        noise_p: single double = 11,
+        /// What a corrupted cell reads (noise.kind): "uniform" (a value drawn from 1..=values)
+        /// or "jitter" (its value +-1, clamped to 1..=values); empty without noise.
+        noise_kind: single string = 12,
+        /// The agent whose noise streams, keyed (Config.seed, agent, scene, position), every
+        /// reading goes through; 0 without noise. Logged scene values are the world's, before noise.
+        noise_agent: single uint64 = 13,
+        /// Tolerant matching (matching.cells): a reading matches a memory state when at most this
+        /// many of its cells differ; 0: exact matching.
+        matching_cells: single uint32 = 14,
+        /// Tolerant matching (matching.delta): two cell values count as equal when they differ
+        /// by at most this.
+        matching_delta: single uint32 = 15,
     }
 
     /// The memory of the first scene: one entry (m_i, s_i) per salient position.

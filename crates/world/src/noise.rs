@@ -153,6 +153,16 @@ impl Noise {
         self.spec
     }
 
+    /// The seed that keys the noise streams (0 without noise).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The agent whose noise streams these are (0 without noise).
+    pub fn agent(&self) -> u64 {
+        self.agent
+    }
+
     /// Whether readings are the scene as it is (`p = 0`).
     pub fn is_none(&self) -> bool {
         self.thresholds.is_empty()

@@ -77,3 +77,20 @@ pub fn record<const D: usize>(
     let stats = recorder.finish(&counts, r#"{"done": 1}"#).unwrap();
     (counts, stats)
 }
+
+/// The log `bytes` rewritten by a standard writer, with `edit` applied to each
+/// message's data (by topic): a log whose every CRC checks out.
+pub fn rewrite(bytes: &[u8], edit: impl Fn(&str, &mut Vec<u8>)) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::Writer::new(&mut out).unwrap();
+    for message in mcap::MessageStream::new(bytes).unwrap() {
+        let mut message = message.unwrap();
+        let mut data = message.data.into_owned();
+        edit(&message.channel.topic, &mut data);
+        message.data = data.into();
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    drop(writer);
+    out.into_inner()
+}

@@ -11,7 +11,7 @@ use umwelt_record::{
     Damage, RecordError, RecordOptions, Recorder, ReplayError, partial_path, replay,
 };
 
-use crate::common::{record, world_1d, world_2d};
+use crate::common::{record, rewrite, world_1d, world_2d};
 
 /// A 2D log in small chunks (so that cuts fall in many places), its bytes and its scenes.
 struct Log {
@@ -298,23 +298,6 @@ fn a_full_disk_is_an_error_naming_the_log() {
     );
 }
 
-/// The intact log rewritten by a standard writer, with `edit` applied to each
-/// message's data (by topic): a log whose every CRC checks out.
-fn rewrite(bytes: &[u8], edit: impl Fn(&str, &mut Vec<u8>)) -> Vec<u8> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    let mut writer = mcap::Writer::new(&mut out).unwrap();
-    for message in mcap::MessageStream::new(bytes).unwrap() {
-        let mut message = message.unwrap();
-        let mut data = message.data.into_owned();
-        edit(&message.channel.topic, &mut data);
-        message.data = data.into();
-        writer.write(&message).unwrap();
-    }
-    writer.finish().unwrap();
-    drop(writer);
-    out.into_inner()
-}
-
 #[test]
 fn a_tampered_outcome_replays_but_does_not_agree() {
     use prost::Message as _;
@@ -369,7 +352,7 @@ fn a_memory_that_scene_0_does_not_show_is_inconsistent() {
     );
     assert!(
         error.to_string().starts_with(
-            "log inconsistent: /memory entry 0 is not the state scene 0 shows at its position"
+            "log inconsistent: /memory entry 0 is not the reading of scene 0 at its position"
         ),
         "{error}"
     );

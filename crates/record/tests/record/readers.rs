@@ -109,6 +109,12 @@ impl AsValue for i64 {
     }
 }
 
+impl AsValue for f64 {
+    fn as_value(&self) -> Value {
+        Value::F64(*self)
+    }
+}
+
 impl AsValue for String {
     fn as_value(&self) -> Value {
         Value::String(self.clone())
@@ -185,6 +191,11 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     object_shapes,
                     object_values,
                     scenes,
+                    noise_p,
+                    noise_kind,
+                    noise_agent,
+                    matching_cells,
+                    matching_delta,
                 }
             ),
             "umwelt.record.Memory" => compare!(
