@@ -8,7 +8,9 @@
 //! (all threads, from `/proc/self/stat`; the wall ratio depends on what else
 //! the machine runs) of the exploration alone: the recorder's own cost, from
 //! creating the log to its fsync and rename, against the same exploration
-//! without a recorder. It does so for each lever: zstd worker threads beside
+//! without a recorder; and the ratio of the exploration's stage times (the
+//! `record` stage plus the exploration's, thread time summed over the batches,
+//! as `umwelt run --profile` shows them), medians. It does so for each lever: zstd worker threads beside
 //! the writer thread, and smaller chunks. Then it compares the whole
 //! `umwelt run sim2` (world, exploration, clustering, figures and outputs)
 //! with and without `--record`.
@@ -30,15 +32,22 @@ fn sim2() -> WorldSpec<2> {
     Config::preset("sim2", &[]).unwrap().world_spec().unwrap()
 }
 
-fn explore(agent: &Agent<2>) -> Counts {
+/// The exploration's counts and its stages' thread time.
+fn explore(agent: &Agent<2>) -> (Counts, Duration) {
     let explorer = agent.explorer(Algorithm::Fast);
     let scenes = agent.plan.len();
     let ends = run::snapshot_ends(scenes);
     let mut explored = explorer.explore(&run::batches(scenes, &ends), &ends, &|_| {});
-    explored.counts.pop().expect("the counts after every scene")
+    let counts = explored.counts.pop().expect("the counts after every scene");
+    (counts, explored.stages.total())
 }
 
-fn explore_and_record(agent: &Agent<2>, path: &Path, options: RecordOptions) -> RecordStats {
+/// What the recording wrote, and the exploration's stages' thread time (`record` included).
+fn explore_and_record(
+    agent: &Agent<2>,
+    path: &Path,
+    options: RecordOptions,
+) -> (RecordStats, Duration) {
     let recorder =
         Recorder::with_options(path, r#"{"preset": "sim2"}"#, 1, agent, options).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
@@ -48,7 +57,10 @@ fn explore_and_record(agent: &Agent<2>, path: &Path, options: RecordOptions) -> 
         recorder.observer(r)
     });
     let counts = explored.counts.pop().expect("the counts after every scene");
-    recorder.finish(&counts, "{}").unwrap()
+    (
+        recorder.finish(&counts, "{}").unwrap(),
+        explored.stages.total(),
+    )
 }
 
 /// Removes the previous log: overwriting a file just written makes ext4 flush
@@ -76,28 +88,37 @@ fn median(mut times: Vec<Duration>) -> Duration {
 fn report(agent: &Agent<2>, path: &Path, lever: &str, options: RecordOptions) {
     const RUNS: usize = 40;
     let (mut plain, mut recorded) = (Vec::new(), Vec::new());
+    let (mut plain_stages, mut recorded_stages) = (Vec::new(), Vec::new());
     let (mut plain_cpu, mut recorded_cpu) = (Duration::ZERO, Duration::ZERO);
     let mut stats = None;
     for _ in 0..RUNS {
         let (cpu, start) = (cpu_time(), Instant::now());
-        black_box(explore(agent));
+        let (_, stages) = black_box(explore(agent));
         plain.push(start.elapsed());
+        plain_stages.push(stages);
         plain_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
         fresh(path);
         let (cpu, start) = (cpu_time(), Instant::now());
-        stats = Some(explore_and_record(agent, path, options));
+        let (written, stages) = explore_and_record(agent, path, options);
         recorded.push(start.elapsed());
+        recorded_stages.push(stages);
         recorded_cpu += cpu_time().zip(cpu).map_or(Duration::ZERO, |(b, a)| b - a);
+        stats = Some(written);
     }
-    let (plain, recorded) = (median(plain), median(recorded));
+    let ratio = |a: Vec<Duration>, b: Vec<Duration>| {
+        let (a, b) = (median(a), median(b));
+        (a, b, b.as_secs_f64() / a.as_secs_f64().max(1e-12))
+    };
+    let (plain, recorded, wall) = ratio(plain, recorded);
+    let (_, _, stages) = ratio(plain_stages, recorded_stages);
     let stats = stats.unwrap();
     println!(
         "record/sim2 [{lever}]: {} scenes, {} entries, {} threads: explore {plain:.2?}, \
-         explore+record {recorded:.2?} (medians of {RUNS}): wall ratio {:.2}×, CPU ratio {:.2}×",
+         explore+record {recorded:.2?} (medians of {RUNS}): wall ratio {wall:.2}×, CPU ratio \
+         {:.2}×, exploration stages ratio {stages:.2}×",
         stats.scenes,
         stats.entries,
         rayon::current_num_threads(),
-        recorded.as_secs_f64() / plain.as_secs_f64(),
         recorded_cpu.as_secs_f64() / plain_cpu.as_secs_f64().max(1e-9)
     );
     println!(
@@ -186,14 +207,14 @@ fn main() {
     let mut group = c.benchmark_group("record/sim2");
     group.throughput(Throughput::Elements(agent.plan.len() as u64));
     group.bench_function("explore", |b| {
-        b.iter(|| black_box(pool.install(|| explore(&agent))));
+        b.iter(|| black_box(pool.install(|| explore(&agent).0)));
     });
     group.bench_function("explore+record", |b| {
         b.iter_batched(
             || fresh(&path),
             |()| {
                 black_box(
-                    pool.install(|| explore_and_record(&agent, &path, RecordOptions::default())),
+                    pool.install(|| explore_and_record(&agent, &path, RecordOptions::default()).0),
                 )
             },
             BatchSize::PerIteration,

@@ -31,6 +31,7 @@
 //! assert_eq!(decoded.timestamp.unwrap().nanos, 100_000_000);
 //! ```
 
+use prost::Message as _;
 use prost_types::Timestamp;
 use umwelt_world::{Grid, Layout, Sensor};
 
@@ -225,6 +226,28 @@ fn object_color(object: usize) -> Color {
     Color { r, g, b, a: 1.0 }
 }
 
+/// The colour of the salient positions' points.
+const SALIENT_COLOR: Color = Color {
+    r: 1.0,
+    g: 0.85,
+    b: 0.0,
+    a: 1.0,
+};
+/// The size of the salient positions' points, in pixels.
+const SALIENT_THICKNESS: f64 = 2.0;
+
+/// The image point at the centre of each sensor position of `sensor`, in position order.
+pub fn centres<const D: usize>(sensor: &Sensor<D>) -> Vec<Point2> {
+    let (extent, world) = (sensor.shape(), sensor_world(sensor));
+    (0..sensor.len())
+        .map(|p| {
+            let m = sensor.motor(p);
+            let centre: [f64; D] = std::array::from_fn(|k| m[k] as f64 + extent[k] as f64 / 2.0);
+            image_point(&centre, &world)
+        })
+        .collect()
+}
+
 /// The annotations of one scene at log time `time`: a point at the centre of
 /// every salient sensor position in `salient` (position indices), then a box
 /// around each object of `layout` (one per slice in 3D), objects of `shapes`.
@@ -235,29 +258,89 @@ pub fn annotations<const D: usize>(
     shapes: &[[usize; D]],
     time: u64,
 ) -> ImageAnnotations {
-    let stamp = Some(timestamp(time));
-    let (extent, motor_shape) = (sensor.shape(), sensor.motor_shape());
-    let world: [usize; D] = std::array::from_fn(|k| motor_shape[k] + extent[k] - 1);
-    let centre = |p: usize| -> [f64; D] {
-        let m = sensor.motor(p);
-        std::array::from_fn(|k| m[k] as f64 + extent[k] as f64 / 2.0)
-    };
+    let centres = centres(sensor);
     let mut points = vec![PointsAnnotation {
-        timestamp: stamp,
+        timestamp: Some(timestamp(time)),
         r#type: points_type::POINTS,
-        points: salient
-            .iter()
-            .map(|&p| image_point(&centre(p), &world))
-            .collect(),
-        outline_color: Some(Color {
-            r: 1.0,
-            g: 0.85,
-            b: 0.0,
-            a: 1.0,
-        }),
+        points: salient.iter().map(|&p| centres[p]).collect(),
+        outline_color: Some(SALIENT_COLOR),
         fill_color: None,
-        thickness: 2.0,
+        thickness: SALIENT_THICKNESS,
     }];
+    points.extend(boxes(layout, shapes, &sensor_world(sensor), time));
+    ImageAnnotations {
+        points,
+        timestamp: Some(timestamp(time)),
+    }
+}
+
+/// The world's extent, from its sensor.
+pub fn sensor_world<const D: usize>(sensor: &Sensor<D>) -> [usize; D] {
+    let (extent, motor_shape) = (sensor.shape(), sensor.motor_shape());
+    std::array::from_fn(|k| motor_shape[k] + extent[k] - 1)
+}
+
+/// Appends to `out` the encoded [`annotations`] of one scene (the same
+/// bytes), `centres` being the sensor's [`centres`]: the salient points are
+/// written straight from `centres`, with no message built for them (a sim2
+/// scene has about 330, a third of the recorder's encoding work when they
+/// were built and encoded as messages).
+pub fn encode_annotations<const D: usize>(
+    centres: &[Point2],
+    salient: &[usize],
+    layout: &Layout<D>,
+    shapes: &[[usize; D]],
+    world: [usize; D],
+    time: u64,
+    out: &mut Vec<u8>,
+) {
+    use prost::encoding::{WireType, encode_key, encode_varint, message};
+    let stamp = timestamp(time);
+    // The salient points' annotation: its fields as prost writes them, in tag order.
+    let (stamp_len, color_len) = (stamp.encoded_len(), SALIENT_COLOR.encoded_len());
+    // Every centre has x > 0 and y > 0, so each point is its two tagged doubles.
+    const POINT: usize = 2 + 9 + 9;
+    let body = 1
+        + prost::encoding::encoded_len_varint(stamp_len as u64)
+        + stamp_len
+        + 2
+        + POINT * salient.len()
+        + 1
+        + prost::encoding::encoded_len_varint(color_len as u64)
+        + color_len
+        + 9;
+    out.reserve(body + 16);
+    encode_key(2, WireType::LengthDelimited, out);
+    encode_varint(body as u64, out);
+    message::encode(1, &stamp, out);
+    encode_key(2, WireType::Varint, out);
+    encode_varint(points_type::POINTS as u64, out);
+    for &p in salient {
+        let Point2 { x, y } = centres[p];
+        out.extend_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
+        out.extend_from_slice(&x.to_le_bytes());
+        out.push(2 << 3 | 1);
+        out.extend_from_slice(&y.to_le_bytes());
+    }
+    message::encode(4, &SALIENT_COLOR, out);
+    encode_key(7, WireType::SixtyFourBit, out);
+    out.extend_from_slice(&SALIENT_THICKNESS.to_le_bytes());
+    for annotation in boxes(layout, shapes, &world, time) {
+        message::encode(2, &annotation, out);
+    }
+    message::encode(5, &stamp, out);
+}
+
+/// A box around each object of `layout` (one per slice in 3D), objects of
+/// `shapes`, in a world of extent `world`.
+fn boxes<const D: usize>(
+    layout: &Layout<D>,
+    shapes: &[[usize; D]],
+    world: &[usize; D],
+    time: u64,
+) -> Vec<PointsAnnotation> {
+    let stamp = Some(timestamp(time));
+    let mut points = Vec::new();
     for (object, (origin, shape)) in layout.placements.iter().zip(shapes).enumerate() {
         // Each slice of the object along the axes before the last two gets its own box.
         let leading = D.saturating_sub(2);
@@ -277,7 +360,7 @@ pub fn annotations<const D: usize>(
                 if D > 1 {
                     p[D - 2] = row;
                 }
-                let point = image_point(&p, &world);
+                let point = image_point(&p, world);
                 // A 1D world is one row tall: its boxes span the row.
                 if D == 1 {
                     Point2 { x: point.x, y: row }
@@ -306,16 +389,12 @@ pub fn annotations<const D: usize>(
             });
         }
     }
-    ImageAnnotations {
-        points,
-        timestamp: stamp,
-    }
+    points
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use prost::Message as _;
     use prost_types::FileDescriptorSet;
 
     #[test]
@@ -377,6 +456,73 @@ mod tests {
             image_point(&[1.5, 2.5, 3.5], &[4, 5, 6]),
             Point2 { x: 3.5, y: 7.5 }
         );
+    }
+
+    /// Checks [`encode_annotations`] against the encoded [`annotations`] for
+    /// a world of `world` and a sensor of `extent`, salient positions picked
+    /// by `pick`, objects of `shapes` at `origins` (reduced into the world).
+    fn encodes_as_the_messages<const D: usize>(
+        world: [usize; D],
+        extent: [usize; D],
+        pick: &[bool],
+        objects: &[([usize; D], [usize; D])],
+        time: u64,
+    ) {
+        let sensor = Sensor::new(world, extent, 10).unwrap();
+        let salient: Vec<usize> = (0..sensor.len())
+            .filter(|&p| pick[p % pick.len()])
+            .collect();
+        let (shapes, placements): (Vec<_>, Vec<_>) = objects
+            .iter()
+            .map(|&(shape, origin)| {
+                let shape: [usize; D] = std::array::from_fn(|k| 1 + shape[k] % world[k]);
+                let origin = std::array::from_fn(|k| origin[k] % (world[k] - shape[k] + 1));
+                (shape, origin)
+            })
+            .unzip();
+        let layout = Layout {
+            environment: 0,
+            paste_order: (0..placements.len()).collect(),
+            placements,
+        };
+        let expected = annotations(&sensor, &salient, &layout, &shapes, time).encode_to_vec();
+        let mut out = vec![7];
+        let (centres, extent) = (centres(&sensor), sensor_world(&sensor));
+        encode_annotations(&centres, &salient, &layout, &shapes, extent, time, &mut out);
+        assert_eq!(out[1..], expected[..]);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_direct_encoding_is_the_messages_encoding(
+            world in proptest::array::uniform3(3usize..9),
+            extent in proptest::array::uniform3(1usize..4),
+            pick in proptest::collection::vec(proptest::bool::ANY, 1..40),
+            objects in proptest::collection::vec(
+                (proptest::array::uniform3(0usize..9), proptest::array::uniform3(0usize..9)),
+                0..4,
+            ),
+            time in proptest::prop_oneof![proptest::strategy::Just(0u64), 0u64..u64::MAX],
+        ) {
+            let extent3 = std::array::from_fn(|k| extent[k].min(world[k]));
+            let pairs = |n: usize| -> Vec<([usize; 2], [usize; 2])> {
+                objects[..n.min(objects.len())]
+                    .iter()
+                    .map(|(s, o)| ([s[0], s[1]], [o[0], o[1]]))
+                    .collect()
+            };
+            let singles: Vec<([usize; 1], [usize; 1])> =
+                objects.iter().map(|(s, o)| ([s[0]], [o[0]])).collect();
+            encodes_as_the_messages([world[0]], [extent3[0]], &pick, &singles, time);
+            encodes_as_the_messages(
+                [world[0], world[1]],
+                [extent3[0], extent3[1]],
+                &pick,
+                &pairs(objects.len()),
+                time,
+            );
+            encodes_as_the_messages(world, extent3, &pick, &objects, time);
+        }
     }
 
     #[test]

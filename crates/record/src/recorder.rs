@@ -338,6 +338,8 @@ pub struct Recorder<const D: usize> {
     world: World<D>,
     /// The sensor's noise: the salient positions are those of the readings.
     noise: Noise,
+    /// The image point of each sensor position ([`foxglove::centres`]).
+    centres: Vec<foxglove::Point2>,
     entries: usize,
     /// Scene period in nanoseconds.
     period: u64,
@@ -653,6 +655,7 @@ impl<const D: usize> Recorder<D> {
             plan: agent.plan.clone(),
             world: agent.world.clone(),
             noise: agent.noise.clone(),
+            centres: foxglove::centres(agent.world.sensor()),
             entries: agent.memory.len(),
             period,
             channels,
@@ -778,8 +781,19 @@ impl<const D: usize> Recorder<D> {
         push(channels.outcomes, outcomes.encode_to_vec());
         let image = foxglove::raw_image(scene, spec.values, time);
         push(channels.image, image.encode_to_vec());
-        let annotations = foxglove::annotations(sensor, salient, layout, &spec.objects, time);
-        push(channels.annotations, annotations.encode_to_vec());
+        let mut annotations = Vec::new();
+        let (centres, world) = (&self.centres, foxglove::sensor_world(sensor));
+        let objects = &spec.objects;
+        foxglove::encode_annotations(
+            centres,
+            salient,
+            layout,
+            objects,
+            world,
+            time,
+            &mut annotations,
+        );
+        push(channels.annotations, annotations);
         Ok(())
     }
 
