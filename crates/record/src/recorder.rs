@@ -31,6 +31,14 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 /// (which `mcap` cannot express) save 3–8 % for 20–35 % more bytes; chunks of
 /// 256 KiB, 1 MiB or 4 MiB cost the same (594, 532, 507 bytes per scene), so
 /// the default 1 MiB stays, bounding what a killed run loses.
+///
+/// With the Foxglove topics (a sim2 scene is about 12.7 kB before compression:
+/// 7.0 kB of annotations, 2.5 kB of image, 1.6 kB of outcomes), whole-process
+/// instructions of a sim2 run on 2 threads (callgrind, 12-15): 60.7 M without
+/// a recorder, 214.8 M with it (the writer thread 101 M, of which zstd 92 M;
+/// the observers 48 M); LZ4 instead 165.5 M for 1.9× the bytes (3 583 against
+/// 1 873 bytes per scene); no compression 123.8 M for 6.9× the bytes. zstd
+/// stays: a log's size is what a recorded study pays for every agent.
 const ZSTD_LEVEL: u32 = 1;
 
 /// Scenes an observer encodes before it hands them to the writer thread in one
@@ -143,7 +151,11 @@ pub struct RecordOptions {
     /// (the config's `record.scene_period`).
     pub scene_period: Duration,
     /// zstd worker threads that compress chunks beside the writer thread
-    /// (0: the writer thread compresses them itself).
+    /// (0: the writer thread compresses them itself). Workers move the
+    /// compression off the writer thread, not its cost: a sim2 run records
+    /// in 214.8 M instructions with 0 workers, 207.8 M with 1 and 208.5 M
+    /// with 2, and 0.3 % more bytes; on 2 cores the batch threads compete with
+    /// them either way.
     pub compression_threads: u32,
 }
 
