@@ -15,7 +15,7 @@ use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
 use umwelt_explore::{Agent, Counts, Validity};
-use umwelt_world::{Grid, Layout, ScanBuffer, World};
+use umwelt_world::{Grid, Layout, Noise, NoiseKind, ScanBuffer, World};
 
 use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
@@ -31,6 +31,14 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 /// (which `mcap` cannot express) save 3–8 % for 20–35 % more bytes; chunks of
 /// 256 KiB, 1 MiB or 4 MiB cost the same (594, 532, 507 bytes per scene), so
 /// the default 1 MiB stays, bounding what a killed run loses.
+///
+/// With the Foxglove topics (a sim2 scene is about 12.7 kB before compression:
+/// 7.0 kB of annotations, 2.5 kB of image, 1.6 kB of outcomes), whole-process
+/// instructions of a sim2 run on 2 threads (callgrind, 12-15): 60.7 M without
+/// a recorder, 214.8 M with it (the writer thread 101 M, of which zstd 92 M;
+/// the observers 48 M); LZ4 instead 165.5 M for 1.9× the bytes (3 583 against
+/// 1 873 bytes per scene); no compression 123.8 M for 6.9× the bytes. zstd
+/// stays: a log's size is what a recorded study pays for every agent.
 const ZSTD_LEVEL: u32 = 1;
 
 /// Scenes an observer encodes before it hands them to the writer thread in one
@@ -91,13 +99,10 @@ pub enum RecordError {
         /// Scenes planned.
         scenes: usize,
     },
-    /// The agent reads through sensor noise, matches with a tolerance or
-    /// keeps learning, which the log's schema does not hold yet, so that `replay` could not
-    /// rebuild its counts.
-    #[error(
-        "a noisy sensor, tolerant matching or a memory that keeps learning (noise.p, matching.cells, matching.delta, memory.mode) cannot be recorded yet: replay would not rebuild the counts"
-    )]
-    Unrecordable,
+    /// The agent has an option the log's schema does not hold (named
+    /// here), so that `replay` could not rebuild its counts.
+    #[error("{0} cannot be recorded yet: replay would not rebuild the counts")]
+    Unrecordable(String),
     /// The finished log could not be moved from its temporary name to its path.
     #[error("cannot move the finished log {} to {}: {source}", from.display(), to.display())]
     Rename {
@@ -121,7 +126,7 @@ impl RecordError {
             RecordError::Json { .. }
             | RecordError::ScenePeriod { .. }
             | RecordError::Mismatch(_)
-            | RecordError::Unrecordable => true,
+            | RecordError::Unrecordable(_) => true,
             RecordError::Create { .. }
             | RecordError::Write { .. }
             | RecordError::Thread(_)
@@ -146,7 +151,11 @@ pub struct RecordOptions {
     /// (the config's `record.scene_period`).
     pub scene_period: Duration,
     /// zstd worker threads that compress chunks beside the writer thread
-    /// (0: the writer thread compresses them itself).
+    /// (0: the writer thread compresses them itself). Workers move the
+    /// compression off the writer thread, not its cost: a sim2 run records
+    /// in 214.8 M instructions with 0 workers, 207.8 M with 1 and 208.5 M
+    /// with 2, and 0.3 % more bytes; on 2 cores the batch threads compete with
+    /// them either way.
     pub compression_threads: u32,
 }
 
@@ -339,6 +348,10 @@ pub struct Recorder<const D: usize> {
     recorded: AtomicUsize,
     plan: Vec<Layout<D>>,
     world: World<D>,
+    /// The sensor's noise: the salient positions are those of the readings.
+    noise: Noise,
+    /// The image point of each sensor position ([`foxglove::centres`]).
+    centres: Vec<foxglove::Point2>,
     entries: usize,
     /// Scene period in nanoseconds.
     period: u64,
@@ -383,10 +396,44 @@ fn write_message<W: Write + Seek>(
     writer.write_to_known_channel(&header, &message.data)
 }
 
+/// Refuses an agent with an option the log does not carry. The log carries
+/// the sensor's noise as its spec and agent id, under the run's `seed` and
+/// the world's values (what [`Agent::sensing`] builds it from), and the
+/// matching tolerance.
+fn recordable<const D: usize>(agent: &Agent<D>, seed: u64) -> Result<(), RecordError> {
+    let world = &agent.world;
+    let (sensor, values) = (world.sensor(), world.spec().values);
+    let noise = &agent.noise;
+    if Noise::new(noise.spec(), sensor, values, seed, noise.agent())
+        .ok()
+        .as_ref()
+        != Some(noise)
+    {
+        return Err(RecordError::Unrecordable(format!(
+            "a sensor noise not keyed by the run's seed {seed} and the world's {values} values"
+        )));
+    }
+    if !agent.memory.is_first_scene() {
+        return Err(RecordError::Unrecordable(
+            "a memory that keeps learning (memory.mode = \"continuous\")".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `/world`'s name of a noise kind.
+pub(crate) fn noise_kind_name(kind: NoiseKind) -> &'static str {
+    match kind {
+        NoiseKind::Uniform => "uniform",
+        NoiseKind::Jitter => "jitter",
+    }
+}
+
 /// The `/world` message of an agent.
 fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
     let world = &agent.world;
     let spec = world.spec();
+    let (noise, tolerance) = (&agent.noise, agent.tolerance);
     schema::World {
         dimension: D as u32,
         shape: numbers(spec.shape),
@@ -403,6 +450,15 @@ fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
             .copied()
             .collect(),
         scenes: agent.plan.len() as u32,
+        noise_p: noise.spec().p,
+        noise_kind: if noise.is_none() {
+            String::new()
+        } else {
+            noise_kind_name(noise.spec().kind).into()
+        },
+        noise_agent: noise.agent(),
+        matching_cells: tolerance.cells as u32,
+        matching_delta: u32::from(tolerance.delta),
     }
 }
 
@@ -487,9 +543,7 @@ impl<const D: usize> Recorder<D> {
         agent: &Agent<D>,
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
-        if !agent.noise.is_none() || !agent.tolerance.is_exact() || !agent.memory.is_first_scene() {
-            return Err(RecordError::Unrecordable);
-        }
+        recordable(agent, seed)?;
         check_json("config", config_json)?;
         // A device (or any path that is not a regular file) cannot be replaced by a rename.
         let in_place = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
@@ -617,6 +671,8 @@ impl<const D: usize> Recorder<D> {
             recorded: AtomicUsize::new(0),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
+            noise: agent.noise.clone(),
+            centres: foxglove::centres(agent.world.sensor()),
             entries: agent.memory.len(),
             period,
             channels,
@@ -722,7 +778,8 @@ impl<const D: usize> Recorder<D> {
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
         let Scratch { scan, salient } = scratch;
         salient.clear();
-        sensor.scan(scene, self.world.saliency(), scan, |p, _| salient.push(p));
+        let (noise, saliency) = (self.noise.scene(index), self.world.saliency());
+        noise.scan(sensor, scene, saliency, scan, |p, _| salient.push(p));
         let outcomes = schema::Outcomes::of(index, validity);
         let stats = schema::SceneStats {
             index: index as u32,
@@ -741,8 +798,19 @@ impl<const D: usize> Recorder<D> {
         push(channels.outcomes, outcomes.encode_to_vec());
         let image = foxglove::raw_image(scene, spec.values, time);
         push(channels.image, image.encode_to_vec());
-        let annotations = foxglove::annotations(sensor, salient, layout, &spec.objects, time);
-        push(channels.annotations, annotations.encode_to_vec());
+        let mut annotations = Vec::new();
+        let (centres, world) = (&self.centres, foxglove::sensor_world(sensor));
+        let objects = &spec.objects;
+        foxglove::encode_annotations(
+            centres,
+            salient,
+            layout,
+            objects,
+            world,
+            time,
+            &mut annotations,
+        );
+        push(channels.annotations, annotations);
         Ok(())
     }
 
