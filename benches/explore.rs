@@ -2,7 +2,9 @@
 //! and literal paths on sim2, a scan-only baseline that renders every scene and
 //! reads every sensor position once, a 200-agent batch on 1 and 2 threads, and
 //! sim2 read through sensor noise (`noise.p = 0.02`) with exact and tolerant
-//! matching (`matching.cells = 1`) against exact sim2.
+//! matching (`matching.cells = 1`) against exact sim2, and sim2 with
+//! rotation-aware matching (`matching.rotations`, objects still and turning
+//! with `objects.p_rotate = 0.5`) against the default.
 //!
 //! `cargo bench --bench explore`
 
@@ -79,6 +81,34 @@ fn noisy_tolerant(c: &mut Criterion) {
     group.finish();
 }
 
+/// The whole fast exploration of one sim2 agent with rotation-aware
+/// matching (four turned memories) against the default, with still and
+/// turning objects.
+fn rotations(c: &mut Criterion) {
+    let mut group = c.benchmark_group("explore/sim2-rotations");
+    for (name, sets) in [
+        ("default", &[][..]),
+        ("rotations", &["matching.rotations=true"][..]),
+        ("p_rotate0.5", &["objects.p_rotate=0.5"][..]),
+        (
+            "p_rotate0.5-rotations",
+            &["objects.p_rotate=0.5", "matching.rotations=true"][..],
+        ),
+    ] {
+        let config = Config::preset("sim2", sets).unwrap();
+        let agent = Agent::new(config.world_spec::<2>().unwrap(), 1, 0)
+            .unwrap()
+            .with_rotations(config.matching.rotations);
+        let scenes = agent.plan.len();
+        group.throughput(Throughput::Elements(scenes as u64));
+        group.bench_function(name, |b| {
+            let explorer = agent.explorer(Algorithm::Fast);
+            b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
+        });
+    }
+    group.finish();
+}
+
 fn many_agents(c: &mut Criterion) {
     let spec = sim2();
     let mut group = c.benchmark_group("explore/sim2-200-agents");
@@ -113,6 +143,6 @@ fn many_agents(c: &mut Criterion) {
 criterion_group! {
     name = explore;
     config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
-    targets = single_agent, noisy_tolerant, many_agents
+    targets = single_agent, noisy_tolerant, rotations, many_agents
 }
 criterion_main!(explore);

@@ -98,12 +98,13 @@ impl<const D: usize> AgentRun<D> {
         let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
             let (noise, tolerance) = (config.noise.spec(), config.matching.tolerance());
             let spec = config.world_spec::<D>()?;
-            let agent =
-                Agent::sensing(spec, noise, tolerance, config.seed, id).map_err(|e| match e {
+            let agent = Agent::sensing(spec, noise, tolerance, config.seed, id)
+                .map_err(|e| match e {
                     ExploreError::World(e) => world_error(e),
                     ExploreError::Tolerance { .. } => key_error("matching.cells", e),
                     ExploreError::EmptyMemory => key_error("saliency.threshold", e),
-                })?;
+                })?
+                .with_rotations(config.matching.rotations);
             let truth = agent.truth();
             Ok((agent, truth))
         })?;

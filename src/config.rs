@@ -29,6 +29,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         include_str!("../data/presets/sim1-changing.toml"),
     ),
     ("sim2", include_str!("../data/presets/sim2.toml")),
+    (
+        "sim2-rotating",
+        include_str!("../data/presets/sim2-rotating.toml"),
+    ),
 ];
 
 /// Most scene changes a run may ask for (`scenes.changes`): counts are 32-bit
@@ -117,6 +121,10 @@ pub struct MatchingConfig {
     /// `d`: two cell values differing by at most this count as equal.
     #[serde(default)]
     pub delta: u8,
+    /// Whether a transition also holds when its quarter-turned copy does
+    /// (a sensor square in axes 0 and 1; 2D and 3D worlds).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub rotations: bool,
 }
 
 impl MatchingConfig {
@@ -239,6 +247,10 @@ pub struct ObjectsConfig {
         skip_serializing_if = "Vec::is_empty"
     )]
     pub images: Vec<PathBuf>,
+    /// The probability that an object turns by a uniform quarter turn at a
+    /// scene change (2D and 3D worlds).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub p_rotate: f64,
 }
 
 fn default_tries() -> u32 {
@@ -525,6 +537,7 @@ pub fn world_error(error: WorldError) -> anyhow::Error {
             ImageOf::Texture(_) => "objects.images",
         },
         WorldError::NoiseProbability(_) => "noise.p",
+        WorldError::RotateProbability(_) | WorldError::TurnIn1d => "objects.p_rotate",
     };
     key_error(key, error)
 }
@@ -636,6 +649,7 @@ impl Config {
         if !(0.0..=1.0).contains(&self.noise.p) {
             bail!("noise.p = {} is not a probability in [0, 1]", self.noise.p);
         }
+        self.validate_rotations(d)?;
         let cells: usize = self.sensor.shape.iter().product();
         if self.matching.cells > cells {
             bail!(
@@ -657,6 +671,34 @@ impl Config {
             );
         }
         Ok(d)
+    }
+
+    /// Checks `objects.p_rotate` (a probability, 0 in 1D) and
+    /// `matching.rotations` (not in 1D, a sensor square in axes 0 and 1).
+    fn validate_rotations(&self, d: usize) -> Result<()> {
+        let p_rotate = self.objects.p_rotate;
+        if !(0.0..=1.0).contains(&p_rotate) {
+            bail!("objects.p_rotate = {p_rotate} is not a probability in [0, 1]");
+        }
+        if d == 1 && p_rotate > 0.0 {
+            bail!(
+                "objects.p_rotate: objects turn in the plane of axes 0 and 1, which a 1D world does not have"
+            );
+        }
+        if self.matching.rotations {
+            if d == 1 {
+                bail!(
+                    "matching.rotations: states turn in the plane of axes 0 and 1, which a 1D world does not have"
+                );
+            }
+            let shape = &self.sensor.shape;
+            if shape[0] != shape[1] {
+                bail!(
+                    "matching.rotations: a turned state fits the sensor only if it is square in axes 0 and 1, but sensor.shape is {shape:?}"
+                );
+            }
+        }
+        Ok(())
     }
 
     /// Validates ([`Config::validate`]) and calls `f` with the world's
@@ -792,6 +834,7 @@ impl Config {
             textures,
             environment,
             image_changes: self.world.image_changes,
+            p_rotate: self.objects.p_rotate,
         })
     }
 }

@@ -110,6 +110,7 @@ fn value() -> impl Strategy<Value = String> {
         Just("\"jitter\"".to_string()),
         Just("\"shift\"".to_string()),
         Just("0.5".to_string()),
+        Just("true".to_string()),
         Just("9".to_string()),
         any::<i64>().prop_map(|v| v.to_string()),
         any::<f64>().prop_map(|v| format!("{v:?}")),
@@ -142,6 +143,8 @@ const KEYS: &[&str] = &[
     "noise.kind",
     "matching.cells",
     "matching.delta",
+    "objects.p_rotate",
+    "matching.rotations",
 ];
 
 /// Validates a config as far as a run does before it explores: the keys, the

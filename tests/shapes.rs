@@ -74,6 +74,7 @@ fn world<const D: usize>(max_extent: usize) -> impl Strategy<Value = (WorldSpec<
                         p_env,
                         placement_tries: 200,
                         appearance: Appearance {
+                            p_rotate: 0.0,
                             shapes,
                             textures,
                             image_changes: if shift && environment.is_some() {

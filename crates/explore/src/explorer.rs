@@ -41,7 +41,9 @@ use rayon::prelude::*;
 use umwelt_world::{Grid, Layout, Noise, NoiseSpec, SceneBuffer, Truth, World, WorldSpec};
 
 use crate::stages::Lap;
-use crate::{Counts, ExploreError, Matcher, Memory, Stages, Tally, Tolerance, Validity, literal};
+use crate::{
+    Counts, ExploreError, Memory, Stages, Tally, Tolerance, TurnMatcher, Validity, literal_rotating,
+};
 
 /// Which implementation decides validity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -66,6 +68,8 @@ pub struct Agent<const D: usize> {
     pub noise: Noise,
     /// How readings match memory states.
     pub tolerance: Tolerance,
+    /// Whether quarter-turned copies of transitions hold too ([`Agent::with_rotations`]).
+    pub rotations: bool,
 }
 
 impl<const D: usize> Agent<D> {
@@ -103,6 +107,7 @@ impl<const D: usize> Agent<D> {
             memory,
             noise,
             tolerance,
+            rotations: false,
         })
     }
 
@@ -130,6 +135,7 @@ impl<const D: usize> Agent<D> {
             memory: &self.memory,
             noise: &self.noise,
             tolerance: self.tolerance,
+            rotations: self.rotations,
             algorithm,
         }
     }
@@ -143,17 +149,19 @@ pub struct Explorer<'a, const D: usize> {
     memory: &'a Memory<D>,
     noise: &'a Noise,
     tolerance: Tolerance,
+    rotations: bool,
     algorithm: Algorithm,
 }
 
 impl<'a, const D: usize> Explorer<'a, D> {
     /// An explorer of `plan`'s scenes in `world` against `memory`, read
-    /// through `noise` and matched under `tolerance`.
+    /// through `noise` and matched under `tolerance`, with the turned copies
+    /// of transitions if `rotations`.
     pub fn new(
         world: &'a World<D>,
         plan: &'a [Layout<D>],
         memory: &'a Memory<D>,
-        (noise, tolerance): (&'a Noise, Tolerance),
+        (noise, tolerance, rotations): (&'a Noise, Tolerance, bool),
         algorithm: Algorithm,
     ) -> Self {
         Self {
@@ -162,6 +170,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
             memory,
             noise,
             tolerance,
+            rotations,
             algorithm,
         }
     }
@@ -205,7 +214,12 @@ impl<'a, const D: usize> Explorer<'a, D> {
         let mut buffer = SceneBuffer::new(self.world);
         let mut validity = Validity::new(n);
         let mut matcher = match self.algorithm {
-            Algorithm::Fast => Some(Matcher::with_tolerance(self.memory, sensor, self.tolerance)),
+            Algorithm::Fast => Some(TurnMatcher::new(
+                self.memory,
+                sensor,
+                self.tolerance,
+                self.rotations,
+            )),
             Algorithm::Literal => None,
         };
         stages.matching += lap.next();
@@ -221,7 +235,15 @@ impl<'a, const D: usize> Explorer<'a, D> {
                 }
                 None => {
                     let (memory, tolerance) = (self.memory, self.tolerance);
-                    validity = literal(memory, sensor, saliency, noise, tolerance, scene);
+                    validity = literal_rotating(
+                        memory,
+                        sensor,
+                        saliency,
+                        noise,
+                        tolerance,
+                        self.rotations,
+                        scene,
+                    );
                 }
             }
             stages.matching += lap.next();

@@ -33,6 +33,7 @@
 mod counts;
 mod explorer;
 mod memory;
+mod rotation;
 mod stages;
 mod tolerance;
 mod validity;
@@ -40,6 +41,7 @@ mod validity;
 pub use counts::{CountMatrix, Counts, Tally};
 pub use explorer::{Agent, Algorithm, Explored, Explorer, split};
 pub use memory::{Entry, Memory};
+pub use rotation::{TurnMatcher, literal_rotating, turned_cells, turned_memory, turns};
 pub use stages::Stages;
 pub use tolerance::{Neighbours, Tolerance};
 pub use validity::{Matcher, Validity, literal, ones};

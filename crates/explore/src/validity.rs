@@ -38,7 +38,9 @@
 //! assert_eq!(fast, Validity::new(memory.len()));
 //! ```
 
-use umwelt_world::{Grid, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State, strides, volume};
+use umwelt_world::{
+    Grid, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State, Turn, strides, volume,
+};
 
 use crate::{Memory, Neighbours, Tolerance};
 
@@ -176,6 +178,14 @@ impl Validity {
         }
     }
 
+    /// Marks valid every transition valid in `other` (of the same memory).
+    pub fn union(&mut self, other: &Validity) {
+        debug_assert_eq!(self.n, other.n);
+        for &i in &other.rows {
+            self.set_row(i as usize, other.row(i as usize));
+        }
+    }
+
     /// Number of valid transitions.
     pub fn count(&self) -> usize {
         self.rows
@@ -203,25 +213,54 @@ pub fn literal<const D: usize>(
     tolerance: Tolerance,
     scene: &Grid<D>,
 ) -> Validity {
+    literal_turned(
+        memory,
+        sensor,
+        saliency,
+        noise,
+        tolerance,
+        &[Turn::NONE],
+        scene,
+    )
+}
+
+/// [`literal`] under each of `turns`: `(i, j)` is valid if, for one turn
+/// `R`, some position `p` senses `R s_i` and `p + R Δm_ij` senses `R s_j`
+/// (the states turned as sensor grids; see
+/// [`literal_rotating`](crate::literal_rotating)).
+pub(crate) fn literal_turned<const D: usize>(
+    memory: &Memory<D>,
+    sensor: &Sensor<D>,
+    saliency: &Saliency,
+    noise: SceneNoise<'_>,
+    tolerance: Tolerance,
+    turns: &[Turn],
+    scene: &Grid<D>,
+) -> Validity {
     let entries = memory.entries();
     let readings: Vec<Vec<u8>> = (0..sensor.len())
         .map(|p| sensor.cells(noise.reading(sensor, scene, p)))
         .collect();
     let salient: Vec<bool> = readings.iter().map(|r| saliency.is_salient(r)).collect();
-    let states: Vec<Vec<u8>> = entries.iter().map(|e| sensor.cells(e.state)).collect();
-    let senses = |p: usize, i: usize| salient[p] && tolerance.matches(&readings[p], &states[i]);
     let mut validity = Validity::new(entries.len());
-    for p in 0..sensor.len() {
-        let m = sensor.motor(p);
-        for i in 0..entries.len() {
-            if !senses(p, i) {
-                continue;
-            }
-            for j in 0..entries.len() {
-                let dm = memory.transition(i, j);
-                let q = std::array::from_fn(|k| m[k] + dm[k]);
-                if sensor.index(q).is_some_and(|q| senses(q, j)) {
-                    validity.set(i, j);
+    for &turn in turns {
+        let states: Vec<Vec<u8>> = entries
+            .iter()
+            .map(|e| crate::rotation::turned_cells(sensor, e.state, turn))
+            .collect();
+        let senses = |p: usize, i: usize| salient[p] && tolerance.matches(&readings[p], &states[i]);
+        for p in 0..sensor.len() {
+            let m = sensor.motor(p);
+            for i in 0..entries.len() {
+                if !senses(p, i) {
+                    continue;
+                }
+                for j in 0..entries.len() {
+                    let dm = turn.vector(memory.transition(i, j));
+                    let q = std::array::from_fn(|k| m[k] + dm[k]);
+                    if sensor.index(q).is_some_and(|q| senses(q, j)) {
+                        validity.set(i, j);
+                    }
                 }
             }
         }
@@ -265,10 +304,24 @@ impl Matcher {
         sensor: &Sensor<D>,
         tolerance: Tolerance,
     ) -> Self {
-        let span = sensor.motor_shape().map(|p| 2 * p - 1);
+        Self::spanning(memory, sensor, tolerance, sensor.motor_shape())
+    }
+
+    /// [`Matcher::with_tolerance`] for a memory whose motor configurations
+    /// lie in `[0, E_k)` on each axis (`E` = `entries`; the sensor's motor
+    /// shape for a memory of sensed positions, the turned motor shape for a
+    /// turned memory): the offset table spans `P_k + E_k − 1` offsets per axis.
+    pub(crate) fn spanning<const D: usize>(
+        memory: &Memory<D>,
+        sensor: &Sensor<D>,
+        tolerance: Tolerance,
+        entries: [usize; D],
+    ) -> Self {
+        let positions = sensor.motor_shape();
+        let span: [usize; D] = std::array::from_fn(|k| positions[k] + entries[k] - 1);
         let key_strides = strides(span);
         let key = |m: [i32; D]| -> usize { (0..D).map(|k| m[k] as usize * key_strides[k]).sum() };
-        let shift = key(sensor.motor_shape().map(|p| p as i32 - 1));
+        let shift = key(entries.map(|e| e as i32 - 1));
         Self {
             position_keys: (0..sensor.len()).map(|p| key(sensor.motor(p))).collect(),
             entry_keys: memory.entries().iter().map(|e| key(e.motor)).collect(),
@@ -330,12 +383,30 @@ impl Matcher {
     /// Writes into `out` the validity of every transition in the scene last
     /// read by [`Matcher::sense`].
     pub fn check<const D: usize>(&mut self, memory: &Memory<D>, out: &mut Validity) {
+        let sensed = std::mem::take(&mut self.sensed);
+        self.check_sensed(memory, &sensed, out);
+        self.sensed = sensed;
+    }
+
+    /// The salient positions and readings of the scene last sensed.
+    pub(crate) fn sensed(&self) -> &[(u32, State)] {
+        &self.sensed
+    }
+
+    /// Writes into `out` the validity of every transition of `memory` (the
+    /// memory this matcher was made for) given the salient positions and
+    /// readings `sensed` of a scene.
+    pub(crate) fn check_sensed<const D: usize>(
+        &mut self,
+        memory: &Memory<D>,
+        sensed: &[(u32, State)],
+        out: &mut Validity,
+    ) {
         let Self {
             position_keys,
             entry_keys,
             shift,
             cliques,
-            sensed,
             neighbours,
             ..
         } = self;

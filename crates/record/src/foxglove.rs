@@ -386,6 +386,7 @@ mod tests {
             environment: 0,
             placements: vec![[1, 2], [5, 6]],
             paste_order: vec![1, 0],
+            turns: vec![umwelt_world::Turn::NONE; 2],
         };
         let salient = [sensor.index([0, 0]).unwrap(), sensor.index([2, 4]).unwrap()];
         let a = annotations(&sensor, &salient, &layout, &[[3, 4]; 2], 7);
@@ -411,6 +412,7 @@ mod tests {
             environment: 0,
             placements: vec![[1, 0, 0]],
             paste_order: vec![0],
+            turns: vec![umwelt_world::Turn::NONE],
         };
         let a = annotations(&sensor, &[], &layout, &[[2, 2, 2]], 0);
         let tops: Vec<f64> = a.points[1..].iter().map(|p| p.points[0].y).collect();

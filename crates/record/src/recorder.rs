@@ -95,7 +95,7 @@ pub enum RecordError {
     /// which the log's schema does not hold yet, so that `replay` could not
     /// rebuild its counts.
     #[error(
-        "a noisy sensor or tolerant matching (noise.p, matching.cells, matching.delta) cannot be          recorded yet: replay would not rebuild the counts"
+        "a noisy sensor, tolerant matching or rotations (noise.p, matching.cells, matching.delta, objects.p_rotate, matching.rotations) cannot be recorded yet: replay would not rebuild the counts"
     )]
     Unrecordable,
     /// The finished log could not be moved from its temporary name to its path.
@@ -487,7 +487,7 @@ impl<const D: usize> Recorder<D> {
         agent: &Agent<D>,
         options: RecordOptions,
     ) -> Result<Self, RecordError> {
-        if !agent.noise.is_none() || !agent.tolerance.is_exact() {
+        if !agent.noise.is_none() || !agent.tolerance.is_exact() || agent.rotates() {
             return Err(RecordError::Unrecordable);
         }
         check_json("config", config_json)?;

@@ -118,6 +118,12 @@ pub enum WorldError {
     /// The probability that a sensor cell is corrupted is outside `[0, 1]`.
     #[error("the probability that a sensor cell is corrupted, {0}, is not in [0, 1]")]
     NoiseProbability(f64),
+    /// The probability that an object turns is outside `[0, 1]`.
+    #[error("the probability that an object turns at a scene change, {0}, is not in [0, 1]")]
+    RotateProbability(f64),
+    /// Objects are to turn in a 1D world, which has no plane to turn in.
+    #[error("objects turn in the plane of axes 0 and 1, which a 1D world does not have")]
+    TurnIn1d,
 }
 
 /// What an image of the world shows.

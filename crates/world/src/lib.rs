@@ -41,6 +41,7 @@ mod scene;
 mod sensor;
 mod shape;
 mod stream;
+mod turn;
 
 pub use dimension::{DIMENSIONS, ForDimension, with_dimension};
 pub use error::{ImageOf, WorldError};
@@ -52,3 +53,4 @@ pub use scene::{Layout, SceneBuffer, Truth, World, WorldSpec};
 pub use sensor::{Motor, ScanBuffer, Sensor, State};
 pub use shape::{Appearance, ImageChanges, Shape};
 pub use stream::{Purpose, key, mix, stream};
+pub use turn::Turn;

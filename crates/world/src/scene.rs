@@ -14,6 +14,15 @@
 //! ([`ImageChanges::Random`], the default) or the image shifted cyclically
 //! by a uniform offset ([`ImageChanges::Shift`]).
 //!
+//! With [`Appearance::p_rotate`] > 0 (2D and 3D worlds), each object turns at
+//! each change with that probability by a uniformly drawn quarter turn
+//! (0, 1, 2 or 3, in the plane of axes 0 and 1, [`Turn`]); its orientation
+//! accumulates ([`Layout::turns`]) and it is placed, pasted and owned as its
+//! turned grid (the box's axes 0 and 1 swapped when the turn is odd). The
+//! first scene, where the memory and its ground truth come from, has every
+//! object unturned. With `p_rotate = 0` no turn is drawn, so every other
+//! draw is what it was without the option.
+//!
 //! ```
 //! use umwelt_world::{Appearance, Filter, Rational, Saliency, Scale, SceneBuffer, World, WorldSpec};
 //! let filter = Filter::Paper1d.coefficients([3]).unwrap();
@@ -41,7 +50,7 @@ use rand::{Rng, RngExt};
 use crate::grid::unravel;
 use crate::grid::{boxes_overlap, volume};
 use crate::{
-    Appearance, Grid, ImageChanges, ImageOf, Purpose, Saliency, Sensor, WorldError, stream,
+    Appearance, Grid, ImageChanges, ImageOf, Purpose, Saliency, Sensor, Turn, WorldError, stream,
 };
 
 /// What a sensor position's cells lie on in a scene: the ground truth that
@@ -116,6 +125,8 @@ pub struct Layout<const D: usize> {
     pub placements: Vec<[usize; D]>,
     /// Object indices in paste order (later ones cover earlier ones).
     pub paste_order: Vec<usize>,
+    /// How each object is turned from its orientation in the first scene.
+    pub turns: Vec<Turn>,
 }
 
 /// One agent's world: its spec, sensor, fixed objects and seed.
@@ -124,6 +135,9 @@ pub struct World<const D: usize> {
     spec: WorldSpec<D>,
     sensor: Sensor<D>,
     objects: Vec<Grid<D>>,
+    /// Each object turned by one, two and three quarter turns (none when
+    /// objects do not turn).
+    turned: Vec<[Grid<D>; 3]>,
     seed: u64,
     agent: u64,
 }
@@ -189,6 +203,13 @@ impl<const D: usize> World<D> {
         if !(0.0..=1.0).contains(&spec.p_env) {
             return Err(WorldError::Probability(spec.p_env));
         }
+        let p_rotate = spec.appearance.p_rotate;
+        if !(0.0..=1.0).contains(&p_rotate) {
+            return Err(WorldError::RotateProbability(p_rotate));
+        }
+        if D < 2 && p_rotate > 0.0 {
+            return Err(WorldError::TurnIn1d);
+        }
         let sensor = Sensor::new(spec.shape, spec.sensor, spec.values)?;
         if let Some(object) = spec
             .objects
@@ -232,11 +253,21 @@ impl<const D: usize> World<D> {
                         .collect(),
                 ))
             })
-            .collect::<Result<_, WorldError>>()?;
+            .collect::<Result<Vec<_>, WorldError>>()?;
+        let turned = if p_rotate > 0.0 {
+            let turn = |o: &Grid<D>, r: u8| Turn::new(r).grid(o);
+            objects
+                .iter()
+                .map(|o| [turn(o, 1), turn(o, 2), turn(o, 3)])
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Self {
             spec,
             sensor,
             objects,
+            turned,
             seed,
             agent,
         })
@@ -263,6 +294,14 @@ impl<const D: usize> World<D> {
         &self.objects
     }
 
+    /// Object `k`'s values turned by `turn` (see [`World::objects`]).
+    pub fn object(&self, k: usize, turn: Turn) -> &Grid<D> {
+        match turn.quarters() {
+            0 => &self.objects[k],
+            r => &self.turned[k][usize::from(r) - 1],
+        }
+    }
+
     /// Number of scenes: the first one and one per change.
     pub fn scenes(&self) -> usize {
         self.spec.changes + 1
@@ -286,6 +325,7 @@ impl<const D: usize> World<D> {
                     environment: 0,
                     paste_order: self.paste_order(0),
                     placements,
+                    turns: vec![Turn::NONE; shapes.len()],
                 });
             }
         }
@@ -306,32 +346,46 @@ impl<const D: usize> World<D> {
         order
     }
 
-    /// The layout of scene `scene ≥ 1`, given the environment of the scene before.
-    fn changed_layout(&self, scene: usize, environment: usize) -> Layout<D> {
+    /// The layout of scene `scene ≥ 1`, given the layout of the scene before.
+    fn changed_layout(&self, scene: usize, before: &Layout<D>) -> Layout<D> {
         let s = scene as u64;
         let redraw = stream(self.seed, self.agent, s, Purpose::EnvironmentChange)
             .random_bool(self.spec.p_env);
+        let p_rotate = self.spec.appearance.p_rotate;
+        let turns: Vec<Turn> = if p_rotate > 0.0 {
+            let mut rng = stream(self.seed, self.agent, s, Purpose::Turn);
+            let mut draw = || match rng.random_bool(p_rotate) {
+                true => Turn::new(rng.random_range(0..4)),
+                false => Turn::NONE,
+            };
+            before.turns.iter().map(|&t| t.then(draw())).collect()
+        } else {
+            before.turns.clone()
+        };
         let mut rng = stream(self.seed, self.agent, s, Purpose::Placement);
         Layout {
-            environment: if redraw { scene } else { environment },
+            environment: if redraw { scene } else { before.environment },
             placements: self
                 .spec
                 .objects
                 .iter()
-                .map(|&shape| draw_origin(&mut rng, self.spec.shape, shape))
+                .zip(&turns)
+                .map(|(&shape, turn)| draw_origin(&mut rng, self.spec.shape, turn.extent(shape)))
                 .collect(),
             paste_order: self.paste_order(scene),
+            turns,
         }
     }
 
     /// The layouts of every scene: the first one, then one per change, in which
-    /// every object moves and the environment is redrawn with probability `p_env`.
+    /// every object moves (and turns with probability `p_rotate`) and the
+    /// environment is redrawn with probability `p_env`.
     pub fn plan(&self) -> Result<Vec<Layout<D>>, WorldError> {
         let mut plan = Vec::with_capacity(self.scenes());
         plan.push(self.first_layout()?);
         for scene in 1..self.scenes() {
-            let environment = plan[scene - 1].environment;
-            plan.push(self.changed_layout(scene, environment));
+            let layout = self.changed_layout(scene, &plan[scene - 1]);
+            plan.push(layout);
         }
         Ok(plan)
     }
@@ -357,7 +411,7 @@ impl<const D: usize> World<D> {
         // Owners are stored as object index + 1 (0 = background) to reuse `Grid`.
         let mut owners = Grid::filled(self.spec.shape, 0);
         for &k in &layout.paste_order {
-            let object = &self.objects[k];
+            let object = self.object(k, layout.turns[k]);
             let patch = object
                 .values()
                 .iter()
@@ -419,8 +473,8 @@ impl<'w, const D: usize> SceneBuffer<'w, D> {
         };
         self.scene.copy_from(environment);
         for &k in &layout.paste_order {
-            self.scene
-                .paste(&self.world.objects[k], layout.placements[k]);
+            let object = self.world.object(k, layout.turns[k]);
+            self.scene.paste(object, layout.placements[k]);
         }
         &self.scene
     }
@@ -494,6 +548,7 @@ mod tests {
             environment: 0,
             placements: vec![[0, 0], [5, 5]],
             paste_order: vec![1, 0],
+            turns: vec![Turn::NONE; 2],
         };
         let mut buffer = SceneBuffer::new(&world);
         let scene = buffer.render(&layout).clone();
@@ -514,6 +569,7 @@ mod tests {
             environment: 0,
             placements: vec![[10]],
             paste_order: vec![0],
+            turns: vec![Turn::NONE],
         };
         let owners = world.owners(&layout);
         assert_eq!(world.owner_of_position(&owners, 10), Truth::Object(0));
@@ -598,6 +654,7 @@ mod tests {
             environment: 0,
             placements: vec![[1, 1]],
             paste_order: vec![0],
+            turns: vec![Turn::NONE],
         };
         let scene = SceneBuffer::new(&world).render(&layout).clone();
         let (owners, environment) = (world.owners(&layout), world.environment(0));

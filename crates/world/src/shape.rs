@@ -199,6 +199,10 @@ pub struct Appearance<const D: usize> {
     pub environment: Option<Grid<D>>,
     /// What a redraw of the environment (`p_env`) draws when `environment` is given.
     pub image_changes: ImageChanges,
+    /// The probability that an object turns at a scene change (by a
+    /// uniformly drawn quarter turn in the plane of axes 0 and 1, see
+    /// [`Turn`](crate::Turn)); 0, the paper's objects, never turn.
+    pub p_rotate: f64,
 }
 
 /// What a redrawn environment is when the first one is a given image.

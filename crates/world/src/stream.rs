@@ -34,6 +34,8 @@ pub enum Purpose {
     Shape = 6,
     /// The sensor's noise (each position's stream is keyed further by the position).
     Noise = 7,
+    /// Whether and how far each object turns at a scene change.
+    Turn = 8,
 }
 
 /// SplitMix64's finaliser: a bijection of `u64` with good avalanche.
