@@ -18,8 +18,9 @@ fn presets_are_listed_with_a_description() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), 3);
-    for (line, name) in lines.iter().zip(["sim1", "sim1-changing", "sim2"]) {
+    let names = ["sim1", "sim1-changing", "sim2", "sim2-rotating"];
+    assert_eq!(lines.len(), names.len());
+    for (line, name) in lines.iter().zip(names) {
         assert!(
             line.starts_with(name) && line.len() > name.len() + 20,
             "{line}"
