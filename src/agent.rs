@@ -99,12 +99,13 @@ impl<const D: usize> AgentRun<D> {
         let (agent, truth) = timing.time(Stage::World, || -> Result<_> {
             let sensing = (config.noise.spec(), config.matching.tolerance());
             let (spec, mode) = (config.world_spec::<D>()?, config.memory.mode());
-            let agent =
-                Agent::sensing(spec, sensing, mode, config.seed, id).map_err(|e| match e {
+            let agent = Agent::sensing(spec, sensing, mode, config.seed, id)
+                .map_err(|e| match e {
                     ExploreError::World(e) => world_error(e),
                     ExploreError::Tolerance { .. } => key_error("matching.cells", e),
                     ExploreError::EmptyMemory => key_error("saliency.threshold", e),
-                })?;
+                })?
+                .with_rotations(config.matching.rotations);
             let truth = agent.truth();
             Ok((agent, truth))
         })?;

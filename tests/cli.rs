@@ -18,7 +18,13 @@ fn presets_are_listed_with_a_description() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let names = ["sim1", "sim1-changing", "sim2", "sim2-continuous"];
+    let names = [
+        "sim1",
+        "sim1-changing",
+        "sim2",
+        "sim2-continuous",
+        "sim2-rotating",
+    ];
     assert_eq!(lines.len(), names.len());
     for (line, name) in lines.iter().zip(names) {
         assert!(

@@ -1,6 +1,7 @@
 //! A memory that keeps learning (`MemoryMode::Continuous`): the fast timeline
 //! and explorer equal the literal ones on random worlds of every dimension,
-//! noise and tolerance; the memory is what its rule says; each pair is counted
+//! noise, tolerance and (in 2D and 3D) turning objects with rotation-aware
+//! matching; the memory is what its rule says; each pair is counted
 //! over the scenes since both its entries were acquired; any thread count and
 //! batch split counts the same; and a memory that cannot grow is the paper's.
 
@@ -17,6 +18,7 @@ use umwelt_world::{
 fn world<const D: usize>(
     extent: usize,
     (values, sensor, changes, p_env): (u8, [bool; D], usize, f64),
+    p_rotate: f64,
 ) -> WorldSpec<D> {
     let mut sensor: [usize; D] = sensor.map(|wide| if wide { 3 } else { 1 });
     sensor[0] = 3;
@@ -30,14 +32,19 @@ fn world<const D: usize>(
         changes,
         p_env,
         placement_tries: 1000,
-        appearance: Appearance::default(),
+        appearance: Appearance {
+            p_rotate,
+            ..Appearance::default()
+        },
     }
 }
 
 /// Random worlds of dimension `D`, with noise, a tolerance and a memory cap.
-fn cases<const D: usize>(
-    extent: usize,
-) -> impl Strategy<Value = (WorldSpec<D>, NoiseSpec, Tolerance, usize, u64)> {
+/// A world, its sensor's noise, the matching (tolerance, rotations), the
+/// memory's cap and a seed.
+type Case<const D: usize> = (WorldSpec<D>, NoiseSpec, (Tolerance, bool), usize, u64);
+
+fn cases<const D: usize>(extent: usize) -> impl Strategy<Value = Case<D>> {
     (
         (
             2u8..=4,
@@ -50,18 +57,22 @@ fn cases<const D: usize>(
         (0usize..=1, 0u8..=1),
         1usize..400,
         any::<u64>(),
+        (prop_oneof![Just(0.0), 0.0f64..1.0], any::<bool>()),
     )
-        .prop_map(move |(w, p, jitter, (cells, delta), max, seed)| {
+        .prop_map(move |(w, p, jitter, (cells, delta), max, seed, turning)| {
             let kind = if jitter {
                 NoiseKind::Jitter
             } else {
                 NoiseKind::Uniform
             };
             let tolerance = Tolerance { cells, delta };
+            // Turning objects and rotation-aware matching exist from 2D on.
+            let (p_rotate, rotations) = if D >= 2 { turning } else { (0.0, false) };
+            let spec = world(extent, w, p_rotate);
             (
-                world(extent, w),
+                spec,
                 NoiseSpec { p, kind },
-                tolerance,
+                (tolerance, rotations),
                 max,
                 seed,
             )
@@ -130,12 +141,13 @@ fn literal_counts<const D: usize>(agent: &Agent<D>) -> (Vec<Vec<u32>>, Vec<Vec<u
 }
 
 fn agree<const D: usize>(
-    (spec, noise, tolerance, max, seed): (WorldSpec<D>, NoiseSpec, Tolerance, usize, u64),
+    (spec, noise, (tolerance, rotations), max, seed): Case<D>,
 ) -> Result<(), TestCaseError> {
     let mode = MemoryMode::Continuous { max_entries: max };
     let Ok(agent) = Agent::sensing(spec, (noise, tolerance), mode, seed, 1) else {
         return Ok(()); // no salient position in the first scene
     };
+    let agent = agent.with_rotations(rotations);
     // The literal timeline (entry by entry) is the fast one (classes, index).
     let literal = Memory::learn(
         &agent.world,
@@ -192,7 +204,7 @@ proptest! {
         order in any::<u64>(),
     ) {
         let mode = MemoryMode::Continuous { max_entries: 300 };
-        let spec = world::<2>(12, (3, [true, true], 30, 0.2));
+        let spec = world::<2>(12, (3, [true, true], 30, 0.2), 0.0);
         let exact = (NoiseSpec::default(), Tolerance::EXACT);
         let agent = Agent::sensing(spec, exact, mode, seed, 0).unwrap();
         let explorer = agent.explorer(Algorithm::Fast);
@@ -217,7 +229,7 @@ proptest! {
 /// the same memory and bit-identical C.
 #[test]
 fn a_memory_that_cannot_grow_is_the_papers() {
-    let spec = world::<2>(15, (3, [true, true], 20, 0.2));
+    let spec = world::<2>(15, (3, [true, true], 20, 0.2), 0.0);
     let exact = (NoiseSpec::default(), Tolerance::EXACT);
     let paper = Agent::sensing(spec.clone(), exact, MemoryMode::FirstScene, 4, 0).unwrap();
     let n = paper.memory.len();

@@ -483,6 +483,7 @@ mod tests {
         let layout = Layout {
             environment: 0,
             paste_order: (0..placements.len()).collect(),
+            turns: vec![umwelt_world::Turn::NONE; placements.len()],
             placements,
         };
         let expected = annotations(&sensor, &salient, &layout, &shapes, time).encode_to_vec();
@@ -532,6 +533,7 @@ mod tests {
             environment: 0,
             placements: vec![[1, 2], [5, 6]],
             paste_order: vec![1, 0],
+            turns: vec![umwelt_world::Turn::NONE; 2],
         };
         let salient = [sensor.index([0, 0]).unwrap(), sensor.index([2, 4]).unwrap()];
         let a = annotations(&sensor, &salient, &layout, &[[3, 4]; 2], 7);
@@ -557,6 +559,7 @@ mod tests {
             environment: 0,
             placements: vec![[1, 0, 0]],
             paste_order: vec![0],
+            turns: vec![umwelt_world::Turn::NONE],
         };
         let a = annotations(&sensor, &[], &layout, &[[2, 2, 2]], 0);
         let tops: Vec<f64> = a.points[1..].iter().map(|p| p.points[0].y).collect();

@@ -413,6 +413,12 @@ fn recordable<const D: usize>(agent: &Agent<D>, seed: u64) -> Result<(), RecordE
             "a sensor noise not keyed by the run's seed {seed} and the world's {values} values"
         )));
     }
+    if agent.rotates() {
+        return Err(RecordError::Unrecordable(
+            "turning objects or rotation-aware matching (objects.p_rotate, matching.rotations)"
+                .into(),
+        ));
+    }
     if !agent.memory.is_first_scene() {
         return Err(RecordError::Unrecordable(
             "a memory that keeps learning (memory.mode = \"continuous\")".into(),
