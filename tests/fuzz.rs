@@ -109,6 +109,7 @@ fn value() -> impl Strategy<Value = String> {
         Just("\"knn\"".to_string()),
         Just("\"jitter\"".to_string()),
         Just("\"shift\"".to_string()),
+        Just("\"continuous\"".to_string()),
         Just("0.5".to_string()),
         Just("true".to_string()),
         Just("9".to_string()),
@@ -145,6 +146,8 @@ const KEYS: &[&str] = &[
     "matching.delta",
     "objects.p_rotate",
     "matching.rotations",
+    "memory.mode",
+    "memory.max_entries",
 ];
 
 /// Validates a config as far as a run does before it explores: the keys, the
