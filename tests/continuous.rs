@@ -1,6 +1,6 @@
 //! `memory.mode = "continuous"` from the command line: the outputs of a memory
 //! that keeps learning (acquired.npy, explored.npy, C = counts / explored),
-//! the same bytes for any thread count, and a study sweeping the mode.
+//! the same bytes for any thread count, and a log that replays them.
 
 mod common;
 
@@ -85,4 +85,39 @@ fn the_papers_memory_writes_no_timeline() {
     assert!(out.status.success());
     assert!(dir.join("counts.npy").exists());
     assert!(!dir.join("acquired.npy").exists() && !dir.join("explored.npy").exists());
+}
+
+#[test]
+fn a_learning_run_records_and_replays_to_its_own_c() {
+    let (dir, replayed) = (tmp("learning-run"), tmp("learning-replay"));
+    let log = tmp("learning-log").with_extension("mcap");
+    let out = umwelt(&[
+        "run",
+        "sim2-continuous",
+        "--set",
+        "scenes.changes=20",
+        "--record",
+        log.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = umwelt(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        replayed.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c = |d: &std::path::Path| -> Array2<f64> { read_npy(d.join("C.npy")).unwrap() };
+    assert_eq!(c(&dir), c(&replayed));
+    let _ = std::fs::remove_file(&log);
 }

@@ -66,6 +66,8 @@ pub struct Agent<const D: usize> {
     /// The memory: of the first scene (what the sensor read there), or
     /// acquired over the scenes ([`MemoryMode`]).
     pub memory: Memory<D>,
+    /// How the memory was acquired.
+    pub mode: MemoryMode,
     /// The sensor's noise.
     pub noise: Noise,
     /// How readings match memory states.
@@ -108,6 +110,7 @@ impl<const D: usize> Agent<D> {
             world,
             plan,
             memory,
+            mode,
             noise,
             tolerance,
             rotations: false,

@@ -139,9 +139,32 @@ impl<const D: usize> Memory<D> {
         (tolerance, mode): (Tolerance, MemoryMode),
         algorithm: Algorithm,
     ) -> Result<Self, ExploreError> {
+        let mut buffer = SceneBuffer::new(world);
+        let scenes = plan.iter().map(|layout| buffer.render(layout).clone());
         let (sensor, saliency) = (world.sensor(), world.saliency());
-        let mut scenes = SceneBuffer::new(world);
-        let first = Self::from_readings(sensor, saliency, noise.scene(0), scenes.render(&plan[0]))?;
+        Self::acquire(
+            sensor,
+            saliency,
+            noise,
+            (tolerance, mode),
+            algorithm,
+            scenes,
+        )
+    }
+
+    /// [`Memory::learn`] over `scenes`, the scenes in order (taken only
+    /// while the memory grows), read by `sensor` through `noise`.
+    pub fn acquire(
+        sensor: &Sensor<D>,
+        saliency: &Saliency,
+        noise: &Noise,
+        (tolerance, mode): (Tolerance, MemoryMode),
+        algorithm: Algorithm,
+        scenes: impl IntoIterator<Item = Grid<D>>,
+    ) -> Result<Self, ExploreError> {
+        let mut scenes = scenes.into_iter();
+        let first = scenes.next().ok_or(ExploreError::EmptyMemory)?;
+        let first = Self::from_readings(sensor, saliency, noise.scene(0), &first)?;
         let MemoryMode::Continuous { max_entries } = mode else {
             return Ok(first);
         };
@@ -152,13 +175,16 @@ impl<const D: usize> Memory<D> {
         }
         let (mut scan, mut sensed) = (ScanBuffer::default(), Vec::new());
         let mut index: Option<Neighbours> = None;
-        for (scene, layout) in plan.iter().enumerate().skip(1) {
+        for scene in 1.. {
             let room = max_entries.saturating_sub(memory.len());
             if room == 0 {
                 break;
             }
+            let Some(grid) = scenes.next() else {
+                break;
+            };
             sensed.clear();
-            let grid = scenes.render(layout);
+            let grid = &grid;
             noise
                 .scene(scene)
                 .scan(sensor, grid, saliency, &mut scan, |p, s| {

@@ -14,7 +14,7 @@ use std::time::Duration;
 use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
-use umwelt_explore::{Agent, Counts, Validity};
+use umwelt_explore::{Agent, Counts, MemoryMode, Validity};
 use umwelt_world::{Grid, Layout, Noise, NoiseKind, ScanBuffer, World};
 
 use crate::foxglove;
@@ -419,11 +419,6 @@ fn recordable<const D: usize>(agent: &Agent<D>, seed: u64) -> Result<(), RecordE
                 .into(),
         ));
     }
-    if !agent.memory.is_first_scene() {
-        return Err(RecordError::Unrecordable(
-            "a memory that keeps learning (memory.mode = \"continuous\")".into(),
-        ));
-    }
     Ok(())
 }
 
@@ -478,6 +473,15 @@ fn memory_message<const D: usize>(agent: &Agent<D>) -> schema::Memory {
         motors: entries.iter().flat_map(|e| e.motor).collect(),
         positions: numbers(entries.iter().map(|e| e.position)),
         states: entries.iter().flat_map(|e| sensor.cells(e.state)).collect(),
+        acquired: match agent.memory.is_first_scene() {
+            true => Vec::new(),
+            false => agent.memory.acquisitions(),
+        },
+        max_entries: match agent.mode {
+            MemoryMode::FirstScene => 0,
+            // A memory of 2^32 entries would not fit any machine's counts.
+            MemoryMode::Continuous { max_entries } => max_entries.min(u32::MAX as usize) as u32,
+        },
     }
 }
 

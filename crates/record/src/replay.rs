@@ -7,10 +7,12 @@ use std::time::Duration;
 
 use ndarray::Array2;
 use thiserror::Error;
-use umwelt_explore::{Counts, Entry, Matcher, Memory, Tally, Tolerance, Validity};
+use umwelt_explore::{
+    Algorithm, Counts, Entry, Matcher, Memory, MemoryMode, Tally, Tolerance, Validity,
+};
 use umwelt_world::{
-    ForDimension, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, ScanBuffer,
-    SceneNoise, Sensor, volume, with_dimension,
+    ForDimension, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, ScanBuffer, Sensor,
+    State, volume, with_dimension,
 };
 
 use crate::read::{Contents, Damage, walk};
@@ -122,7 +124,9 @@ impl Replay {
 /// - reads the logged final `/counts` into [`Replay::logged`].
 ///
 /// It also checks that the memory is the set of salient readings of scene 0
-/// (through the noise), and that each scene shows its objects at their logged
+/// (through the noise) or, for a memory that kept learning, the memory the
+/// logged scenes teach under the logged `max_entries` ([`Memory::acquire`];
+/// each pair is then counted over the scenes since both entries exist), and that each scene shows its objects at their logged
 /// placements. A log written before noise and tolerance were recorded has
 /// neither field, and replays as an exact sensor with exact matching.
 ///
@@ -286,27 +290,31 @@ fn sensing<const D: usize>(
 }
 
 /// The logged memory, its states packed as the sensor packs them where they
-/// lie in scene 0, and checked against the cells logged: what the sensor
-/// read there through `noise`.
+/// lie in the scene that acquired them (scene 0 for the paper's memory), and
+/// checked against the cells logged: what the sensor read there (`read`,
+/// through the run's noise).
 fn memory<const D: usize>(
     memory: &schema::Memory,
     sensor: &Sensor<D>,
-    noise: SceneNoise<'_>,
-    first: &Grid<D>,
+    scenes: usize,
+    read: impl Fn(u32, usize) -> Result<State, Damage>,
 ) -> Result<Memory<D>, Damage> {
     let n = memory.entries as usize;
     let cells = sensor.cell_count();
+    let acquired = |i: usize| memory.acquired.get(i).copied().unwrap_or(0);
     if memory.cells as usize != cells
         || memory.motors.len() != n.saturating_mul(D)
         || memory.positions.len() != n
         || memory.states.len() != n.saturating_mul(cells)
+        || !(memory.acquired.is_empty() || memory.acquired.len() == n)
     {
         return Err(invalid(format!(
-            "/memory of {n} entries has {} motor numbers, {} positions and {} state values for \
-             {D} axes and {cells} cells",
+            "/memory of {n} entries has {} motor numbers, {} positions, {} state values and {} \
+             acquisition scenes for {D} axes and {cells} cells",
             memory.motors.len(),
             memory.positions.len(),
-            memory.states.len()
+            memory.states.len(),
+            memory.acquired.len()
         )));
     }
     let entries = (0..n)
@@ -320,20 +328,38 @@ fn memory<const D: usize>(
                     "/memory entry {i} has motor {motor:?} but position {position}"
                 )));
             }
-            let state = noise.reading(sensor, first, position);
+            let scene = acquired(i);
+            if scene as usize >= scenes || (i > 0 && scene < acquired(i - 1)) {
+                return Err(invalid(format!(
+                    "/memory entry {i} is acquired in scene {scene}, out of order or beyond the \
+                     {scenes} scenes"
+                )));
+            }
+            let state = read(scene, position)?;
             if sensor.cells(state) != memory.states[i * cells..(i + 1) * cells] {
                 return Err(invalid(format!(
-                    "/memory entry {i} is not the reading of scene 0 at its position"
+                    "/memory entry {i} is not the reading of scene {scene} at its position"
                 )));
             }
             Ok(Entry {
                 motor,
                 position,
                 state,
-                scene: 0,
+                scene,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
+    // A state is acquired once, with all its positions in one scene.
+    let mut scene_of = std::collections::HashMap::new();
+    if let Some(e) = entries
+        .iter()
+        .find(|e| *scene_of.entry(e.state).or_insert(e.scene) != e.scene)
+    {
+        return Err(invalid(format!(
+            "/memory holds the state at position {} twice, from two scenes",
+            e.position
+        )));
+    }
     Ok(Memory::from_entries(entries))
 }
 
@@ -504,11 +530,40 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             })?;
         compose(index, scene, environment, &objects)
     };
-    let memory = memory(logged_memory, &sensor, noise.scene(0), &grid(0, first)?)?;
-    let salient = Memory::from_readings(&sensor, &saliency, noise.scene(0), &grid(0, first)?)
-        .map_err(|e| invalid(format!("scene 0: {e}")))?;
-    if salient.entries() != memory.entries() {
-        return Err(invalid("/memory is not the salient readings of scene 0"));
+    let scene_grid = |index: u32| -> Result<Grid<D>, Damage> {
+        let scene = contents
+            .scenes
+            .get(&index)
+            .ok_or_else(|| invalid(format!("scene {index} is missing")))?;
+        grid(index, scene)
+    };
+    let read = |scene: u32, position: usize| -> Result<State, Damage> {
+        Ok(noise
+            .scene(scene as usize)
+            .reading(&sensor, &scene_grid(scene)?, position))
+    };
+    let memory = memory(logged_memory, &sensor, scenes, read)?;
+    // The memory the logged scenes teach, under the logged rule.
+    let mode = match logged_memory.max_entries {
+        0 => MemoryMode::FirstScene,
+        max => MemoryMode::Continuous {
+            max_entries: max as usize,
+        },
+    };
+    let mut damage = None;
+    let taught =
+        (0..scenes as u32).map_while(|index| scene_grid(index).map_err(|e| damage = Some(e)).ok());
+    let fast = Algorithm::Fast;
+    let learned = Memory::acquire(&sensor, &saliency, &noise, (tolerance, mode), fast, taught)
+        .map_err(|e| invalid(format!("scene 0: {e}")));
+    if let Some(damage) = damage {
+        return Err(damage);
+    }
+    if learned?.entries() != memory.entries() {
+        return Err(invalid(match mode {
+            MemoryMode::FirstScene => "/memory is not the salient readings of scene 0",
+            MemoryMode::Continuous { .. } => "/memory is not the memory the logged scenes teach",
+        }));
     }
     let n = memory.len();
     if counts.entries as usize != n
@@ -542,7 +597,7 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         from_outcomes.add(&logged);
         let reading = noise.scene(index as usize);
         matcher.sense_through(&sensor, &saliency, reading, &grid);
-        matcher.check(&memory, &mut validity);
+        matcher.check_at(&memory, index as usize, &mut validity);
         rederived.add(&validity);
         let mut salient = 0;
         reading.scan(&sensor, &grid, &saliency, &mut scan, |_, _| salient += 1);
@@ -567,13 +622,16 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
     }
 
     let valid = Array2::from_shape_vec((n, n), counts.valid.clone()).expect("n × n values");
+    // Every scene is logged: each pair counted over the scenes since both entries exist.
+    let every = 0..scenes;
+    let every = std::slice::from_ref(&every);
     Ok(Replay {
         dimension: D,
         scenes,
         memory_size: n,
-        from_outcomes: from_outcomes.counts(),
-        rederived: rederived.counts(),
-        logged: Counts::from_parts(counts.scenes, valid),
+        from_outcomes: from_outcomes.counts().since(every, &memory),
+        rederived: rederived.counts().since(every, &memory),
+        logged: Counts::from_parts(counts.scenes, valid).since(every, &memory),
         config_json: config.config_json.clone(),
         scene_period: Duration::from_nanos(config.scene_period_ns),
         seed: config.seed,

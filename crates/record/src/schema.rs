@@ -281,7 +281,8 @@ messages! {
         matching_delta: single uint32 = 15,
     }
 
-    /// The memory of the first scene: one entry (m_i, s_i) per salient position.
+    /// The memory: one entry (m_i, s_i) per salient position of the first scene, and for a memory
+    /// that keeps learning, those it acquired after.
     Memory on "/memory" {
         /// Number of entries n.
         entries: single uint32 = 1,
@@ -293,6 +294,12 @@ messages! {
         positions: repeated uint32 = 4,
         /// Sensory states s_i: n x cells element values, row-major.
         states: single bytes = 5,
+        /// The scene in which each entry was acquired (n numbers, in order); empty (and in logs
+        /// written before memories could learn): every entry comes from scene 0.
+        acquired: repeated uint32 = 6,
+        /// The most entries a memory that keeps learning takes in (memory.max_entries); 0: the
+        /// memory of the first scene only.
+        max_entries: single uint32 = 7,
     }
 
     /// One environment: the element values of a scene before its objects are pasted, logged once,

@@ -5,6 +5,7 @@
 mod common;
 mod damage;
 mod foxglove;
+mod learning;
 mod noise;
 mod python;
 mod readers;

@@ -206,7 +206,9 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     cells,
                     motors,
                     positions,
-                    states
+                    states,
+                    acquired,
+                    max_entries
                 }
             ),
             "umwelt.record.Scene" => compare!(
