@@ -12,7 +12,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use ndarray::Array2;
-use umwelt_explore::{Agent, Counts};
+use umwelt_explore::{Agent, CountMatrix, Counts};
 use umwelt_figures::{
     BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Matrix, Scene, binary_map, heatmap,
     scene,
@@ -27,15 +27,40 @@ pub(crate) fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<()>
     write_bytes(path, &png)
 }
 
-/// A function that writes row `i` of a matrix.
-type Fill<'a> = Box<dyn Fn(usize, &mut [f64]) + Sync + 'a>;
+/// A function that writes row `i` of a matrix of integers.
+type Fill<'a> = Box<dyn Fn(usize, &mut [i64]) + Sync + 'a>;
 
-/// An `n × n` matrix whose row `i` `fill` writes.
-fn rows<'a>(n: usize, fill: &'a (dyn Fn(usize, &mut [f64]) + Sync)) -> Matrix<'a> {
-    Matrix::Rows {
+/// An `n × n` matrix of integers over `divisor` whose row `i` `fill` writes.
+fn integers<'a>(
+    n: usize,
+    divisor: f64,
+    fill: &'a (dyn Fn(usize, &mut [i64]) + Sync),
+) -> Matrix<'a> {
+    Matrix::Integers {
         rows: n,
         cols: n,
+        divisor,
         fill,
+    }
+}
+
+/// Row `i` of `counts` into `out`, its columns in the order `columns` (every column in
+/// order when `None`).
+fn count_row(counts: &CountMatrix, i: usize, columns: Option<&[usize]>, out: &mut [i64]) {
+    fn copy<T: Copy + Into<i64>>(row: &[T], columns: Option<&[usize]>, out: &mut [i64]) {
+        match columns {
+            None => out.iter_mut().zip(row).for_each(|(o, &c)| *o = c.into()),
+            Some(columns) => out
+                .iter_mut()
+                .zip(columns)
+                .for_each(|(o, &j)| *o = row[j].into()),
+        }
+    }
+    let standard = "count matrices are in standard layout";
+    match counts {
+        CountMatrix::U8(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
+        CountMatrix::U16(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
+        CountMatrix::U32(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
     }
 }
 
@@ -124,22 +149,28 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }
     }
 
-    // Every matrix panel is read row by row from the counts and the memory,
-    // reduced to block means on the way: no n × n matrix is built.
+    // Every matrix panel is read row by row from the counts and the memory as
+    // integers (C = counts / scenes, T = m_j − m_i), reduced to exact block
+    // means on the way: no n × n matrix is built.
     let n = agent.memory.len();
-    let fills: Vec<(String, Fill)> = panels
+    let fills: Vec<(String, f64, Fill)> = panels
         .history
         .iter()
         .map(|(end, counts)| {
-            let fill = move |i: usize, row: &mut [f64]| counts.probability_row(i, row);
-            (format!("after scene {end}"), Box::new(fill) as Box<_>)
+            let fill = move |i: usize, row: &mut [i64]| count_row(counts.valid(), i, None, row);
+            let scenes = f64::from(counts.scenes().max(1));
+            (
+                format!("after scene {end}"),
+                scenes,
+                Box::new(fill) as Box<_>,
+            )
         })
         .collect();
     let c_panels: Vec<HeatmapPanel> = fills
         .iter()
-        .map(|(subtitle, fill)| HeatmapPanel {
+        .map(|(subtitle, scenes, fill)| HeatmapPanel {
             subtitle,
-            ..HeatmapPanel::new(rows(n, fill.as_ref()))
+            ..HeatmapPanel::new(integers(n, *scenes, fill.as_ref()))
         })
         .collect();
     save(
@@ -169,9 +200,9 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
     let axes: Vec<(String, Fill)> = (0..D)
         .map(|k| {
             let motor = &motor;
-            let fill = move |i: usize, row: &mut [f64]| {
+            let fill = move |i: usize, row: &mut [i64]| {
                 for (x, m) in row.iter_mut().zip(motor) {
-                    *x = f64::from(m[k] - motor[i][k]);
+                    *x = i64::from(m[k]) - i64::from(motor[i][k]);
                 }
             };
             (format!("Δm along axis {}", k + 1), Box::new(fill) as Box<_>)
@@ -181,7 +212,7 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         .iter()
         .map(|(subtitle, fill)| HeatmapPanel {
             subtitle: if D == 1 { "" } else { subtitle },
-            ..HeatmapPanel::new(rows(n, fill.as_ref()))
+            ..HeatmapPanel::new(integers(n, 1.0, fill.as_ref()))
         })
         .collect();
     save(
@@ -200,19 +231,14 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
 
     let last = &panels.history.last().expect("at least one snapshot").1;
     let order = panels.order;
-    let reordered = |i: usize, row: &mut [f64]| {
-        let mut original = vec![0.0; n];
-        last.probability_row(order[i], &mut original);
-        for (x, &j) in row.iter_mut().zip(order) {
-            *x = original[j];
-        }
-    };
+    let reordered = |i: usize, row: &mut [i64]| count_row(last.valid(), order[i], Some(order), row);
+    let scenes = f64::from(last.scenes().max(1));
     save(
         &dir.join("C_reordered.png"),
         heatmap(&Heatmap {
             panels: &[HeatmapPanel {
                 boundaries: panels.boundaries,
-                ..HeatmapPanel::new(rows(n, &reordered))
+                ..HeatmapPanel::new(integers(n, scenes, &reordered))
             }],
             title: &format!("C reordered by spectral clustering (k = {})", panels.k),
             x_label: "memory entry j (by cluster)",

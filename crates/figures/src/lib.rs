@@ -6,7 +6,8 @@
 //!
 //! - [`heatmap`]: one matrix (e.g. the transition probabilities C) or several side by side
 //!   (e.g. C after scenes 1, 5, 50 and 351) sharing one colour bar, row 0 on top, optional
-//!   cluster boundaries. A matrix is a view or a [`Matrix::Rows`] source, reduced to at most
+//!   cluster boundaries. A matrix is a view, a [`Matrix::Rows`] source or a
+//!   [`Matrix::Integers`] one (integers over a divisor, summed exactly), reduced to at most
 //!   [`MAX_BLOCKS`] [`block_means`] a side in one pass, so a large one is never held whole.
 //! - [`scene`]: a 1D or 2D world, objects tinted by hue with their values kept visible, with
 //!   optional markers (e.g. salient sensor positions).

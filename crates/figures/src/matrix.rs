@@ -7,11 +7,14 @@
 //! the colour bar then shows a "missing" swatch.
 //!
 //! A matrix is a [`Matrix`]: a view, or `rows × cols` entries filled a row at a time, so that
-//! a large matrix need never be held. Either is first reduced to its [`block_means`] (at most
-//! [`MAX_BLOCKS`] blocks a side) in one pass over its rows: drawing costs O(pixels + entries)
-//! time and O(pixels + one row per thread) memory, and a matrix within the budget keeps its
-//! entries. Each pixel then shows the block under its centre; a cluster boundary, given in
-//! entries, is drawn at the start of the block that holds it.
+//! a large matrix need never be held, as floats or as integers over a common divisor (counts
+//! over scenes, differences of positions). Each is first reduced to its [`block_means`] (at
+//! most [`MAX_BLOCKS`] blocks a side) in one pass over its rows: drawing costs O(pixels +
+//! entries) time and O(pixels + one row per thread) memory, and a matrix within the budget
+//! keeps its entries. Integer blocks are summed exactly (a vectorised integer sum, several
+//! times faster than a float one in reading order), so their means are correctly rounded.
+//! Each pixel then shows the block under its centre; a cluster boundary, given in entries, is
+//! drawn at the start of the block that holds it.
 //!
 //! Sizing: cells are squares scaled to fit the panel. When a cell gets at least two pixels and
 //! rounding its size down loses under 15 % of the panel, cells are pixel-exact (all the same
@@ -28,6 +31,12 @@
 //! let rows = Matrix::Rows { rows: 3, cols: 3, fill: &fill };
 //! let b = array![[1.0, 3.0], [1.5, 2.6666666666666665]];
 //! assert_eq!((block_means(m.view().into(), 2), block_means(rows, 2)), (b.clone(), b));
+//! // Counts over 4 scenes: entry (i, j) is counts[i][j] / 4, each block's mean its exact sum
+//! // over its size times 4.
+//! let counts = array![[4i64, 2, 1], [0, 3, 3], [1, 1, 4]];
+//! let fill = |i: usize, row: &mut [i64]| row.copy_from_slice(counts.row(i).as_slice().unwrap());
+//! let integers = Matrix::Integers { rows: 3, cols: 3, divisor: 4.0, fill: &fill };
+//! assert_eq!(block_means(integers, 2), array![[1.0, 0.375], [0.125, 0.6875]]);
 //! ```
 
 use ndarray::{Array2, ArrayView2};
@@ -61,6 +70,21 @@ pub enum Matrix<'a> {
         /// Writes a row.
         fill: &'a (dyn Fn(usize, &mut [f64]) + Sync),
     },
+    /// A `rows × cols` matrix of integers over a common divisor: entry `(i, j)` is
+    /// `row[j] / divisor`, where `fill(i, row)` writes row `i` of the integers (as for
+    /// [`Matrix::Rows`]). Every entry is finite; each block's mean is its integer sum (exact)
+    /// divided by its size times `divisor`, rounded once, so a block of one entry is
+    /// `row[j] as f64 / divisor`, bit for bit.
+    Integers {
+        /// Number of rows.
+        rows: usize,
+        /// Number of columns.
+        cols: usize,
+        /// What every integer is divided by; finite and positive.
+        divisor: f64,
+        /// Writes a row of integers.
+        fill: &'a (dyn Fn(usize, &mut [i64]) + Sync),
+    },
 }
 
 impl<'a> From<ArrayView2<'a, f64>> for Matrix<'a> {
@@ -74,71 +98,124 @@ impl Matrix<'_> {
     pub fn dim(&self) -> (usize, usize) {
         match self {
             Matrix::View(v) => v.dim(),
-            Matrix::Rows { rows, cols, .. } => (*rows, *cols),
+            Matrix::Rows { rows, cols, .. } | Matrix::Integers { rows, cols, .. } => (*rows, *cols),
         }
-    }
-
-    /// Row `i`, written into `buffer` unless it lies contiguous in memory.
-    fn row<'b>(&'b self, i: usize, buffer: &'b mut Vec<f64>) -> &'b [f64] {
-        match self {
-            Matrix::View(v) => {
-                if let Some(row) = v.row(i).to_slice() {
-                    return row;
-                }
-                buffer.clear();
-                buffer.extend(v.row(i));
-            }
-            Matrix::Rows { cols, fill, .. } => {
-                buffer.resize(*cols, 0.0);
-                fill(i, buffer);
-            }
-        }
-        buffer
     }
 }
 
-/// `data` reduced to at most `max_blocks × max_blocks` blocks, and whether any entry is
-/// missing, in one pass over its rows; see [`block_means`].
-fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
-    let (rows, cols) = data.dim();
-    let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+/// The entries of a matrix as they are summed into blocks: floats summed in reading order
+/// (the missing ones left out), or integers summed exactly.
+trait Entry: Copy + Send + Sync {
+    /// A block's running sum.
+    type Sum: Copy + Default + Send;
+    /// Adds `values` (part of one row of a block) to the block's sum and count of entries.
+    fn accumulate(sum: &mut Self::Sum, count: &mut u64, values: &[Self]);
+}
+
+impl Entry for f64 {
+    type Sum = f64;
+    fn accumulate(sum: &mut f64, count: &mut u64, values: &[f64]) {
+        for &v in values {
+            // Branch-free: a missing entry adds +0.0, which leaves any sum begun at +0.0 as
+            // it is, and 0 to the count.
+            let finite = v.is_finite();
+            (*sum, *count) = (
+                *sum + if finite { v } else { 0.0 },
+                *count + u64::from(finite),
+            );
+        }
+    }
+}
+
+impl Entry for i64 {
+    type Sum = i64;
+    fn accumulate(sum: &mut i64, count: &mut u64, values: &[i64]) {
+        // Integer addition is associative: the compiler vectorises it, and any order is exact.
+        *sum += values.iter().sum::<i64>();
+        *count += values.len() as u64;
+    }
+}
+
+/// The block sums and entry counts of the `rows × cols` matrix whose row `i`
+/// `row(i, buffer, add)` hands to `add` (written into `buffer` if it needs to be), in
+/// `br × bc` blocks (row-major).
+///
+/// Rows of blocks run in parallel, each block summed by one thread in reading order: the same
+/// sums for any thread count.
+fn block_sums<T: Entry>(
+    (rows, cols): (usize, usize),
+    (br, bc): (usize, usize),
+    row: impl Fn(usize, &mut Vec<T>, &mut dyn FnMut(&[T])) + Sync,
+) -> (Vec<T::Sum>, Vec<u64>) {
     let (row_starts, col_starts) = (block_starts(rows, br), block_starts(cols, bc));
-    let (mut sums, mut counts) = (vec![0.0; br * bc], vec![0u64; br * bc]);
-    // Rows of blocks in parallel, each block summed by one thread in reading order: the same
-    // sums for any thread count.
-    let block_row = |r: usize, sums: &mut [f64], counts: &mut [u64]| {
+    let (mut sums, mut counts) = (vec![T::Sum::default(); br * bc], vec![0u64; br * bc]);
+    let block_row = |r: usize, sums: &mut [T::Sum], counts: &mut [u64]| {
         let mut buffer = Vec::new();
         for i in row_starts[r]..row_starts[r + 1] {
-            let row = data.row(i, &mut buffer);
-            for ((sum, count), block) in sums
-                .iter_mut()
-                .zip(counts.iter_mut())
-                .zip(col_starts.windows(2))
-            {
-                for &v in &row[block[0]..block[1]] {
-                    // Branch-free: a missing entry adds +0.0, which leaves any sum begun at
-                    // +0.0 as it is, and 0 to the count.
-                    let finite = v.is_finite();
-                    (*sum, *count) = (
-                        *sum + if finite { v } else { 0.0 },
-                        *count + u64::from(finite),
-                    );
+            row(i, &mut buffer, &mut |row| {
+                for ((sum, count), block) in sums
+                    .iter_mut()
+                    .zip(counts.iter_mut())
+                    .zip(col_starts.windows(2))
+                {
+                    T::accumulate(sum, count, &row[block[0]..block[1]]);
                 }
-            }
+            });
         }
     };
     let rows_of_blocks = sums.par_chunks_mut(bc).zip(counts.par_chunks_mut(bc));
     rows_of_blocks
         .enumerate()
         .for_each(|(r, (s, c))| block_row(r, s, c));
-    let missing = counts.iter().sum::<u64>() < (rows * cols) as u64;
-    let means = sums
-        .iter()
-        .zip(&counts)
-        .map(|(&s, &n)| if n == 0 { f64::NAN } else { s / n as f64 });
+    (sums, counts)
+}
+
+/// `data` reduced to at most `max_blocks × max_blocks` blocks, and whether any entry is
+/// missing, in one pass over its rows; see [`block_means`].
+fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
+    let (rows, cols) = data.dim();
+    let blocks = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+    // Each block's mean of its counted entries, NaN when it has none.
+    fn means<S: Copy>(sums: &[S], counts: &[u64], mean: impl Fn(S, u64) -> f64) -> Vec<f64> {
+        let mean = |(&s, &n): (&S, &u64)| if n == 0 { f64::NAN } else { mean(s, n) };
+        sums.iter().zip(counts).map(mean).collect()
+    }
+    let float = |s: f64, n: u64| s / n as f64;
+    let (means, counted) = match *data {
+        Matrix::View(v) => {
+            let (sums, counts) = block_sums((rows, cols), blocks, |i, buffer, add| {
+                match v.row(i).to_slice() {
+                    Some(row) => add(row),
+                    None => {
+                        buffer.clear();
+                        buffer.extend(v.row(i));
+                        add(buffer);
+                    }
+                }
+            });
+            (means(&sums, &counts, float), counts.iter().sum::<u64>())
+        }
+        Matrix::Rows { fill, .. } => {
+            let (sums, counts) = block_sums((rows, cols), blocks, |i, buffer, add| {
+                buffer.resize(cols, 0.0);
+                fill(i, buffer);
+                add(buffer);
+            });
+            (means(&sums, &counts, float), counts.iter().sum::<u64>())
+        }
+        Matrix::Integers { divisor, fill, .. } => {
+            let (sums, counts) = block_sums((rows, cols), blocks, |i, buffer, add| {
+                buffer.resize(cols, 0);
+                fill(i, buffer);
+                add(buffer);
+            });
+            let exact = |s: i64, n: u64| s as f64 / (n as f64 * divisor);
+            (means(&sums, &counts, exact), counts.iter().sum::<u64>())
+        }
+    };
     (
-        Array2::from_shape_vec((br, bc), means.collect()).expect("br * bc means"),
-        missing,
+        Array2::from_shape_vec(blocks, means).expect("br * bc means"),
+        counted < (rows * cols) as u64,
     )
 }
 
@@ -152,8 +229,9 @@ fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
 /// into `b = min(n, max_blocks)` blocks (at least one), block `k` holding entries
 /// `k * n / b .. (k + 1) * n / b` (integer division, so blocks differ in size by at most one
 /// entry). Each block is the mean of its finite entries, summed in reading order, NaN (missing)
-/// when it has none; a matrix within the budget keeps its values, NaN for infinite ones. One
-/// pass over the rows of `data`.
+/// when it has none; a matrix within the budget keeps its values, NaN for infinite ones. The
+/// blocks of [`Matrix::Integers`] are summed exactly and their means rounded once. One pass
+/// over the rows of `data`.
 pub fn block_means(data: Matrix, max_blocks: usize) -> Array2<f64> {
     reduce(&data, max_blocks).0
 }
@@ -377,6 +455,14 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
             &format!("matrix of panel {k} (shape [{rows}, {cols}])"),
             rows * cols,
         )?;
+        if let Matrix::Integers { divisor, .. } = p.data
+            && !(divisor.is_finite() && divisor > 0.0)
+        {
+            return Err(error::invalid(
+                "divisor",
+                format!("{divisor} for panel {k} (finite and positive)"),
+            ));
+        }
         if let Some(&b) = p.boundaries.iter().find(|&&b| b > rows.max(cols)) {
             return Err(error::invalid(
                 "boundary",

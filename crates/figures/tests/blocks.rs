@@ -73,6 +73,56 @@ proptest! {
     }
 }
 
+proptest! {
+    /// Integers over a divisor: each block's mean is its exact integer sum over its size times
+    /// the divisor, rounded once; within the budget, each entry is `value / divisor` bit for
+    /// bit, as the float source of the same quotients gives.
+    #[test]
+    fn integer_block_means_are_exact(
+        (rows, cols, values) in (1usize..40, 1usize..40).prop_flat_map(|(r, c)| (Just(r), Just(c), prop::collection::vec(-1000i64..1000, r * c))),
+        max_blocks in 0usize..45,
+        divisor in 1u32..400,
+    ) {
+        let m = Array2::from_shape_vec((rows, cols), values).unwrap();
+        let divisor = f64::from(divisor);
+        let fill = |i: usize, row: &mut [i64]| row.copy_from_slice(m.row(i).as_slice().unwrap());
+        let integers = block_means(Matrix::Integers { rows, cols, divisor, fill: &fill }, max_blocks);
+        let (br, bc) = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+        let exact = Array2::from_shape_fn((br, bc), |(i, j)| {
+            let block = m.slice(s![i * rows / br..(i + 1) * rows / br, j * cols / bc..(j + 1) * cols / bc]);
+            block.sum() as f64 / (block.len() as f64 * divisor)
+        });
+        prop_assert!(same(&integers, &exact), "{integers:?} != {exact:?}");
+        let quotients = m.mapv(|v| v as f64 / divisor);
+        let floats = naive_block_means(quotients.view(), max_blocks);
+        if br == rows && bc == cols {
+            prop_assert!(same(&integers, &quotients));
+        }
+        for (a, b) in integers.iter().zip(&floats) {
+            prop_assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} against {b}");
+        }
+    }
+}
+
+#[test]
+fn a_divisor_that_is_not_positive_is_an_error() {
+    let fill = |_: usize, row: &mut [i64]| row.fill(1);
+    for divisor in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let panels = [HeatmapPanel::new(Matrix::Integers {
+            rows: 2,
+            cols: 2,
+            divisor,
+            fill: &fill,
+        })];
+        let error = heatmap(&Heatmap {
+            panels: &panels,
+            ..Heatmap::default()
+        })
+        .unwrap_err();
+        assert!(error.to_string().contains("divisor"), "{error}");
+    }
+}
+
 #[test]
 fn a_matrix_within_the_budget_keeps_its_values_and_infinities_are_missing() {
     let m = ndarray::array![[1.0, f64::INFINITY], [f64::NAN, -2.5]];
