@@ -85,7 +85,7 @@ pub fn knn_similarity(
     let nearest: Vec<Result<Vec<(usize, f64)>, ClusterError>> = (0..n)
         .into_par_iter()
         .map_init(
-            || (vec![0.0; n], Vec::with_capacity(n)),
+            || (vec![0.0; n], Vec::with_capacity(2 * keep)),
             |(values, candidates), i| {
                 values.fill(0.0);
                 row(i, values);
@@ -100,22 +100,51 @@ pub fn knn_similarity(
 /// The `keep` largest positive off-diagonal values of row `i` (ties: the
 /// lesser [`tie_key`] first), as `(column, value)` sorted by column; or the
 /// first non-finite or negative value of the row.
+///
+/// One pass over the row, holding at most `2 · keep` candidates: when the
+/// buffer fills, its `keep` best are kept and the worst of them becomes a
+/// floor, since a later value that does not beat it (in value, then tie key,
+/// then column) can never be among the `keep` best. Most of a row of C (its
+/// weak pairs) falls below the floor's value and costs a comparison; values
+/// tied with it (C has few distinct values) pass only with a lesser tie key,
+/// ever fewer as the floor rises. The selection is the whole row's, the
+/// order being total.
 fn nearest_neighbours(
     i: usize,
     keep: usize,
     values: &[f64],
     candidates: &mut Vec<(f64, u64, usize)>,
 ) -> Result<Vec<(usize, f64)>, ClusterError> {
+    // Validation first, in a loop without branches the compiler vectorises.
+    let valid = values
+        .iter()
+        .fold(true, |valid, &v| valid & (0.0..f64::INFINITY).contains(&v));
+    if !valid {
+        let (col, &value) = values
+            .iter()
+            .enumerate()
+            .find(|&(_, &v)| !v.is_finite() || v < 0.0)
+            .expect("an invalid value");
+        return Err(if value.is_finite() {
+            ClusterError::Negative { row: i, col, value }
+        } else {
+            ClusterError::NonFinite { row: i, col, value }
+        });
+    }
     candidates.clear();
+    // Worse than any positive value.
+    let mut floor = (0.0, u64::MAX, usize::MAX);
     for (col, &value) in values.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(ClusterError::NonFinite { row: i, col, value });
-        }
-        if value < 0.0 {
-            return Err(ClusterError::Negative { row: i, col, value });
-        }
-        if value > 0.0 && col != i {
-            candidates.push((value, tie_key(i, col), col));
+        if value >= floor.0 && value > 0.0 && col != i {
+            let candidate = (value, tie_key(i, col), col);
+            if closer(&candidate, &floor) == Ordering::Less {
+                candidates.push(candidate);
+                if candidates.len() == 2 * keep {
+                    candidates.select_nth_unstable_by(keep - 1, closer);
+                    candidates.truncate(keep);
+                    floor = candidates[keep - 1];
+                }
+            }
         }
     }
     if candidates.len() > keep {
