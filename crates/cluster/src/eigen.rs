@@ -28,9 +28,13 @@
 //! by rank within the component. Each eigenvector is signed so that its
 //! entry of largest magnitude is positive.
 //!
-//! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere),
-//! so results are bit-identical whatever the number of threads; callers get
-//! their parallelism across independent clusterings (agents, sweeps).
+//! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere)
+//! except a large sparse operator's products, whose rows are split over
+//! rayon's threads, each entry summed by one thread in a fixed order; so
+//! results are bit-identical whatever the number of threads. Callers get
+//! their parallelism across independent clusterings (agents, sweeps), and a
+//! single large clustering (a large world's kNN graph) its products on every
+//! core.
 //!
 //! ```
 //! use umwelt_cluster::affinity::NormalisedAffinity;

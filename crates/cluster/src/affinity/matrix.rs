@@ -11,6 +11,15 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
+use rayon::prelude::*;
+
+/// Width of the vector operations of [`SymmetricCsr::apply`] (an AVX-512
+/// register of `f64`).
+const LANES: usize = 8;
+
+/// Multiply-adds below which a sparse product is not split further over
+/// threads.
+const PARALLEL_WORK: usize = 1 << 18;
 
 /// A symmetric matrix with an empty diagonal in compressed sparse row form.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,28 +45,48 @@ impl SymmetricCsr {
     }
 
     /// `out = M X` for a block of column vectors `X`. The block is processed
-    /// row by row (row-major copies of `X` and of the result), so the matrix
-    /// is read once per block rather than once per vector.
+    /// row by row (row-major copies of `X` and of the result, each row padded
+    /// to a whole number of [`LANES`]), so the matrix is read once per block
+    /// rather than once per vector and the inner loop is a fixed-width
+    /// vector operation. Large products split their rows over rayon's
+    /// threads. Each entry of the result is summed by one thread over its
+    /// row's stored values in order, `v · x` then `+` as written, so its bits
+    /// depend neither on the padding nor on the number of threads.
     pub(super) fn apply(&self, mut out: MatMut<'_, f64>, x: MatRef<'_, f64>) {
         let (n, b) = (x.nrows(), x.ncols());
-        let mut rows = vec![0.0; n * b];
+        if b == 0 {
+            return;
+        }
+        let width = b.next_multiple_of(LANES);
+        let mut rows = vec![0.0; n * width];
         for j in 0..b {
-            for i in 0..n {
-                rows[i * b + j] = x[(i, j)];
+            for (i, &v) in x.col(j).iter().enumerate() {
+                rows[i * width + j] = v;
             }
         }
-        let mut product = vec![0.0; n * b];
-        for (i, acc) in product.chunks_exact_mut(b.max(1)).enumerate().take(n) {
-            let (columns, values) = self.row(i);
-            for (&v, &j) in values.iter().zip(columns) {
-                for (a, x) in acc.iter_mut().zip(&rows[j * b..(j + 1) * b]) {
-                    *a += v * x;
+        let mut product = vec![0.0; n * width];
+        // At least `PARALLEL_WORK` multiply-adds per task.
+        let work = (self.values.len() / n.max(1)).max(1) * width;
+        let min_rows = (PARALLEL_WORK / work).max(1);
+        product
+            .par_chunks_mut(width)
+            .with_min_len(min_rows)
+            .enumerate()
+            .for_each(|(i, acc)| {
+                let (acc, _) = acc.as_chunks_mut::<LANES>();
+                let (columns, values) = self.row(i);
+                for (&v, &j) in values.iter().zip(columns) {
+                    let (x, _) = rows[j * width..(j + 1) * width].as_chunks::<LANES>();
+                    for (a, x) in acc.iter_mut().zip(x) {
+                        for (a, x) in a.iter_mut().zip(x) {
+                            *a += v * x;
+                        }
+                    }
                 }
-            }
-        }
+            });
         for j in 0..b {
-            for i in 0..n {
-                out[(i, j)] = product[i * b + j];
+            for (i, o) in out.as_mut().col_mut(j).iter_mut().enumerate() {
+                *o = product[i * width + j];
             }
         }
     }
@@ -217,6 +246,48 @@ mod tests {
         dense.apply(from_dense.as_mut(), x.as_ref(), Par::Seq);
         assert_eq!(from_csr, expected);
         assert_eq!(from_dense, expected);
+    }
+
+    #[test]
+    fn sparse_products_are_the_literal_sums_for_any_thread_count() {
+        // A banded matrix large enough to split over threads, with values that
+        // round, and blocks of widths around the padding.
+        let n: usize = 3000;
+        let mut indptr = vec![0];
+        let (mut indices, mut values) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            for j in (i.saturating_sub(40)..(i + 41).min(n)).filter(|&j| j != i) {
+                indices.push(j);
+                values.push(1.0 / (1.0 + (i * 7 + j * 3) as f64 % 13.0) + 1e-3 * (i + j) as f64);
+            }
+            indptr.push(indices.len());
+        }
+        let csr = SymmetricCsr {
+            indptr,
+            indices,
+            values,
+        };
+        for b in [1, 7, 8, 9, 29] {
+            let x = Mat::from_fn(n, b, |i, j| ((i * 31 + j * 17) % 101) as f64 / 7.0 - 6.0);
+            // The literal sum of each entry, over the row's stored values in order.
+            let literal = Mat::from_fn(n, b, |i, c| {
+                let (columns, values) = csr.row(i);
+                let mut sum = 0.0;
+                for (&v, &j) in values.iter().zip(columns) {
+                    sum += v * x[(j, c)];
+                }
+                sum
+            });
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut out = Mat::zeros(n, b);
+                pool.install(|| csr.apply(out.as_mut(), x.as_ref()));
+                assert!(out == literal, "b = {b}, {threads} threads");
+            }
+        }
     }
 
     #[test]
