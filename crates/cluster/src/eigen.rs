@@ -504,8 +504,14 @@ fn block_lanczos(
 /// Gram–Schmidt), dropping those that keep less than `DROP_TOLERANCE` of
 /// their norm. Applied twice, the result is orthonormal to working precision
 /// ("twice is enough").
+///
+/// The norms before projection serve only the drop test, so they are plain
+/// sums of squares in eight lanes ([`norm`]), many times cheaper than faer's
+/// overflow-safe `norm_l2` (which still normalises the columns).
 fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
-    let before: Vec<f64> = (0..block.ncols()).map(|j| block.col(j).norm_l2()).collect();
+    let before: Vec<f64> = (0..block.ncols())
+        .map(|j| norm(block.col_as_slice(j)))
+        .collect();
     if basis.ncols() > 0 {
         let mut h = Mat::<f64>::zeros(basis.ncols(), block.ncols());
         matmul(
@@ -548,6 +554,22 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
         return block;
     }
     Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
+}
+
+/// The Euclidean norm of `v`, its squares summed in eight lanes, then the
+/// lanes and the remainder in order: for vectors whose squares neither
+/// overflow nor underflow (the Lanczos basis's), at a fraction of the cost
+/// of faer's `norm_l2`.
+fn norm(v: &[f64]) -> f64 {
+    let (chunks, rest) = v.as_chunks::<8>();
+    let mut lanes = [0.0; 8];
+    for chunk in chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane += x * x;
+        }
+    }
+    let sum = lanes.iter().sum::<f64>() + rest.iter().map(|x| x * x).sum::<f64>();
+    sum.sqrt()
 }
 
 /// A column of an owned matrix as a slice (owned matrices are column-major).
