@@ -115,16 +115,14 @@ fn nearest_neighbours(
     values: &[f64],
     candidates: &mut Vec<(f64, u64, usize)>,
 ) -> Result<Vec<(usize, f64)>, ClusterError> {
-    // Validation first, in a loop without branches the compiler vectorises.
-    let valid = values
-        .iter()
-        .fold(true, |valid, &v| valid & (0.0..f64::INFINITY).contains(&v));
-    if !valid {
-        let (col, &value) = values
+    // Validation first, by a vectorised test that can only fail on an
+    // invalid value (or a sum that overflows), then, if it fails, a search.
+    if !plausibly_valid(values)
+        && let Some((col, &value)) = values
             .iter()
             .enumerate()
             .find(|&(_, &v)| !v.is_finite() || v < 0.0)
-            .expect("an invalid value");
+    {
         return Err(if value.is_finite() {
             ClusterError::Negative { row: i, col, value }
         } else {
@@ -136,9 +134,10 @@ fn nearest_neighbours(
     let mut floor = (0.0, u64::MAX, usize::MAX);
     for (col, &value) in values.iter().enumerate() {
         if value >= floor.0 && value > 0.0 && col != i {
-            let candidate = (value, tie_key(i, col), col);
-            if closer(&candidate, &floor) == Ordering::Less {
-                candidates.push(candidate);
+            // `closer(candidate, floor)`, the key computed once the values tie.
+            let key = tie_key(i, col);
+            if value > floor.0 || (key, col) < (floor.1, floor.2) {
+                candidates.push((value, key, col));
                 if candidates.len() == 2 * keep {
                     candidates.select_nth_unstable_by(keep - 1, closer);
                     candidates.truncate(keep);
@@ -154,6 +153,24 @@ fn nearest_neighbours(
     let mut nearest: Vec<(usize, f64)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
     nearest.sort_unstable_by_key(|&(col, _)| col);
     Ok(nearest)
+}
+
+/// Whether every value may be finite and non-negative: their least value is
+/// not negative and their sum is finite (a NaN or an infinity makes it NaN
+/// or infinite), in eight lanes. `false` for every row holding an invalid
+/// value, and for valid rows only when their sum overflows.
+fn plausibly_valid(values: &[f64]) -> bool {
+    let (chunks, rest) = values.as_chunks::<8>();
+    let (mut sums, mut least) = ([0.0f64; 8], [0.0f64; 8]);
+    for chunk in chunks {
+        for ((sum, low), &v) in sums.iter_mut().zip(&mut least).zip(chunk) {
+            *sum += v;
+            *low = low.min(v);
+        }
+    }
+    let sum = sums.iter().chain(rest).sum::<f64>();
+    let low = least.iter().chain(rest).fold(0.0f64, |a, &b| a.min(b));
+    sum.is_finite() && low >= 0.0
 }
 
 /// The neighbour order of a row's candidates `(value, tie key, column)`: the
