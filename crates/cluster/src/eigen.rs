@@ -8,7 +8,10 @@
 //!   to a whole block per pass over the matrix), each made orthonormal to the
 //!   basis by block Gram–Schmidt applied twice (full reorthogonalisation);
 //!   Rayleigh–Ritz gives the Ritz pairs, and a restart keeps the leading Ritz
-//!   vectors and grows again from their residuals. It stops when every pair
+//!   vectors and grows again from the residuals of those not yet accurate
+//!   (a pair with residual at most [`RESIDUAL_TOLERANCE`] is locked: its
+//!   vector stays, its residual is not grown from, and the rest grow in
+//!   narrower blocks to a higher Krylov degree). It stops when every pair
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
 //!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
@@ -493,7 +496,18 @@ fn block_lanczos(
         }
         q.as_mut().subcols_mut(0, ritz).copy_from(&y);
         aq.as_mut().subcols_mut(0, ritz).copy_from(&ay);
-        next = residuals;
+        // Locking: a pair already accurate (residual at most
+        // RESIDUAL_TOLERANCE) keeps its Ritz vector in the basis, but its
+        // residual, noise by now, is not grown from; the others grow in
+        // narrower blocks, to a higher Krylov degree in the same basis.
+        let open: Vec<usize> = (0..ritz)
+            .filter(|&j| norms.get(j).is_none_or(|&r| r > RESIDUAL_TOLERANCE))
+            .collect();
+        next = if open.len() == ritz {
+            residuals
+        } else {
+            Mat::from_fn(n, open.len(), |i, c| residuals[(i, open[c])])
+        };
         d = ritz;
     }
     None
