@@ -8,7 +8,10 @@
 //!   to a whole block per pass over the matrix), each made orthonormal to the
 //!   basis by block Gram–Schmidt applied twice (full reorthogonalisation);
 //!   Rayleigh–Ritz gives the Ritz pairs, and a restart keeps the leading Ritz
-//!   vectors and grows again from their residuals. It stops when every pair
+//!   vectors and grows again from the residuals of those not yet accurate
+//!   (a pair with residual at most [`RESIDUAL_TOLERANCE`] is locked: its
+//!   vector stays, its residual is not grown from, and the rest grow in
+//!   narrower blocks to a higher Krylov degree). It stops when every pair
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
 //!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
@@ -28,9 +31,13 @@
 //! by rank within the component. Each eigenvector is signed so that its
 //! entry of largest magnitude is positive.
 //!
-//! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere),
-//! so results are bit-identical whatever the number of threads; callers get
-//! their parallelism across independent clusterings (agents, sweeps).
+//! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere)
+//! except a large sparse operator's products, whose rows are split over
+//! rayon's threads, each entry summed by one thread in a fixed order; so
+//! results are bit-identical whatever the number of threads. Callers get
+//! their parallelism across independent clusterings (agents, sweeps), and a
+//! single large clustering (a large world's kNN graph) its products on every
+//! core.
 //!
 //! ```
 //! use umwelt_cluster::affinity::NormalisedAffinity;
@@ -489,7 +496,18 @@ fn block_lanczos(
         }
         q.as_mut().subcols_mut(0, ritz).copy_from(&y);
         aq.as_mut().subcols_mut(0, ritz).copy_from(&ay);
-        next = residuals;
+        // Locking: a pair already accurate (residual at most
+        // RESIDUAL_TOLERANCE) keeps its Ritz vector in the basis, but its
+        // residual, noise by now, is not grown from; the others grow in
+        // narrower blocks, to a higher Krylov degree in the same basis.
+        let open: Vec<usize> = (0..ritz)
+            .filter(|&j| norms.get(j).is_none_or(|&r| r > RESIDUAL_TOLERANCE))
+            .collect();
+        next = if open.len() == ritz {
+            residuals
+        } else {
+            Mat::from_fn(n, open.len(), |i, c| residuals[(i, open[c])])
+        };
         d = ritz;
     }
     None
@@ -500,8 +518,14 @@ fn block_lanczos(
 /// Gram–Schmidt), dropping those that keep less than `DROP_TOLERANCE` of
 /// their norm. Applied twice, the result is orthonormal to working precision
 /// ("twice is enough").
+///
+/// The norms before projection serve only the drop test, so they are plain
+/// sums of squares in eight lanes ([`norm`]), many times cheaper than faer's
+/// overflow-safe `norm_l2` (which still normalises the columns).
 fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
-    let before: Vec<f64> = (0..block.ncols()).map(|j| block.col(j).norm_l2()).collect();
+    let before: Vec<f64> = (0..block.ncols())
+        .map(|j| norm(block.col_as_slice(j)))
+        .collect();
     if basis.ncols() > 0 {
         let mut h = Mat::<f64>::zeros(basis.ncols(), block.ncols());
         matmul(
@@ -544,6 +568,22 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
         return block;
     }
     Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
+}
+
+/// The Euclidean norm of `v`, its squares summed in eight lanes, then the
+/// lanes and the remainder in order: for vectors whose squares neither
+/// overflow nor underflow (the Lanczos basis's), at a fraction of the cost
+/// of faer's `norm_l2`.
+fn norm(v: &[f64]) -> f64 {
+    let (chunks, rest) = v.as_chunks::<8>();
+    let mut lanes = [0.0; 8];
+    for chunk in chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane += x * x;
+        }
+    }
+    let sum = lanes.iter().sum::<f64>() + rest.iter().map(|x| x * x).sum::<f64>();
+    sum.sqrt()
 }
 
 /// A column of an owned matrix as a slice (owned matrices are column-major).

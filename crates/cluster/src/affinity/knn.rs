@@ -85,7 +85,7 @@ pub fn knn_similarity(
     let nearest: Vec<Result<Vec<(usize, f64)>, ClusterError>> = (0..n)
         .into_par_iter()
         .map_init(
-            || (vec![0.0; n], Vec::with_capacity(n)),
+            || (vec![0.0; n], Vec::with_capacity(2 * keep)),
             |(values, candidates), i| {
                 values.fill(0.0);
                 row(i, values);
@@ -100,22 +100,50 @@ pub fn knn_similarity(
 /// The `keep` largest positive off-diagonal values of row `i` (ties: the
 /// lesser [`tie_key`] first), as `(column, value)` sorted by column; or the
 /// first non-finite or negative value of the row.
+///
+/// One pass over the row, holding at most `2 · keep` candidates: when the
+/// buffer fills, its `keep` best are kept and the worst of them becomes a
+/// floor, since a later value that does not beat it (in value, then tie key,
+/// then column) can never be among the `keep` best. Most of a row of C (its
+/// weak pairs) falls below the floor's value and costs a comparison; values
+/// tied with it (C has few distinct values) pass only with a lesser tie key,
+/// ever fewer as the floor rises. The selection is the whole row's, the
+/// order being total.
 fn nearest_neighbours(
     i: usize,
     keep: usize,
     values: &[f64],
     candidates: &mut Vec<(f64, u64, usize)>,
 ) -> Result<Vec<(usize, f64)>, ClusterError> {
+    // Validation first, by a vectorised test that can only fail on an
+    // invalid value (or a sum that overflows), then, if it fails, a search.
+    if !plausibly_valid(values)
+        && let Some((col, &value)) = values
+            .iter()
+            .enumerate()
+            .find(|&(_, &v)| !v.is_finite() || v < 0.0)
+    {
+        return Err(if value.is_finite() {
+            ClusterError::Negative { row: i, col, value }
+        } else {
+            ClusterError::NonFinite { row: i, col, value }
+        });
+    }
     candidates.clear();
+    // Worse than any positive value.
+    let mut floor = (0.0, u64::MAX, usize::MAX);
     for (col, &value) in values.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(ClusterError::NonFinite { row: i, col, value });
-        }
-        if value < 0.0 {
-            return Err(ClusterError::Negative { row: i, col, value });
-        }
-        if value > 0.0 && col != i {
-            candidates.push((value, tie_key(i, col), col));
+        if value >= floor.0 && value > 0.0 && col != i {
+            // `closer(candidate, floor)`, the key computed once the values tie.
+            let key = tie_key(i, col);
+            if value > floor.0 || (key, col) < (floor.1, floor.2) {
+                candidates.push((value, key, col));
+                if candidates.len() == 2 * keep {
+                    candidates.select_nth_unstable_by(keep - 1, closer);
+                    candidates.truncate(keep);
+                    floor = candidates[keep - 1];
+                }
+            }
         }
     }
     if candidates.len() > keep {
@@ -125,6 +153,24 @@ fn nearest_neighbours(
     let mut nearest: Vec<(usize, f64)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
     nearest.sort_unstable_by_key(|&(col, _)| col);
     Ok(nearest)
+}
+
+/// Whether every value may be finite and non-negative: their least value is
+/// not negative and their sum is finite (a NaN or an infinity makes it NaN
+/// or infinite), in eight lanes. `false` for every row holding an invalid
+/// value, and for valid rows only when their sum overflows.
+fn plausibly_valid(values: &[f64]) -> bool {
+    let (chunks, rest) = values.as_chunks::<8>();
+    let (mut sums, mut least) = ([0.0f64; 8], [0.0f64; 8]);
+    for chunk in chunks {
+        for ((sum, low), &v) in sums.iter_mut().zip(&mut least).zip(chunk) {
+            *sum += v;
+            *low = low.min(v);
+        }
+    }
+    let sum = sums.iter().chain(rest).sum::<f64>();
+    let low = least.iter().chain(rest).fold(0.0f64, |a, &b| a.min(b));
+    sum.is_finite() && low >= 0.0
 }
 
 /// The neighbour order of a row's candidates `(value, tie key, column)`: the
