@@ -342,6 +342,11 @@ fn boxes<const D: usize>(
     let stamp = Some(timestamp(time));
     let mut points = Vec::new();
     for (object, (origin, shape)) in layout.placements.iter().zip(shapes).enumerate() {
+        // A turned object's box is its turned box.
+        let shape = &layout
+            .turns
+            .get(object)
+            .map_or(*shape, |t| t.extent(*shape));
         // Each slice of the object along the axes before the last two gets its own box.
         let leading = D.saturating_sub(2);
         let slices: usize = shape[..leading].iter().product();

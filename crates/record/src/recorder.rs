@@ -413,12 +413,6 @@ fn recordable<const D: usize>(agent: &Agent<D>, seed: u64) -> Result<(), RecordE
             "a sensor noise not keyed by the run's seed {seed} and the world's {values} values"
         )));
     }
-    if agent.rotates() {
-        return Err(RecordError::Unrecordable(
-            "turning objects or rotation-aware matching (objects.p_rotate, matching.rotations)"
-                .into(),
-        ));
-    }
     Ok(())
 }
 
@@ -460,6 +454,7 @@ fn world_message<const D: usize>(agent: &Agent<D>) -> schema::World {
         noise_agent: noise.agent(),
         matching_cells: tolerance.cells as u32,
         matching_delta: u32::from(tolerance.delta),
+        matching_rotations: u32::from(agent.rotations),
     }
 }
 
@@ -802,6 +797,14 @@ impl<const D: usize> Recorder<D> {
             environment: layout.environment as u32,
             placements: numbers(layout.placements.iter().flatten().copied()),
             paste_order: numbers(layout.paste_order.iter().copied()),
+            turns: match layout.turns.iter().all(|t| t.is_none()) {
+                true => Vec::new(),
+                false => layout
+                    .turns
+                    .iter()
+                    .map(|t| u32::from(t.quarters()))
+                    .collect(),
+            },
         };
         push(channels.scene, layout_message.encode_to_vec());
         push(channels.stats, stats.encode_to_vec());

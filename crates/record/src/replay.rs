@@ -8,11 +8,11 @@ use std::time::Duration;
 use ndarray::Array2;
 use thiserror::Error;
 use umwelt_explore::{
-    Algorithm, Counts, Entry, Matcher, Memory, MemoryMode, Tally, Tolerance, Validity,
+    Algorithm, Counts, Entry, Memory, MemoryMode, Tally, Tolerance, TurnMatcher, Validity,
 };
 use umwelt_world::{
     ForDimension, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, ScanBuffer, Sensor,
-    State, volume, with_dimension,
+    State, Turn, volume, with_dimension,
 };
 
 use crate::read::{Contents, Damage, walk};
@@ -380,9 +380,24 @@ fn compose<const D: usize>(
     if !order.iter().copied().eq(0..objects.len() as u32) {
         return Err(bad("its paste order is not a permutation of the objects"));
     }
+    if !(scene.turns.is_empty() || scene.turns.len() == objects.len())
+        || scene.turns.iter().any(|&q| q > 3 || (q > 0 && D < 2))
+    {
+        return Err(bad(
+            "its turns are not a quarter turn per object (2D and 3D)",
+        ));
+    }
     let mut grid = environment.clone();
     for &k in &scene.paste_order {
-        let object = &objects[k as usize];
+        let turn = Turn::new(scene.turns.get(k as usize).map_or(0, |&q| q as u8));
+        let turned;
+        let object = match turn.is_none() {
+            true => &objects[k as usize],
+            false => {
+                turned = turn.grid(&objects[k as usize]);
+                &turned
+            }
+        };
         let origin = axes::<D>("a placement", &scene.placements[k as usize * D..][..D])?;
         if (0..D).any(|a| origin[a].saturating_add(object.shape()[a]) > grid.shape()[a]) {
             return Err(bad("an object lies outside the world"));
@@ -578,7 +593,16 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
 
     let mut from_outcomes = Tally::new(n, scenes as u32);
     let mut rederived = Tally::new(n, scenes as u32);
-    let mut matcher = Matcher::with_tolerance(&memory, &sensor, tolerance);
+    let rotations = match world.matching_rotations {
+        0 => false,
+        1 if D >= 2 => true,
+        r => {
+            return Err(invalid(format!(
+                "/world matching_rotations = {r}: 0, or 1 in a 2D or 3D world"
+            )));
+        }
+    };
+    let mut matcher = TurnMatcher::new(&memory, &sensor, tolerance, rotations);
     let (mut validity, mut scan) = (Validity::new(n), ScanBuffer::default());
     let mut before: Option<&schema::Scene> = None;
     for (&index, scene) in &contents.scenes {

@@ -13,7 +13,7 @@
 //! ```
 //! use prost::Message;
 //! use umwelt_record::schema::{self, Scene};
-//! let scene = Scene { index: 3, environment: 1, placements: vec![4, 7], paste_order: vec![0] };
+//! let scene = Scene { index: 3, environment: 1, placements: vec![4, 7], paste_order: vec![0], turns: vec![] };
 //! let decoded = Scene::decode(scene.encode_to_vec().as_slice()).unwrap();
 //! assert_eq!(decoded, scene);
 //! assert_eq!(schema::message("Scene").unwrap().topic, "/scene");
@@ -279,6 +279,9 @@ messages! {
         /// Tolerant matching (matching.delta): two cell values count as equal when they differ
         /// by at most this.
         matching_delta: single uint32 = 15,
+        /// Rotation-aware matching (matching.rotations): 1 if a transition also holds when its
+        /// quarter-turned copy does, 0 (and in older logs) if not.
+        matching_rotations: single uint32 = 16,
     }
 
     /// The memory: one entry (m_i, s_i) per salient position of the first scene, and for a memory
@@ -322,6 +325,9 @@ messages! {
         placements: repeated uint32 = 3,
         /// Object indices in paste order (later ones cover earlier ones).
         paste_order: repeated uint32 = 4,
+        /// Each object's quarter turns (0 to 3, in the plane of axes 0 and 1; objects.p_rotate),
+        /// one number per object; empty (and in older logs): no object is turned.
+        turns: repeated uint32 = 5,
     }
 
     /// One scene's counts, for plotting.

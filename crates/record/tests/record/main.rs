@@ -10,3 +10,4 @@ mod noise;
 mod python;
 mod readers;
 mod round_trip;
+mod turning;

@@ -196,6 +196,7 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     noise_agent,
                     matching_cells,
                     matching_delta,
+                    matching_rotations,
                 }
             ),
             "umwelt.record.Memory" => compare!(
@@ -218,7 +219,8 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     index,
                     environment,
                     placements,
-                    paste_order
+                    paste_order,
+                    turns
                 }
             ),
             "umwelt.record.Environment" => compare!(pool, data, Environment { id, values }),
