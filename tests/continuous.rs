@@ -4,12 +4,12 @@
 
 mod common;
 
-use common::{tmp, tree, umwelt};
+use common::{succeed, tmp, tree};
 use ndarray::{Array1, Array2};
 use ndarray_npy::read_npy;
 
 fn run(dir: &std::path::Path, threads: &str) {
-    let out = umwelt(&[
+    succeed(&[
         "run",
         "sim2-continuous",
         "--set",
@@ -21,11 +21,6 @@ fn run(dir: &std::path::Path, threads: &str) {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]
@@ -74,7 +69,7 @@ fn a_learning_memory_writes_its_timeline_and_divides_by_the_scenes_explored() {
 #[test]
 fn the_papers_memory_writes_no_timeline() {
     let dir = tmp("first-scene");
-    let out = umwelt(&[
+    succeed(&[
         "run",
         "sim2",
         "--set",
@@ -82,7 +77,6 @@ fn the_papers_memory_writes_no_timeline() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
     assert!(dir.join("counts.npy").exists());
     assert!(!dir.join("acquired.npy").exists() && !dir.join("explored.npy").exists());
 }
@@ -91,32 +85,19 @@ fn the_papers_memory_writes_no_timeline() {
 fn a_learning_run_records_and_replays_to_its_own_c() {
     let (dir, replayed) = (tmp("learning-run"), tmp("learning-replay"));
     let log = tmp("learning-log").with_extension("mcap");
-    let out = umwelt(&[
+    let (log_path, dir_path) = (log.to_str().unwrap(), dir.to_str().unwrap());
+    let changes = "scenes.changes=20";
+    succeed(&[
         "run",
         "sim2-continuous",
         "--set",
-        "scenes.changes=20",
+        changes,
         "--record",
-        log.to_str().unwrap(),
+        log_path,
         "--out",
-        dir.to_str().unwrap(),
+        dir_path,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = umwelt(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--out",
-        replayed.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(&["replay", log_path, "--out", replayed.to_str().unwrap()]);
     let c = |d: &std::path::Path| -> Array2<f64> { read_npy(d.join("C.npy")).unwrap() };
     assert_eq!(c(&dir), c(&replayed));
     let _ = std::fs::remove_file(&log);

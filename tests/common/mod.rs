@@ -13,6 +13,19 @@ pub fn umwelt(args: &[&str]) -> Output {
         .expect("umwelt runs")
 }
 
+/// Runs the `umwelt` binary with `args` and checks that it succeeds (its
+/// stderr, if not).
+pub fn succeed(args: &[&str]) -> Output {
+    let out = umwelt(args);
+    assert!(
+        out.status.success(),
+        "umwelt {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Runs the `umwelt` binary with `args` in the working directory `dir`.
 pub fn umwelt_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_umwelt"))
