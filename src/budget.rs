@@ -76,7 +76,13 @@ impl Budget {
         let scenes = config.scenes.changes as u64 + 1;
         let (shape, sensor) = (&config.world.shape, &config.sensor.shape);
         self.check(
-            world_bytes(shape, sensor, config.objects.count, scenes, threads),
+            world_bytes(
+                shape,
+                sensor,
+                config.objects.count,
+                scenes,
+                (threads, config.matching.rotations),
+            ),
             || {
                 format!(
                     "world.shape {shape:?} with sensor.shape {sensor:?} over {scenes} scenes on {threads} threads"
@@ -149,13 +155,15 @@ fn product(values: impl IntoIterator<Item = usize>) -> u64 {
 /// What the world of one agent holds, before its memory is known: per thread
 /// (`threads` explore at once) a scene and its environment, the filter
 /// responses and the matcher's offset table (`Π (2 P_k − 1)` slots of 8 bytes,
-/// `P_k` sensor positions per axis); once, the scene plan.
+/// `P_k` sensor positions per axis), and with rotation-aware matching
+/// (`rotations`) three more, one per turned memory (spanning, at most, the
+/// larger of `P_0` and `P_1` on both axes 0 and 1); once, the scene plan.
 pub fn world_bytes(
     shape: &[usize],
     sensor: &[usize],
     objects: usize,
     scenes: u64,
-    threads: usize,
+    (threads, rotations): (usize, bool),
 ) -> u64 {
     let cells = product(shape.iter().copied());
     let positions: Vec<usize> = shape
@@ -164,10 +172,18 @@ pub fn world_bytes(
         .map(|(&s, &c)| s.saturating_sub(c) + 1)
         .collect();
     let offsets = product(positions.iter().map(|&p| 2 * p - 1));
+    let turned = match rotations {
+        false => 0,
+        true => {
+            let widest = positions.iter().take(2).copied().max().unwrap_or(1);
+            let span = |(k, &p): (usize, &usize)| 2 * if k < 2 { widest } else { p } - 1;
+            product(positions.iter().enumerate().map(span)).saturating_mul(3)
+        }
+    };
     let per_thread = cells
         .saturating_mul(2)
         .saturating_add(product(positions.iter().copied()).saturating_mul(8))
-        .saturating_add(offsets.saturating_mul(8));
+        .saturating_add(offsets.saturating_add(turned).saturating_mul(8));
     let plan = scenes.saturating_mul(64 + 16 * objects as u64 * shape.len() as u64);
     per_thread
         .saturating_mul(threads as u64)
@@ -233,5 +249,16 @@ mod tests {
         assert!(large <= 12 * n * n);
         // A study agent keeps no snapshot and writes nothing.
         assert_eq!(peak_bytes(327, 351, &[], 1, true, None), 327 * 327 * 18);
+    }
+
+    #[test]
+    fn rotation_aware_matching_adds_three_turned_offset_tables_per_thread() {
+        // sim2: 48 × 48 positions, offsets 95 × 95; a 40 × 30 world turns into 40 × 40 spans.
+        let plain = world_bytes(&[50, 50], &[3, 3], 3, 351, (2, false));
+        let turning = world_bytes(&[50, 50], &[3, 3], 3, 351, (2, true));
+        assert_eq!(turning - plain, 2 * 3 * 95 * 95 * 8);
+        let plain = world_bytes(&[42, 32], &[3, 3], 3, 351, (1, false));
+        let turning = world_bytes(&[42, 32], &[3, 3], 3, 351, (1, true));
+        assert_eq!(turning - plain, 3 * 79 * 79 * 8);
     }
 }
