@@ -1,27 +1,14 @@
 //! Properties of the explorer: the fast path equals the paper's literal
 //! algorithm on random worlds of every dimension, and counts merge exactly.
 
+mod common;
+
+use common::{moved, saliency, small_sim2};
 use proptest::prelude::*;
 use umwelt_explore::{
     Agent, Algorithm, Counts, Matcher, Memory, Tally, Tolerance, Validity, literal, split,
 };
-use umwelt_world::{
-    Appearance, Filter, Grid, Noise, Rational, Saliency, Scale, Sensor, WorldSpec, volume,
-};
-
-/// A random filter with small integer coefficients; threshold 0.
-fn saliency(coefficients: &[i64], values: u8) -> Option<Saliency> {
-    let filter: Vec<Rational> = coefficients.iter().map(|&c| Rational::new(c, 2)).collect();
-    Saliency::new(
-        &Filter::Explicit(filter)
-            .coefficients([coefficients.len()])
-            .ok()?,
-        Rational::new(0, 1),
-        Scale::Raw,
-        values,
-    )
-    .ok()
-}
+use umwelt_world::{Grid, Noise, Sensor, volume};
 
 /// Random world shapes and sensors of dimension D with few values.
 fn grids<const D: usize>(
@@ -81,22 +68,6 @@ fn both<const D: usize>(
     ))
 }
 
-/// `scene` with a box of `first` copied to another place (a moved "object").
-fn moved<const D: usize>(first: &Grid<D>, scene: &Grid<D>, shift: [usize; D]) -> Grid<D> {
-    let shape = first.shape();
-    let mut out = scene.clone();
-    let patch_shape: [usize; D] = std::array::from_fn(|k| (shape[k] - shift[k]).max(1));
-    let mut values = Vec::new();
-    for index in 0..volume(patch_shape) {
-        values.push(first.get(umwelt_world::unravel(patch_shape, index)));
-    }
-    out.paste(
-        &Grid::from_values(patch_shape, values),
-        std::array::from_fn(|k| shape[k] - patch_shape[k]),
-    );
-    out
-}
-
 fn fast_equals_literal<const D: usize>(max_extent: usize) -> impl Strategy<Value = ()> {
     (
         grids::<D>(max_extent),
@@ -124,21 +95,6 @@ proptest! {
     fn fast_equals_literal_in_3d(() in fast_equals_literal::<3>(5)) {}
 }
 
-fn sim2_like(changes: usize, p_env: f64) -> WorldSpec<2> {
-    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
-    WorldSpec {
-        shape: [24, 24],
-        values: 3,
-        objects: vec![[10, 10]; 2],
-        sensor: [3, 3],
-        saliency: Saliency::new(&filter, Rational::new(1, 5), Scale::MinMax, 3).unwrap(),
-        changes,
-        p_env,
-        placement_tries: 1000,
-        appearance: Appearance::default(),
-    }
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
@@ -146,7 +102,7 @@ proptest! {
     /// the fast explorer counts exactly what the literal one counts.
     #[test]
     fn fast_and_literal_explorations_count_the_same(seed in 0u64..1000, p_env in 0.0f64..0.5) {
-        let agent = Agent::new(sim2_like(12, p_env), seed, 3).unwrap();
+        let agent = Agent::new(small_sim2(3, 12, p_env), seed, 3).unwrap();
         let fast = agent.explorer(Algorithm::Fast).batch(0..13, |_, _, _| {});
         let literal = agent.explorer(Algorithm::Literal).batch(0..13, |_, _, _| {});
         prop_assert_eq!(fast, literal);
@@ -159,7 +115,7 @@ proptest! {
         cuts in proptest::collection::btree_set(1usize..40, 0..6),
         order in Just(()).prop_perturb(|_, mut rng| rng.random::<u64>()),
     ) {
-        let agent = Agent::new(sim2_like(40, 0.1), seed, 0).unwrap();
+        let agent = Agent::new(small_sim2(3, 40, 0.1), seed, 0).unwrap();
         let explorer = agent.explorer(Algorithm::Fast);
         let sequential = explorer.batch(0..41, |_, _, _| {});
         let mut bounds: Vec<usize> = std::iter::once(0).chain(cuts).chain(std::iter::once(41)).collect();
@@ -181,7 +137,7 @@ proptest! {
 
 #[test]
 fn one_and_two_threads_count_the_same() {
-    let agent = Agent::new(sim2_like(100, 0.05), 11, 0).unwrap();
+    let agent = Agent::new(small_sim2(3, 100, 0.05), 11, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let run = |threads: usize, batch: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -202,7 +158,7 @@ fn one_and_two_threads_count_the_same() {
 
 #[test]
 fn the_first_scene_validates_every_transition() {
-    let agent = Agent::new(sim2_like(3, 0.0), 5, 0).unwrap();
+    let agent = Agent::new(small_sim2(3, 3, 0.0), 5, 0).unwrap();
     for algorithm in [Algorithm::Fast, Algorithm::Literal] {
         let counts = agent.explorer(algorithm).batch(0..1, |_, _, _| {});
         assert!(counts.valid().to_u32().iter().all(|&c| c == 1));

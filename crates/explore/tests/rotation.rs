@@ -5,67 +5,17 @@
 //! validates exactly the turned triplets; and whole explorations of rotating
 //! objects count the same with both algorithms and any thread count.
 
+mod common;
+
+use common::{Case, cases, saliency};
 use proptest::prelude::*;
 use umwelt_explore::{
     Agent, Algorithm, Matcher, Memory, Tolerance, TurnMatcher, Validity, literal, literal_rotating,
     split, turned_memory, turns,
 };
 use umwelt_world::{
-    Appearance, Filter, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, Sensor, Turn,
-    WorldSpec, volume,
+    Appearance, Filter, Grid, Noise, Rational, Saliency, Scale, Sensor, Turn, WorldSpec,
 };
-
-/// Two scenes, a sensor, a filter, values, noise, a tolerance's `(h, d)` and a seed.
-type Case<const D: usize> = (
-    Grid<D>,
-    Grid<D>,
-    [usize; D],
-    Vec<i64>,
-    u8,
-    NoiseSpec,
-    (usize, u8),
-    u64,
-);
-
-/// Random cases; `square` makes the world and the sensor square in axes 0 and 1.
-fn cases<const D: usize>(max_extent: usize, square: bool) -> impl Strategy<Value = Case<D>> {
-    (
-        2u8..=4,
-        proptest::array::uniform::<_, D>(3..=max_extent),
-        proptest::array::uniform::<_, D>(1usize..=3),
-        prop_oneof![Just(0.0), 0.0f64..0.3],
-        prop_oneof![Just(NoiseKind::Uniform), Just(NoiseKind::Jitter)],
-        any::<u64>(),
-    )
-        .prop_flat_map(move |(values, mut shape, mut sensor, p, kind, seed)| {
-            if square {
-                shape[1] = shape[0];
-                sensor[1] = sensor[0];
-            }
-            let sensor: [usize; D] = std::array::from_fn(|k| sensor[k].min(shape[k]));
-            let (n, cells) = (volume(shape), volume(sensor));
-            (
-                proptest::collection::vec(1..=values, n)
-                    .prop_map(move |v| Grid::from_values(shape, v)),
-                proptest::collection::vec(1..=values, n)
-                    .prop_map(move |v| Grid::from_values(shape, v)),
-                Just(sensor),
-                proptest::collection::vec(-2i64..=2, cells),
-                Just(values),
-                Just(NoiseSpec { p, kind }),
-                (0..=cells.min(2), 0u8..=1),
-                Just(seed),
-            )
-        })
-}
-
-/// A random filter with small integer coefficients; threshold 0.
-fn saliency(filter: &[i64], values: u8) -> Option<Saliency> {
-    let filter: Vec<Rational> = filter.iter().map(|&c| Rational::new(c, 2)).collect();
-    let cells = filter.len();
-    let coefficients = Filter::Explicit(filter).coefficients([cells]).ok()?;
-    Saliency::new(&coefficients, Rational::new(0, 1), Scale::Raw, values).ok()
-}
 
 /// `scene` with `first` turned by `turn` pasted at its origin, where it fits
 /// (a turned object), else `scene`.
@@ -159,16 +109,16 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
-    fn rotating_fast_equals_literal_in_2d(case in cases::<2>(8, false)) { check(case)?; }
+    fn rotating_fast_equals_literal_in_2d(case in cases::<2>(8, false, 2)) { check(case)?; }
 
     #[test]
-    fn rotating_fast_equals_literal_in_square_2d(case in cases::<2>(8, true)) { check(case)?; }
+    fn rotating_fast_equals_literal_in_square_2d(case in cases::<2>(8, true, 2)) { check(case)?; }
 
     #[test]
-    fn rotating_fast_equals_literal_in_3d(case in cases::<3>(5, false)) { check(case)?; }
+    fn rotating_fast_equals_literal_in_3d(case in cases::<3>(5, false, 2)) { check(case)?; }
 
     #[test]
-    fn rotating_fast_equals_literal_in_square_3d(case in cases::<3>(5, true)) { check(case)?; }
+    fn rotating_fast_equals_literal_in_square_3d(case in cases::<3>(5, true, 2)) { check(case)?; }
 }
 
 /// A filter invariant under quarter turns of a square sensor: random

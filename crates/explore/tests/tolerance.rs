@@ -4,81 +4,22 @@
 //! kinds; whole noisy, tolerant explorations count the same with both
 //! algorithms and with any thread count.
 
+mod common;
+
+use common::{Case, cases, moved, saliency, small_sim2};
 use proptest::prelude::*;
-use umwelt_explore::split;
 use umwelt_explore::{
-    Agent, Algorithm, Matcher, Memory, MemoryMode, Neighbours, Tolerance, Validity, literal,
+    Agent, Algorithm, Matcher, Memory, MemoryMode, Neighbours, Tolerance, Validity, literal, split,
 };
+use umwelt_world::{Noise, NoiseKind, NoiseSpec, Sensor};
 
 const FIRST: MemoryMode = MemoryMode::FirstScene;
-use umwelt_world::{
-    Appearance, Filter, Grid, Noise, NoiseKind, NoiseSpec, Rational, Saliency, Scale, Sensor,
-    WorldSpec, volume,
-};
-
-/// Two scenes, a sensor, a filter, values, noise, a tolerance's `(h, d)` and a seed.
-type Case<const D: usize> = (
-    Grid<D>,
-    Grid<D>,
-    [usize; D],
-    Vec<i64>,
-    u8,
-    NoiseSpec,
-    (usize, u8),
-    u64,
-);
-
-fn cases<const D: usize>(max_extent: usize) -> impl Strategy<Value = Case<D>> {
-    (
-        2u8..=5,
-        proptest::array::uniform::<_, D>(3..=max_extent),
-        proptest::array::uniform::<_, D>(1usize..=3),
-        prop_oneof![Just(0.0), 0.0f64..0.3, Just(1.0)],
-        prop_oneof![Just(NoiseKind::Uniform), Just(NoiseKind::Jitter)],
-        any::<u64>(),
-    )
-        .prop_flat_map(|(values, shape, sensor, p, kind, seed)| {
-            let sensor: [usize; D] = std::array::from_fn(|k| sensor[k].min(shape[k]));
-            let (n, cells) = (volume(shape), volume(sensor));
-            (
-                proptest::collection::vec(1..=values, n)
-                    .prop_map(move |v| Grid::from_values(shape, v)),
-                proptest::collection::vec(1..=values, n)
-                    .prop_map(move |v| Grid::from_values(shape, v)),
-                Just(sensor),
-                proptest::collection::vec(-2i64..=2, cells),
-                Just(values),
-                Just(NoiseSpec { p, kind }),
-                (0..=cells, 0u8..=2),
-                Just(seed),
-            )
-        })
-}
-
-/// `scene` with the part of `first` after `shift` pasted at its origin (a moved object).
-fn moved<const D: usize>(first: &Grid<D>, scene: &Grid<D>, shift: [usize; D]) -> Grid<D> {
-    let shape = first.shape();
-    let patch: [usize; D] = std::array::from_fn(|k| shape[k] - shift[k].min(shape[k] - 1));
-    let values = (0..volume(patch))
-        .map(|index| {
-            let at = umwelt_world::unravel(patch, index);
-            first.get(std::array::from_fn(|k| at[k] + shape[k] - patch[k]))
-        })
-        .collect();
-    let mut out = scene.clone();
-    out.paste(&Grid::from_values(patch, values), [0; D]);
-    out
-}
 
 fn check<const D: usize>(
     (first, other, sensor, filter, values, spec, (h, d), seed): Case<D>,
 ) -> Result<(), TestCaseError> {
     let sensor = Sensor::new(first.shape(), sensor, values).unwrap();
-    let filter: Vec<Rational> = filter.iter().map(|&c| Rational::new(c, 2)).collect();
-    let coefficients = Filter::Explicit(filter)
-        .coefficients([sensor.cell_count()])
-        .unwrap();
-    let Ok(saliency) = Saliency::new(&coefficients, Rational::new(0, 1), Scale::Raw, values) else {
+    let Some(saliency) = saliency(&filter, values) else {
         return Ok(());
     };
     let noise = Noise::new(spec, &sensor, values, seed, 1).unwrap();
@@ -113,13 +54,13 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
-    fn noisy_tolerant_fast_equals_literal_in_1d(case in cases::<1>(40)) { check(case)?; }
+    fn noisy_tolerant_fast_equals_literal_in_1d(case in cases::<1>(40, false, usize::MAX)) { check(case)?; }
 
     #[test]
-    fn noisy_tolerant_fast_equals_literal_in_2d(case in cases::<2>(9)) { check(case)?; }
+    fn noisy_tolerant_fast_equals_literal_in_2d(case in cases::<2>(9, false, usize::MAX)) { check(case)?; }
 
     #[test]
-    fn noisy_tolerant_fast_equals_literal_in_3d(case in cases::<3>(5)) { check(case)?; }
+    fn noisy_tolerant_fast_equals_literal_in_3d(case in cases::<3>(5, false, usize::MAX)) { check(case)?; }
 }
 
 /// A state of `cells` cells with values in `1..=values`.
@@ -167,21 +108,6 @@ proptest! {
     }
 }
 
-fn sim2_like(changes: usize) -> WorldSpec<2> {
-    let filter = Filter::Paper2d.coefficients([3, 3]).unwrap();
-    WorldSpec {
-        shape: [24, 24],
-        values: 4,
-        objects: vec![[10, 10]; 2],
-        sensor: [3, 3],
-        saliency: Saliency::new(&filter, Rational::new(1, 5), Scale::MinMax, 4).unwrap(),
-        changes,
-        p_env: 0.1,
-        placement_tries: 1000,
-        appearance: Appearance::default(),
-    }
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(16))]
 
@@ -197,7 +123,7 @@ proptest! {
     ) {
         let kind = if jitter { NoiseKind::Jitter } else { NoiseKind::Uniform };
         let tolerance = Tolerance { cells: h, delta: d };
-        let agent = Agent::sensing(sim2_like(8), (NoiseSpec { p, kind }, tolerance), FIRST, seed, 3).unwrap();
+        let agent = Agent::sensing(small_sim2(4, 8, 0.1), (NoiseSpec { p, kind }, tolerance), FIRST, seed, 3).unwrap();
         let fast = agent.explorer(Algorithm::Fast).batch(0..9, |_, _, _| {});
         let literal = agent.explorer(Algorithm::Literal).batch(0..9, |_, _, _| {});
         prop_assert_eq!(fast, literal);
@@ -211,7 +137,7 @@ fn noisy_explorations_are_the_same_for_any_thread_count_and_batch() {
         kind: NoiseKind::Uniform,
     };
     let tolerance = Tolerance { cells: 1, delta: 0 };
-    let agent = Agent::sensing(sim2_like(60), (noise, tolerance), FIRST, 4, 0).unwrap();
+    let agent = Agent::sensing(small_sim2(4, 60, 0.1), (noise, tolerance), FIRST, 4, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let run = |threads: usize, batch: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -231,16 +157,23 @@ fn noisy_explorations_are_the_same_for_any_thread_count_and_batch() {
 
 #[test]
 fn noise_reaches_the_memory_and_tolerance_recovers_matches() {
-    let exact = Agent::new(sim2_like(30), 8, 0).unwrap();
+    let exact = Agent::new(small_sim2(4, 30, 0.1), 8, 0).unwrap();
     let noise = NoiseSpec {
         p: 0.05,
         kind: NoiseKind::Uniform,
     };
-    let noisy = Agent::sensing(sim2_like(30), (noise, Tolerance::EXACT), FIRST, 8, 0).unwrap();
+    let noisy = Agent::sensing(
+        small_sim2(4, 30, 0.1),
+        (noise, Tolerance::EXACT),
+        FIRST,
+        8,
+        0,
+    )
+    .unwrap();
     // The first scene is read through the noise too: its memory differs.
     assert_ne!(exact.memory.entries(), noisy.memory.entries());
     let tolerant = Agent::sensing(
-        sim2_like(30),
+        small_sim2(4, 30, 0.1),
         (noise, Tolerance { cells: 1, delta: 0 }),
         FIRST,
         8,
@@ -256,7 +189,7 @@ fn noise_reaches_the_memory_and_tolerance_recovers_matches() {
     assert!(valid(&tolerant) > valid(&noisy));
     assert!(
         Agent::sensing(
-            sim2_like(3),
+            small_sim2(4, 3, 0.1),
             (
                 noise,
                 Tolerance {
