@@ -25,14 +25,12 @@
 //! there too (≈ 5 s a call, a minute for ten samples), to keep the whole
 //! benchmark near a minute.
 
+mod common;
+
+use common::sim2_c;
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
-use ndarray::Array2;
 use std::hint::black_box;
 use std::time::Duration;
-use umwelt::agent::AgentRun;
-use umwelt::config::Config;
-use umwelt::explore::Algorithm;
-use umwelt::run::{batches, snapshot_ends};
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::eigen::{Solver, leading_eigenpairs};
 use umwelt_cluster::synthetic::PlantedBlocks;
@@ -57,23 +55,6 @@ fn sim2_like(n: usize) -> PlantedBlocks {
             ..blocks
         }
     }
-}
-
-/// The sim2 preset's C (seed 1, 327 entries), explored as `umwelt run sim2`
-/// explores it.
-fn sim2_c() -> Array2<f64> {
-    let config = Config::preset("sim2", &[]).expect("the sim2 preset");
-    let mut run = AgentRun::<2>::new(&config, 0).expect("the sim2 agent");
-    let scenes = run.agent.plan.len();
-    let ends = snapshot_ends(scenes);
-    let history = run.explore(
-        &batches(scenes, &ends),
-        &ends,
-        Algorithm::Fast,
-        &|_| {},
-        None,
-    );
-    history.last().expect("every scene").1.probability()
 }
 
 fn eigensolvers(c: &mut Criterion) {

@@ -25,6 +25,8 @@
 //! `cargo bench --bench instructions` (needs valgrind and `gungraun-runner`
 //! of the same version as the `gungraun` crate).
 
+mod common;
+
 use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
@@ -139,18 +141,7 @@ fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {
 /// Simulation 2's C itself (the preset, seed 1: 327 entries), as `umwelt run
 /// sim2` clusters it.
 fn sim2_c_setup(k: K) -> (ndarray::Array2<f64>, K) {
-    let config = Config::preset("sim2", &[]).unwrap();
-    let mut run = AgentRun::<2>::new(&config, 0).unwrap();
-    let scenes = run.agent.plan.len();
-    let ends = snapshot_ends(scenes);
-    let history = run.explore(
-        &batches(scenes, &ends),
-        &ends,
-        Algorithm::Fast,
-        &|_| {},
-        None,
-    );
-    (history.last().unwrap().1.probability(), k)
+    (common::sim2_c(), k)
 }
 
 #[library_benchmark]
