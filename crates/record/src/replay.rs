@@ -297,7 +297,7 @@ fn memory<const D: usize>(
     memory: &schema::Memory,
     sensor: &Sensor<D>,
     scenes: usize,
-    read: impl Fn(u32, usize) -> Result<State, Damage>,
+    mut read: impl FnMut(u32, usize) -> Result<State, Damage>,
 ) -> Result<Memory<D>, Damage> {
     let n = memory.entries as usize;
     let cells = sensor.cell_count();
@@ -552,10 +552,16 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             .ok_or_else(|| invalid(format!("scene {index} is missing")))?;
         grid(index, scene)
     };
+    // Entries come in acquisition order: each scene is composed once.
+    let mut composed: Option<(u32, Grid<D>)> = None;
     let read = |scene: u32, position: usize| -> Result<State, Damage> {
-        Ok(noise
-            .scene(scene as usize)
-            .reading(&sensor, &scene_grid(scene)?, position))
+        let grid = match composed.take() {
+            Some((at, grid)) if at == scene => grid,
+            _ => scene_grid(scene)?,
+        };
+        let state = noise.scene(scene as usize).reading(&sensor, &grid, position);
+        composed = Some((scene, grid));
+        Ok(state)
     };
     let memory = memory(logged_memory, &sensor, scenes, read)?;
     // The memory the logged scenes teach, under the logged rule.
