@@ -13,7 +13,10 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{
+    BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main,
+};
 use rayon::prelude::*;
 use umwelt::config::Config;
 use umwelt_explore::{Agent, Algorithm, MemoryMode, Tolerance};
@@ -44,10 +47,7 @@ fn single_agent(c: &mut Criterion) {
             black_box(acc)
         });
     });
-    group.bench_function("fast", |b| {
-        let explorer = agent.explorer(Algorithm::Fast);
-        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
-    });
+    whole_exploration(&mut group, "fast", &agent);
     group.sample_size(10);
     group.throughput(Throughput::Elements(20));
     group.bench_function("literal-20-scenes", |b| {
@@ -55,6 +55,16 @@ fn single_agent(c: &mut Criterion) {
         b.iter(|| black_box(explorer.batch(0..20, |_, _, _| {})));
     });
     group.finish();
+}
+
+/// Benchmarks `agent`'s whole fast exploration, one sequential batch, as `name`.
+fn whole_exploration(group: &mut BenchmarkGroup<'_, WallTime>, name: &str, agent: &Agent<2>) {
+    let scenes = agent.plan.len();
+    group.throughput(Throughput::Elements(scenes as u64));
+    group.bench_function(name, |b| {
+        let explorer = agent.explorer(Algorithm::Fast);
+        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
+    });
 }
 
 /// The whole fast exploration of one sim2 agent, exact and read through noise
@@ -74,12 +84,7 @@ fn noisy_tolerant(c: &mut Criterion) {
     ] {
         let agent =
             Agent::sensing(sim2(), (noise, tolerance), MemoryMode::FirstScene, 1, 0).unwrap();
-        let scenes = agent.plan.len();
-        group.throughput(Throughput::Elements(scenes as u64));
-        group.bench_function(name, |b| {
-            let explorer = agent.explorer(Algorithm::Fast);
-            b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
-        });
+        whole_exploration(&mut group, name, &agent);
     }
     group.finish();
 }
@@ -127,12 +132,7 @@ fn rotations(c: &mut Criterion) {
         let agent = Agent::new(config.world_spec::<2>().unwrap(), 1, 0)
             .unwrap()
             .with_rotations(config.matching.rotations);
-        let scenes = agent.plan.len();
-        group.throughput(Throughput::Elements(scenes as u64));
-        group.bench_function(name, |b| {
-            let explorer = agent.explorer(Algorithm::Fast);
-            b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
-        });
+        whole_exploration(&mut group, name, &agent);
     }
     group.finish();
 }

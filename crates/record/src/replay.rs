@@ -559,7 +559,9 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             Some((at, grid)) if at == scene => grid,
             _ => scene_grid(scene)?,
         };
-        let state = noise.scene(scene as usize).reading(&sensor, &grid, position);
+        let state = noise
+            .scene(scene as usize)
+            .reading(&sensor, &grid, position);
         composed = Some((scene, grid));
         Ok(state)
     };
