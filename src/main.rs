@@ -465,11 +465,14 @@ fn main() -> ExitCode {
             let out = out.unwrap_or_else(|| dirs[0].clone());
             merge(&dirs, &out).map(|rows| println!("{rows} agents merged into {}", out.display()))
         }
-        Command::Presets => PRESETS.iter().try_for_each(|(name, text)| {
-            let config = Config::from_table(text.parse()?)?;
-            println!("{name:<14} {}", config.description);
-            Ok(())
-        }),
+        Command::Presets => {
+            let width = PRESETS.iter().map(|(name, _)| name.len()).max().unwrap_or(0);
+            PRESETS.iter().try_for_each(|(name, text)| {
+                let config = Config::from_table(text.parse()?)?;
+                println!("{name:<width$} {}", config.description);
+                Ok(())
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
