@@ -4,7 +4,7 @@
 //! it was, and leaves no `summary.json` but theirs.
 
 mod common;
-use common::{copy_dir, tree, umwelt_in};
+use common::{copy_dir, ok, tree, umwelt_in};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,15 +29,6 @@ fn bad_input() -> i32 {
     2
 }
 
-fn ok(dir: &Path, args: &[&str]) {
-    let out = umwelt_in(dir, args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 /// The fixtures, made once: complete outputs the cases must not disturb, and
 /// damaged or foreign logs.
 fn fixtures() -> &'static Path {
@@ -46,28 +37,28 @@ fn fixtures() -> &'static Path {
         let dir = common::tmp("bad-input-fixtures");
         std::fs::create_dir_all(&dir).unwrap();
         let short = ["--set", "scenes.changes=5"];
-        ok(
+        ok(&umwelt_in(
             &dir,
             &[&["run", "sim1", "--out", "prev"], &short[..]].concat(),
-        );
-        ok(
+        ));
+        ok(&umwelt_in(
             &dir,
             &[
                 &["run", "sim1", "--out", "recorded", "--record", "log.mcap"],
                 &short[..],
             ]
             .concat(),
-        );
+        ));
         std::fs::remove_dir_all(dir.join("recorded")).unwrap();
         for (name, agents) in [("study", "3"), ("other", "4")] {
-            ok(
+            ok(&umwelt_in(
                 &dir,
                 &[
                     &["study", "sim1", "--agents", agents, "--out", name],
                     &short[..],
                 ]
                 .concat(),
-            );
+            ));
         }
         let log = std::fs::read(dir.join("log.mcap")).unwrap();
         std::fs::write(dir.join("cut.mcap"), &log[..log.len() * 2 / 3]).unwrap();
@@ -76,36 +67,17 @@ fn fixtures() -> &'static Path {
         std::fs::write(dir.join("flip.mcap"), flipped).unwrap();
         std::fs::write(dir.join("empty.mcap"), b"").unwrap();
         std::fs::write(dir.join("text.mcap"), b"not a log\n").unwrap();
-        std::fs::write(dir.join("foreign.mcap"), foreign_mcap()).unwrap();
+        // A valid MCAP file that is no umwelt log (Python's `mcap` writer, one JSON message).
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/record/tests/data/foreign.mcap"),
+            dir.join("foreign.mcap"),
+        )
+        .unwrap();
         std::fs::write(dir.join("file"), b"a plain file\n").unwrap();
         copy_dir(&dir.join("prev"), &dir.join("stray"));
         std::fs::create_dir(dir.join("stray").join("order.npy.tmp")).unwrap();
         dir
     })
-}
-
-/// A valid MCAP file that is no umwelt log: one JSON message on `/pose`.
-fn foreign_mcap() -> Vec<u8> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    let mut writer = mcap::Writer::new(&mut out).unwrap();
-    let schema = writer
-        .add_schema("other.Pose", "jsonschema", b"{}")
-        .unwrap();
-    let channel = writer
-        .add_channel(schema, "/pose", "json", &Default::default())
-        .unwrap();
-    let header = mcap::records::MessageHeader {
-        channel_id: channel,
-        sequence: 0,
-        log_time: 0,
-        publish_time: 0,
-    };
-    writer
-        .write_to_known_channel(&header, br#"{"x": 1}"#)
-        .unwrap();
-    writer.finish().unwrap();
-    drop(writer);
-    out.into_inner()
 }
 
 fn expand(arg: &str, tmp: &Path) -> String {

@@ -8,27 +8,15 @@
 //! has no such attribute) and a blocked name.
 
 mod common;
-use common::{copy_dir, tmp, tree, umwelt};
+use common::{copy_dir, ok, strs, tmp, tree, umwelt};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn ok(out: Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_umwelt")
-}
-
-fn strs(args: &[String]) -> Vec<&str> {
-    args.iter().map(String::as_str).collect()
 }
 
 /// Runs `umwelt args` under a file-size limit of `blocks` shell blocks;
@@ -63,7 +51,7 @@ fn immutable(path: &Path, on: bool) -> bool {
 }
 
 /// A run's files without its summary (whose timings differ from run to run).
-fn run_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+fn files_but_summary(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut files = tree(dir);
     files.remove("summary.json");
     files
@@ -77,7 +65,7 @@ fn complete_run(dir: &Path, reference: &Path) -> bool {
         serde_json::from_str(&std::fs::read_to_string(reference.join("summary.json")).unwrap())
             .unwrap();
     parsed.is_some_and(|p| p["labels"] == expected["labels"] && p["source"] == expected["source"])
-        && run_files(dir) == run_files(reference)
+        && files_but_summary(dir) == files_but_summary(reference)
 }
 
 const OLD: &[&str] = &["run", "sim1", "--set", "scenes.changes=40"];
@@ -93,9 +81,9 @@ fn with_out(args: &[&str], out: &Path) -> Vec<String> {
 /// An earlier complete run at `root/out` and a reference of the new run.
 fn setup(root: &Path) -> (PathBuf, BTreeMap<String, Vec<u8>>, PathBuf) {
     let out = root.join("out");
-    ok(umwelt(&strs(&with_out(OLD, &out))));
+    ok(&umwelt(&strs(&with_out(OLD, &out))));
     let reference = root.join("reference");
-    ok(umwelt(&strs(&with_out(NEW, &reference))));
+    ok(&umwelt(&strs(&with_out(NEW, &reference))));
     (out.clone(), tree(&out), reference)
 }
 
@@ -120,7 +108,7 @@ fn a_run_that_fails_while_writing_leaves_the_earlier_run_whole() {
     }
     // The staging directories that the killed runs left are removed by the
     // next run, which completes.
-    ok(umwelt(&strs(&args)));
+    ok(&umwelt(&strs(&args)));
     assert!(complete_run(&out, &reference));
     let left: Vec<_> = std::fs::read_dir(&root)
         .unwrap()
@@ -256,7 +244,7 @@ fn study_results(dir: &Path) -> Option<(String, Vec<u8>)> {
 fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
     let root = tmp("kill-study");
     let reference = root.join("reference");
-    ok(umwelt(&strs(&with_out(STUDY, &reference))));
+    ok(&umwelt(&strs(&with_out(STUDY, &reference))));
     let expected = study_results(&reference).unwrap();
     let figures = tree(&reference.join("figures"));
     for (i, moment) in moments(".finish-", &["runs.csv", "figures"])
@@ -272,7 +260,7 @@ fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
         }
         let mut resume = with_out(STUDY, &out);
         resume.push("--resume".into());
-        ok(umwelt(&strs(&resume)));
+        ok(&umwelt(&strs(&resume)));
         assert_eq!(
             study_results(&out).unwrap(),
             expected,
@@ -286,7 +274,7 @@ fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
 fn a_study_or_merge_that_fails_while_writing_loses_nothing() {
     let root = tmp("fault-study");
     let reference = root.join("reference");
-    ok(umwelt(&strs(&with_out(STUDY, &reference))));
+    ok(&umwelt(&strs(&with_out(STUDY, &reference))));
     let expected = study_results(&reference).unwrap();
     let out = root.join("out");
     let args = with_out(STUDY, &out);
@@ -300,7 +288,7 @@ fn a_study_or_merge_that_fails_while_writing_loses_nothing() {
     // Writes fail past the size limit while the outputs are drawn.
     let limit = limited(&strs(&resume), 8, true);
     failed(&limit, 1);
-    ok(umwelt(&strs(&resume)));
+    ok(&umwelt(&strs(&resume)));
     assert_eq!(study_results(&out).unwrap(), expected);
     let complete = tree(&out);
 
@@ -344,7 +332,7 @@ fn a_merge_killed_at_any_moment_leaves_no_false_completeness() {
     for (i, shard) in shards.iter().enumerate() {
         let mut args = with_out(STUDY, shard);
         args.extend(["--shard".into(), format!("{i}/2")]);
-        ok(umwelt(&strs(&args)));
+        ok(&umwelt(&strs(&args)));
     }
     let reference = root.join("reference");
     let merge = |out: &Path| -> Vec<String> {
@@ -354,7 +342,7 @@ fn a_merge_killed_at_any_moment_leaves_no_false_completeness() {
             .chain(["--out".into(), out.display().to_string()])
             .collect()
     };
-    ok(umwelt(&strs(&merge(&reference))));
+    ok(&umwelt(&strs(&merge(&reference))));
     let expected = study_results(&reference).unwrap();
     for (i, moment) in [0, 1, 2, 4, 8, 16, 32, 10_000]
         .into_iter()
@@ -367,7 +355,7 @@ fn a_merge_killed_at_any_moment_leaves_no_false_completeness() {
         if let Some(found) = study_results(&out) {
             assert_eq!(found, expected, "killed at {moment:?}");
         }
-        ok(umwelt(&strs(&merge(&out))));
+        ok(&umwelt(&strs(&merge(&out))));
         assert_eq!(study_results(&out).unwrap(), expected);
     }
 }
@@ -377,7 +365,7 @@ fn a_study_directory_in_use_is_refused_with_who_holds_it() {
     let root = tmp("lock");
     let out = root.join("out");
     let done = root.join("done");
-    ok(umwelt(&strs(&with_out(STUDY, &done))));
+    ok(&umwelt(&strs(&with_out(STUDY, &done))));
     std::fs::create_dir_all(&out).unwrap();
     // Another process's lock, as a running study holds it.
     let lock = std::fs::File::create(out.join(".lock")).unwrap();
@@ -398,7 +386,7 @@ fn a_study_directory_in_use_is_refused_with_who_holds_it() {
         "the refused study wrote its manifest"
     );
     lock.unlock().unwrap();
-    ok(umwelt(&strs(&with_out(STUDY, &out))));
+    ok(&umwelt(&strs(&with_out(STUDY, &out))));
 }
 
 /// `log` holds the log of `before`, or a complete log that replays.
@@ -426,7 +414,7 @@ fn a_recorded_run_that_fails_or_is_killed_keeps_the_earlier_log() {
     let log = root.join("keep.mcap");
     let mut first = with_out(OLD, &root.join("first"));
     first.extend(["--record".into(), log.display().to_string()]);
-    ok(umwelt(&strs(&first)));
+    ok(&umwelt(&strs(&first)));
     let before = std::fs::read(&log).unwrap();
     let mut args = with_out(NEW, &out);
     args.extend(["--record".into(), log.display().to_string()]);

@@ -25,7 +25,7 @@ fn a_build_without_mpi_refuses_to_be_one_of_several_ranks() {
 
 #[cfg(feature = "mpi")]
 mod ranks {
-    use super::common::{tmp, tree, umwelt};
+    use super::common::{deterministic_runs, ok, run_files, strs, tmp, tree, umwelt};
 
     use std::collections::BTreeMap;
     use std::path::Path;
@@ -58,36 +58,6 @@ mod ranks {
         mpirun.args(args).output().expect("mpirun runs")
     }
 
-    fn strs(args: &[String]) -> Vec<&str> {
-        args.iter().map(String::as_str).collect()
-    }
-
-    fn ok(out: &Output) {
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-
-    /// `runs.csv` without its measured columns (times and memory).
-    fn deterministic_runs(dir: &Path) -> Vec<Vec<String>> {
-        let text = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
-        let mut reader = csv::Reader::from_reader(text.as_bytes());
-        let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
-        let measured = umwelt::study::measured_columns();
-        let keep: Vec<usize> = (0..header.len())
-            .filter(|&i| !measured.contains(&header[i]))
-            .collect();
-        assert_eq!(keep.len() + measured.len(), header.len());
-        std::iter::once(header.clone())
-            .chain(reader.records().map(|r| {
-                let r = r.unwrap();
-                keep.iter().map(|&i| r[i].to_string()).collect()
-            }))
-            .collect()
-    }
-
     /// The files of a study that do not measure the run: `summary.csv` and the figures.
     fn study_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         let mut files = tree(&dir.join("figures"));
@@ -95,22 +65,6 @@ mod ranks {
             "summary.csv".into(),
             std::fs::read(dir.join("summary.csv")).unwrap(),
         );
-        files
-    }
-
-    /// Every output of a run but `summary.json`, and `summary.json` without what
-    /// measures the run (its timing, threads and memory).
-    fn run_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-        let mut files = tree(dir);
-        let text = files.remove("summary.json").expect("summary.json");
-        let mut summary: serde_json::Value = serde_json::from_slice(&text).unwrap();
-        for measured in ["timing", "threads", "peak_rss_bytes"] {
-            assert!(
-                summary.as_object_mut().unwrap().remove(measured).is_some(),
-                "{measured} in summary.json"
-            );
-        }
-        files.insert("summary.json".into(), summary.to_string().into_bytes());
         files
     }
 

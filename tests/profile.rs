@@ -1,20 +1,11 @@
 //! Where the time goes: stage timings, the `--profile` table and `--trace`.
 
 mod common;
-use common::{tmp, umwelt};
+use common::{ok, tmp, umwelt};
 
 use std::collections::HashMap;
 use std::path::Path;
 use umwelt::profile::Stage;
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

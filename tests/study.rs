@@ -1,42 +1,11 @@
 //! Monte Carlo studies: identical outputs across threads, shards and interruptions.
 
 mod common;
-use common::{tmp, umwelt};
+use common::{deterministic_runs, ok, tmp, umwelt};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn ok(out: Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// `runs.csv` without its measured columns (times and memory).
-fn deterministic_runs(dir: &Path) -> String {
-    let text = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let measured = umwelt::study::measured_columns();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&i| !measured.iter().any(|m| m == header[i]))
-        .collect();
-    assert_eq!(
-        keep.len() + measured.len(),
-        header.len(),
-        "every measured column is in runs.csv"
-    );
-    std::iter::once(text.lines().next().unwrap().to_string())
-        .chain(lines.map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",")
-        }))
-        .collect::<Vec<_>>()
-        .join("\n")
-}
 
 fn summary(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("summary.csv")).unwrap()
@@ -63,16 +32,16 @@ fn study(out: &Path, extra: &[&str]) -> Output {
 #[test]
 fn outputs_are_identical_across_threads_and_shards() {
     let (one, two) = (tmp("threads-1"), tmp("threads-2"));
-    ok(study(&one, &["--threads", "1"]));
-    ok(study(&two, &["--threads", "2"]));
+    ok(&study(&one, &["--threads", "1"]));
+    ok(&study(&two, &["--threads", "2"]));
     assert_eq!(deterministic_runs(&one), deterministic_runs(&two));
     assert_eq!(summary(&one), summary(&two));
-    let rows = deterministic_runs(&one).lines().count() - 1;
+    let rows = deterministic_runs(&one).len() - 1;
     assert_eq!(rows, 40);
 
     let shards: Vec<PathBuf> = (0..3).map(|i| tmp(&format!("shard-{i}"))).collect();
     for (i, dir) in shards.iter().enumerate() {
-        ok(study(dir, &["--shard", &format!("{i}/3")]));
+        ok(&study(dir, &["--shard", &format!("{i}/3")]));
         assert!(
             !dir.join("runs.csv").exists(),
             "a shard alone is not the study"
@@ -82,7 +51,7 @@ fn outputs_are_identical_across_threads_and_shards() {
     let mut args = vec!["merge"];
     args.extend(shards.iter().map(|d| d.to_str().unwrap()));
     args.extend(["--out", merged.to_str().unwrap()]);
-    ok(umwelt(&args));
+    ok(&umwelt(&args));
     assert_eq!(deterministic_runs(&one), deterministic_runs(&merged));
     assert_eq!(summary(&one), summary(&merged));
 
@@ -111,7 +80,7 @@ fn a_killed_study_resumes_to_identical_files() {
         "--threads",
         "1",
     ];
-    ok(umwelt(
+    ok(&umwelt(
         &[&args[..], &["--out", whole.to_str().unwrap()]].concat(),
     ));
 
@@ -152,7 +121,7 @@ fn a_killed_study_resumes_to_identical_files() {
     // Without --resume the directory is refused, with it the study completes.
     let again = umwelt(&[&args[..], &["--out", killed.to_str().unwrap()]].concat());
     assert_eq!(again.status.code(), Some(2));
-    ok(umwelt(
+    ok(&umwelt(
         &[&args[..], &["--out", killed.to_str().unwrap(), "--resume"]].concat(),
     ));
     assert_eq!(deterministic_runs(&whole), deterministic_runs(&killed));
@@ -174,7 +143,7 @@ fn a_killed_study_resumes_to_identical_files() {
 #[test]
 fn a_p_env_sweep_on_sim1_reproduces_the_two_background_levels() {
     let dir = tmp("p-env");
-    ok(umwelt(&[
+    ok(&umwelt(&[
         "study",
         "sim1",
         "--agents",
@@ -226,8 +195,8 @@ fn bad_study_input_is_one_line_and_exit_code_2() {
 #[test]
 fn a_damaged_block_is_named_by_merge_and_recomputed_by_resume() {
     let (whole, damaged) = (tmp("undamaged"), tmp("damaged"));
-    ok(study(&whole, &[]));
-    ok(study(&damaged, &[]));
+    ok(&study(&whole, &[]));
+    ok(&study(&damaged, &[]));
     let block = damaged.join("parts").join("block-000001.csv");
     let text = std::fs::read_to_string(&block).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
@@ -253,7 +222,7 @@ fn a_damaged_block_is_named_by_merge_and_recomputed_by_resume() {
     assert!(stderr.contains("block-000001.csv line 3"), "{stderr}");
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
 
-    ok(study(&damaged, &["--resume"]));
+    ok(&study(&damaged, &["--resume"]));
     assert_eq!(deterministic_runs(&whole), deterministic_runs(&damaged));
     assert_eq!(summary(&whole), summary(&damaged));
 }
@@ -261,12 +230,12 @@ fn a_damaged_block_is_named_by_merge_and_recomputed_by_resume() {
 #[test]
 fn a_recorded_study_logs_the_selected_agents_and_changes_no_result() {
     let (plain, recorded, logs) = (tmp("unrecorded"), tmp("recorded"), tmp("logs"));
-    ok(study(&plain, &[]));
+    ok(&study(&plain, &[]));
     let shards: Vec<PathBuf> = (0..2)
         .map(|i| tmp(&format!("recorded-shard-{i}")))
         .collect();
     for (i, dir) in shards.iter().enumerate() {
-        ok(study(
+        ok(&study(
             dir,
             &[
                 "--shard",
@@ -281,7 +250,7 @@ fn a_recorded_study_logs_the_selected_agents_and_changes_no_result() {
     let mut args = vec!["merge"];
     args.extend(shards.iter().map(|d| d.to_str().unwrap()));
     args.extend(["--out", recorded.to_str().unwrap()]);
-    ok(umwelt(&args));
+    ok(&umwelt(&args));
     assert_eq!(deterministic_runs(&plain), deterministic_runs(&recorded));
     assert_eq!(summary(&plain), summary(&recorded));
     // Agents 0 and 17 of both sweep points, from both shards; each replays.
@@ -302,7 +271,7 @@ fn a_recorded_study_logs_the_selected_agents_and_changes_no_result() {
     for name in &names {
         let replayed = tmp(&format!("replayed-{name}"));
         let path = logs.join(name);
-        ok(umwelt(&[
+        ok(&umwelt(&[
             "replay",
             path.to_str().unwrap(),
             "--out",

@@ -434,26 +434,13 @@ fn errors_tell_bad_input_from_failures_at_run_time() {
 
 #[test]
 fn a_valid_mcap_file_of_other_topics_is_not_an_umwelt_log() {
-    let mut out = std::io::Cursor::new(Vec::new());
-    let mut writer = mcap::Writer::new(&mut out).unwrap();
-    let schema = writer
-        .add_schema("other.Pose", "jsonschema", b"{}")
-        .unwrap();
-    let channel = writer
-        .add_channel(schema, "/pose", "json", &Default::default())
-        .unwrap();
-    let header = mcap::records::MessageHeader {
-        channel_id: channel,
-        sequence: 0,
-        log_time: 0,
-        publish_time: 0,
-    };
-    writer
-        .write_to_known_channel(&header, br#"{"x": 1}"#)
-        .unwrap();
-    writer.finish().unwrap();
-    drop(writer);
-    let error = replay_bytes(&out.into_inner()).unwrap_err();
+    // Written by Python's `mcap` writer (1.6): one JSON message on `/pose`.
+    let foreign = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/foreign.mcap"
+    ))
+    .expect("the foreign MCAP fixture");
+    let error = replay_bytes(&foreign).unwrap_err();
     assert!(error.is_bad_input());
     assert_eq!(
         error.to_string(),
