@@ -280,7 +280,30 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
                 world.sensor().salient_map(&first, world.saliency()),
             )?,
         )?;
-        write_counts(&dir.join("counts.npy"), counts.valid())?;
+        // The counts (n² values, the largest file by far) are written on their own
+        // thread while the figures are drawn on rayon's: the one is the kernel's
+        // copying, the other arithmetic.
+        let (written, drawn) = std::thread::scope(|scope| {
+            let writer = scope.spawn(|| write_counts(&dir.join("counts.npy"), counts.valid()));
+            let drawn = draw(
+                &dir.join("figures"),
+                &agent,
+                &Panels {
+                    history: &history,
+                    order: &order,
+                    boundaries: &boundaries,
+                    k: findings.k,
+                    scale: config.world.scale,
+                },
+            )
+            .at_run_time();
+            (
+                writer.join().expect("the counts' writer does not panic"),
+                drawn,
+            )
+        });
+        written?;
+        drawn?;
         // A memory that kept learning: each entry's acquisition scene, and
         // the scenes each pair was explored (derived from them).
         if !counts.uniform() {
@@ -321,18 +344,6 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         write_npy(&dir.join("labels.npy"), &column(&label_column))?;
         let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
         write_npy(&dir.join("order.npy"), &column(&order_column))?;
-        draw(
-            &dir.join("figures"),
-            &agent,
-            &Panels {
-                history: &history,
-                order: &order,
-                boundaries: &boundaries,
-                k: findings.k,
-                scale: config.world.scale,
-            },
-        )
-        .at_run_time()?;
         Ok(())
     })?;
     let mut summary = Summary {
