@@ -49,9 +49,8 @@
 #![warn(missing_docs)]
 
 mod colormap;
-mod draw;
 mod error;
-mod layout;
+mod figure;
 mod matrix;
 mod plots;
 mod scene;

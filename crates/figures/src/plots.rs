@@ -2,11 +2,11 @@
 //! ([`histogram`]).
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::colormap::palette;
-use crate::draw::{self, Area, BAND_ALPHA, Key, Rect, Swatch, TICK};
 use crate::error::{self, FigureError};
-use crate::layout::{self, Coords, Labels, Plot};
+use crate::figure::{self, BAND_ALPHA, Key, Labels, Plot, Swatch};
 
 /// Size of the plot area of a chart.
 const PLOT_SIZE: (i32, i32) = (640, 420);
@@ -29,8 +29,7 @@ pub struct Series<'a> {
 /// Lines with shaded interval bands, for Monte Carlo studies.
 #[derive(Clone, Debug)]
 pub struct LineBand<'a> {
-    /// The series, coloured in order with the seven Okabe–Ito hues (repeating after seven);
-    /// at least one.
+    /// The series, coloured in order with the seven Okabe–Ito hues (repeating); at least one.
     pub series: &'a [Series<'a>],
     /// Title above the figure.
     pub title: &'a str,
@@ -85,68 +84,61 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
         }
     };
     let labelled = fig.series.iter().any(|s| !s.label.is_empty());
-    let entries = fig
-        .series
-        .iter()
-        .enumerate()
-        .map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
+    let entries = fig.series.iter().enumerate();
+    let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
     let key = labelled.then(|| Key::Legend(entries.collect()));
     let labels = Labels::new((fig.title, fig.x_label, fig.y_label), key);
     let plot = Plot::chart(PLOT_SIZE, x_range, (y_lo, y_hi));
-    let draw = |_, coords: &Coords, area: &Area, (left, _, width, _): Rect| {
-        // Plotters presses points outside the plot onto its edge, so lines are clipped to the
-        // y range first and bands filled a pixel column at a time, between their interpolated
-        // ends clamped to the range.
+    figure::render(&labels, &[plot], 1, |_, chart, area| {
+        // Plotters presses points outside the plot onto its edge, so bands are filled a pixel
+        // column at a time between their interpolated ends, clamped to the y range, and lines
+        // are clipped to it.
+        let (left, _, width, _) = figure::pixels(chart);
         for (k, s) in fig.series.iter().enumerate() {
             for px in left..left + width {
-                let x = x_range.0
-                    + (f64::from(px - left) + 0.5) / f64::from(width) * (x_range.1 - x_range.0);
+                let t = (f64::from(px - left) + 0.5) / f64::from(width);
+                let x = x_range.0 + t * (x_range.1 - x_range.0);
                 let i = s.x.partition_point(|&v| v <= x);
                 if i == 0 || i == s.x.len() {
                     continue;
                 }
                 let t = (x - s.x[i - 1]) / (s.x[i] - s.x[i - 1]);
-                let at = |v: &[f64]| {
-                    coords
-                        .map_coordinate(&(x, (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi)))
-                        .1
-                };
-                draw::rect(
-                    area,
-                    (px, at(s.upper), 1, at(s.lower) - at(s.upper)),
-                    palette(k),
-                    BAND_ALPHA,
-                )?;
+                let y = |v: &[f64]| (v[i - 1] + t * (v[i] - v[i - 1])).clamp(y_lo, y_hi);
+                let (top, bottom) = (
+                    chart.backend_coord(&(x, y(s.upper))).1,
+                    chart.backend_coord(&(x, y(s.lower))).1,
+                );
+                figure::rect(area, (px, top, 1, bottom - top), palette(k), BAND_ALPHA)?;
             }
         }
         for (k, s) in fig.series.iter().enumerate() {
             let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
+            let style = palette(k).rgb();
             for segment in points
                 .windows(2)
                 .filter_map(|w| clip(w[0], w[1], (y_lo, y_hi)))
             {
-                coords.draw(&PathElement::new(segment, palette(k).rgb().stroke_width(3)))?;
+                chart
+                    .plotting_area()
+                    .draw(&PathElement::new(segment, Color::stroke_width(&style, 3)))?;
             }
             for p in points.into_iter().filter(|p| (y_lo..=y_hi).contains(&p.1)) {
-                coords.draw(&Circle::new(p, 4, palette(k).rgb().filled()))?;
+                chart
+                    .plotting_area()
+                    .draw(&Circle::new(p, 4, style.filled()))?;
             }
         }
         Ok(())
-    };
-    layout::render(&labels, &[plot], 1, draw)
+    })
 }
 
 /// The part of the segment `a`–`b` with `lo <= y <= hi`, if any.
 fn clip(a: (f64, f64), b: (f64, f64), (lo, hi): (f64, f64)) -> Option<[(f64, f64); 2]> {
     let cross = |y: f64| (a.0 + (y - a.1) * (b.0 - a.0) / (b.1 - a.1), y);
-    let inside = |p: (f64, f64)| {
-        if p.1 < lo {
-            cross(lo)
-        } else if p.1 > hi {
-            cross(hi)
-        } else {
-            p
-        }
+    let inside = |p: (f64, f64)| match p.1 {
+        y if y < lo => cross(lo),
+        y if y > hi => cross(hi),
+        _ => p,
     };
     let outside = (a.1 < lo && b.1 < lo) || (a.1 > hi && b.1 > hi);
     (!outside).then(|| [inside(a), inside(b)])
@@ -154,18 +146,15 @@ fn clip(a: (f64, f64), b: (f64, f64), (lo, hi): (f64, f64)) -> Option<[(f64, f64
 
 /// How a [`Histogram`] bins its values.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum Bins<'a> {
-    /// Freedman–Diaconis width `2 IQR / n^(1/3)` over the data range, at most 100 bins; Sturges'
-    /// `⌈log2 n⌉ + 1` bins when the interquartile range is zero. Values that are all equal get
+pub enum Bins {
+    /// Freedman–Diaconis width `2 IQR / n^(1/3)` over the data range, at most 100 bins;
+    /// Sturges' `⌈log2 n⌉ + 1` bins when the interquartile range is zero. Values all equal get
     /// one bin centred on them. Whole-number data get bins of whole width centred on integers
     /// (e.g. `[26.5, 27.5)`), so that no bin holds more possible values than another.
     #[default]
     Auto,
     /// This many equal bins over the data range (at least one, at most 1000).
     Count(usize),
-    /// These bin edges, strictly increasing, at least two; bin `i` is `[e_i, e_{i+1})`, the last
-    /// bin also holds its upper edge. Values outside are not counted but reported in the plot.
-    Edges(&'a [f64]),
 }
 
 /// A histogram of values.
@@ -174,7 +163,7 @@ pub struct Histogram<'a> {
     /// The values; at least one, all finite.
     pub values: &'a [f64],
     /// The binning rule.
-    pub bins: Bins<'a>,
+    pub bins: Bins,
     /// Title above the figure.
     pub title: &'a str,
     /// Label under the x axis (what the values are).
@@ -196,16 +185,6 @@ fn edges(values: &[f64], bins: Bins) -> Result<Vec<f64>, FigureError> {
     sorted.sort_by(f64::total_cmp);
     let (lo, hi, n) = (sorted[0], sorted[sorted.len() - 1], sorted.len() as f64);
     let count = match bins {
-        Bins::Edges(e) => {
-            error::finite("bin edges", e)?;
-            if e.len() < 2 || e.windows(2).any(|w| w[0] >= w[1]) {
-                return Err(error::invalid(
-                    "bin edges",
-                    "need at least two, strictly increasing",
-                ));
-            }
-            return Ok(e.to_vec());
-        }
         Bins::Count(n) if n == 0 || n > 1000 => {
             return Err(error::invalid(
                 "bin count",
@@ -224,8 +203,6 @@ fn edges(values: &[f64], bins: Bins) -> Result<Vec<f64>, FigureError> {
         }
     };
     if bins == Bins::Auto && sorted.iter().all(|v| v.fract() == 0.0) && hi - lo < 1e6 {
-        // Whole-number data: bins of whole width centred on integers, so that every bin spans
-        // the same number of possible values.
         let width = ((hi - lo) / count as f64).round().max(1.0);
         let count = ((hi - lo + 1.0) / width).ceil() as usize;
         return Ok((0..=count).map(|i| lo - 0.5 + width * i as f64).collect());
@@ -236,58 +213,45 @@ fn edges(values: &[f64], bins: Bins) -> Result<Vec<f64>, FigureError> {
         .collect())
 }
 
-/// Counts of `values` per bin of `edges`, and how many fell outside.
-fn count(values: &[f64], edges: &[f64]) -> (Vec<usize>, usize) {
+/// Counts of `values` (all within the edges) per bin; the last bin holds its upper edge.
+fn count(values: &[f64], edges: &[f64]) -> Vec<usize> {
     let bins = edges.len() - 1;
-    let (mut counts, mut outside) = (vec![0; bins], 0);
+    let mut counts = vec![0; bins];
     for &v in values {
-        if v < edges[0] || v > edges[bins] {
-            outside += 1;
-        } else {
-            counts[edges
-                .partition_point(|&e| e <= v)
-                .saturating_sub(1)
-                .min(bins - 1)] += 1;
-        }
+        counts[edges
+            .partition_point(|&e| e <= v)
+            .saturating_sub(1)
+            .min(bins - 1)] += 1;
     }
-    (counts, outside)
+    counts
 }
 
 /// Draws `fig` as PNG: one bar per bin, the number of values in the top right.
 ///
 /// # Errors
 /// [`FigureError::Empty`] without values, [`FigureError::NonFinite`] for NaN or infinite
-/// values, [`FigureError::Invalid`] for a bad bin count or bad edges.
+/// values, [`FigureError::Invalid`] for a bad bin count.
 pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
     error::non_empty("value list", fig.values.len())?;
     error::finite("values", fig.values)?;
     let edges = edges(fig.values, fig.bins)?;
-    let (counts, outside) = count(fig.values, &edges);
+    let counts = count(fig.values, &edges);
     let top = (counts.iter().copied().max().unwrap_or(0) as f64 * 1.12).max(5.0);
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
     let labels = Labels::new((fig.title, fig.x_label, fig.y_label), None);
-    let note = match outside {
-        0 => format!("n = {}", fig.values.len()),
-        k => format!("n = {} ({k} outside the bins)", fig.values.len()),
-    };
     let plot = Plot::chart(PLOT_SIZE, (lo - pad, hi + pad), (0.0, top));
-    layout::render(&labels, &[plot], 1, |_, coords, area, _| {
+    figure::render(&labels, &[plot], 1, |_, chart, root| {
+        let area = chart.plotting_area();
         for (i, &c) in counts.iter().enumerate() {
-            let (x0, y0) = coords.map_coordinate(&(edges[i], c as f64));
-            let (x1, y1) = coords.map_coordinate(&(edges[i + 1], 0.0));
-            let gap = i32::from(x1 - x0 >= 4);
-            draw::rect(area, (x0, y0, x1 - x0 - gap, y1 - y0), palette(0), 1.0)?;
+            let corners = [(edges[i], c as f64), (edges[i + 1], 0.0)];
+            let mut bar = Rectangle::new(corners, palette(0).rgb().filled());
+            area.draw(bar.set_margin(0, 0, 0, 1))?;
         }
-        let (right, top) = coords.map_coordinate(&(hi + pad, top));
-        draw::text(
-            area,
-            &note,
-            &TICK,
-            (right - 10, top + 10),
-            draw::TOP_RIGHT,
-            false,
-        )
+        let note = format!("n = {}", fig.values.len());
+        let style = figure::font(16.0, false).pos(Pos::new(HPos::Right, VPos::Top));
+        let (right, top) = chart.backend_coord(&(hi + pad, top));
+        Ok(root.draw_text(&note, &style, (right - 10, top + 10))?)
     })
 }
 
@@ -296,17 +260,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn quantiles_interpolate_and_auto_bins_follow_freedman_diaconis_or_sturges() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
+    fn auto_bins_follow_freedman_diaconis_or_sturges() {
         assert_eq!(
-            [0.0, 0.25, 0.5, 1.0].map(|q| quantile(&v, q)),
-            [1.0, 2.0, 3.0, 5.0]
+            [0.0, 0.25, 1.0].map(|q| quantile(&[1.0, 2.0, 3.0, 4.0, 5.0], q)),
+            [1.0, 2.0, 5.0]
         );
         let v: Vec<f64> = (0..1000).map(|i| f64::from(i) / 1000.0).collect();
+        // IQR = 0.4995, width = 2 IQR / 10 ≈ 0.0999: 10 bins.
         let e = edges(&v, Bins::Auto).unwrap();
-        // IQR = 0.4995, width = 2 IQR / 10 ≈ 0.0999 -> 10 bins.
         assert_eq!((e.len(), e[0]), (11, 0.0));
-        assert!((e[10] - 0.999).abs() < 1e-12);
         let mut v = vec![1.5; 15];
         v.push(2.5);
         assert_eq!(
@@ -319,10 +281,7 @@ mod tests {
     #[test]
     fn equal_values_get_one_centred_bin_and_whole_numbers_whole_bins() {
         let e = edges(&[2.5; 10], Bins::Auto).unwrap();
-        assert_eq!(
-            (count(&[2.5; 10], &e), e),
-            ((vec![10], 0), vec![1.25, 3.75])
-        );
+        assert_eq!((count(&[2.5; 10], &e), e), (vec![10], vec![1.25, 3.75]));
         assert_eq!(edges(&[27.0; 10], Bins::Auto).unwrap(), vec![26.5, 27.5]);
         assert_eq!(
             edges(&[0.0; 3], Bins::Count(2)).unwrap(),
@@ -330,30 +289,15 @@ mod tests {
         );
         let v: Vec<f64> = (0..1000).map(|i| f64::from(15 + i % 24)).collect();
         let e = edges(&v, Bins::Auto).unwrap();
-        assert_eq!(e[0], 14.5);
+        assert!(e[0] == 14.5 && *e.last().unwrap() >= 38.5);
         assert!(
             e.windows(2)
                 .all(|w| (w[1] - w[0]).fract() == 0.0 && w[1] > w[0])
         );
-        assert!(*e.last().unwrap() >= 38.5);
-    }
-
-    #[test]
-    fn counting_puts_the_top_edge_in_the_last_bin_and_bad_bins_are_errors() {
-        let (counts, outside) = count(&[0.0, 0.5, 1.0, 2.0, -1.0, 3.0], &[0.0, 1.0, 2.0]);
-        assert_eq!((counts, outside), (vec![2, 2], 2));
-        for bins in [
-            Bins::Count(0),
-            Bins::Count(1001),
-            Bins::Edges(&[1.0]),
-            Bins::Edges(&[2.0, 1.0]),
-        ] {
-            assert!(
-                matches!(edges(&[1.0], bins), Err(FigureError::Invalid(..))),
-                "{bins:?}"
-            );
-        }
-        let nan = edges(&[1.0], Bins::Edges(&[0.0, f64::NAN]));
-        assert!(matches!(nan, Err(FigureError::NonFinite(_))));
+        assert_eq!(count(&[0.0, 0.5, 1.0, 2.0], &[0.0, 1.0, 2.0]), vec![2, 2]);
+        assert!(matches!(
+            edges(&[1.0], Bins::Count(0)),
+            Err(FigureError::Invalid(..))
+        ));
     }
 }

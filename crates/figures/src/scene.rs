@@ -1,26 +1,23 @@
-//! Scenes of a 1D or 2D world ([`scene`]): element values with the objects coloured; and maps
-//! of yes/no values over a grid ([`binary_map`]), such as the saliency map.
+//! Scenes of a 1D or 2D world ([`scene`]) and yes/no maps over a grid ([`binary_map`]), such
+//! as the saliency map.
 //!
-//! A 2D scene (more than one row) is drawn as a grid of cells, row 0 on top. Every cell's
-//! lightness follows its value (dark = low, light = high); background cells are grey and the
-//! cells of object `k` take the `k`-th of seven Okabe–Ito hues (repeating after seven), so
-//! objects stand out while their values stay readable, and each object is outlined. A 1D
-//! scene (one row) is drawn as a bar chart: the bar height is the value (a value at the low
-//! end of the range is a short stub), grey for background and the object's hue for object
-//! elements. Optional markers (e.g. salient sensor positions) are drawn over the cells in 2D,
-//! or in a row above the bars in 1D.
+//! A 2D scene is a grid of cells, row 0 on top, each cell's lightness following its value;
+//! background cells are grey and object `k`'s take the `k`-th of the seven Okabe–Ito hues
+//! (repeating), so objects stand out while their values stay readable, each object outlined.
+//! A 1D scene (one row) is a bar chart: bar heights are the values, grey for background and
+//! the object's hue for its elements. Markers (e.g. salient sensor positions) are drawn over
+//! the cells in 2D, in a row above the bars in 1D.
 
 use ndarray::ArrayView2;
+use plotters::prelude::*;
 
 use crate::colormap::{Rgb, palette};
-use crate::draw::{self, Key, Swatch};
 use crate::error::{self, FigureError};
-use crate::layout::{self, Labels, Plot};
+use crate::figure::{self, Axis, Key, Labels, Plot, Swatch};
 use crate::matrix::{self, Cells};
 
-/// Base colour of background elements.
+/// Base colour of background cells in 2D, of background bars in 1D.
 const BACKGROUND: Rgb = Rgb::grey(128);
-/// Base colour of background bars in 1D.
 const BACKGROUND_BAR: Rgb = Rgb::grey(165);
 /// Objects listed in a legend; more are summed up in one line.
 const MAX_LEGEND_OBJECTS: usize = 12;
@@ -30,13 +27,13 @@ const SIDE: f64 = 640.0;
 /// A scene: element values and which object, if any, each element belongs to.
 #[derive(Clone, Debug)]
 pub struct Scene<'a> {
-    /// Element values, one row for a 1D world (shape `(1, W)`), `(H, W)` for a 2D world.
+    /// Element values, shape `(1, W)` for a 1D world, `(H, W)` for a 2D world.
     pub values: ArrayView2<'a, f64>,
     /// Object of each element, same shape as `values`: -1 for background, `k ≥ 0` for object
     /// `k` (the object on top where objects overlap).
     pub labels: ArrayView2<'a, i32>,
-    /// The range of element values: its low end is drawn darkest (or as an empty bar), its
-    /// high end lightest (or a full bar); values outside are clamped. Usually `(0, 1)`.
+    /// The range of element values, drawn darkest (or as an empty bar) to lightest (a full
+    /// bar); values outside are clamped. Usually `(0, 1)`.
     pub value_range: (f64, f64),
     /// Title above the figure.
     pub title: &'a str,
@@ -44,8 +41,8 @@ pub struct Scene<'a> {
     pub x_label: &'a str,
     /// Label left of the rows in 2D, of the value axis in 1D.
     pub y_label: &'a str,
-    /// Legend names of objects `0, 1, …`; empty gives "object 0", "object 1", …. When given,
-    /// there must be a name for every object label present.
+    /// Legend names of objects `0, 1, …` (a name for every object present); empty gives
+    /// "object 0", "object 1", ….
     pub object_names: &'a [&'a str],
     /// Markers at `(row, column)` in element units (integers at element centres); in 1D the
     /// row is ignored.
@@ -55,7 +52,7 @@ pub struct Scene<'a> {
 }
 
 impl<'a> Scene<'a> {
-    /// A scene with values in `(0, 1)` and no labels, names or markers; set the other fields
+    /// A scene with values in `(0, 1)` and no titles, names or markers; set the other fields
     /// with struct update syntax.
     pub fn new(values: ArrayView2<'a, f64>, labels: ArrayView2<'a, i32>) -> Scene<'a> {
         let (title, x_label, y_label, points_label) = ("", "", "", "");
@@ -74,14 +71,13 @@ impl<'a> Scene<'a> {
     }
 }
 
-/// The colour of an element of hue `base` at position `t` in `[0, 1]` of the value range:
-/// from a dark shade of `base` through `base` itself (at 0.5) to a light tint.
+/// The colour of an element of hue `base` at position `t` in `[0, 1]` of the value range: from
+/// a dark shade of `base` through `base` itself (at 0.5) to a light tint.
 pub fn shade(base: Rgb, t: f64) -> Rgb {
     let (dark, light) = (Rgb::BLACK.lerp(base, 0.35), base.lerp(Rgb::WHITE, 0.75));
-    if t < 0.5 {
-        dark.lerp(base, 2.0 * t)
-    } else {
-        base.lerp(light, 2.0 * t - 1.0)
+    match t < 0.5 {
+        true => dark.lerp(base, 2.0 * t),
+        false => base.lerp(light, 2.0 * t - 1.0),
     }
 }
 
@@ -93,11 +89,9 @@ pub fn shade(base: Rgb, t: f64) -> Rgb {
 /// or marker coordinates, [`FigureError::Invalid`] for a label below -1, an object without a
 /// name or a bad value range.
 pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
-    error::non_empty(
-        &format!("scene (shape {:?})", fig.values.shape()),
-        fig.values.len(),
-    )?;
-    error::same_shape("object labels", fig.values.shape(), fig.labels.shape())?;
+    let shape = fig.values.shape();
+    error::non_empty(&format!("scene (shape {shape:?})"), fig.values.len())?;
+    error::same_shape("object labels", shape, fig.labels.shape())?;
     error::finite("scene values", fig.values.iter())?;
     error::finite(
         "marker coordinates",
@@ -105,10 +99,8 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     )?;
     let (lo, hi) = error::range("value range", Some(fig.value_range), [])?;
     if let Some(&bad) = fig.labels.iter().find(|&&l| l < -1) {
-        return Err(error::invalid(
-            "object label",
-            format!("{bad} (labels are -1 or an object index)"),
-        ));
+        let detail = format!("{bad} (labels are -1 or an object index)");
+        return Err(error::invalid("object label", detail));
     }
     let objects = fig
         .labels
@@ -120,19 +112,14 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
         return Err(error::invalid("object names", detail));
     }
     let position = |value: f64| ((value - lo) / (hi - lo)).clamp(0.0, 1.0);
-    let hue = |label: i32, background| {
-        if label < 0 {
-            background
-        } else {
-            palette(label as usize)
-        }
+    let hue = |label: i32, background| match label {
+        ..0 => background,
+        k => palette(k as usize),
     };
     let ramp = |base| Swatch::Ramp(shade(base, 0.0), shade(base, 1.0));
     let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| {
-        Labels::new(
-            (fig.title, fig.x_label, fig.y_label),
-            Some(legend(fig, objects, background, swatch)),
-        )
+        let key = legend(fig, objects, background, swatch);
+        Labels::new((fig.title, fig.x_label, fig.y_label), Some(key))
     };
     if fig.values.nrows() > 1 {
         let color = |i, j| {
@@ -150,30 +137,28 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     }
     let n = fig.values.ncols();
     let headroom = if fig.points.is_empty() { 0.04 } else { 0.15 } * (hi - lo);
-    // A little room below the lowest value, so that value-`lo` elements show as stubs in their
-    // colour; element j spans [j - 0.5, j + 0.5], so integer ticks sit at element centres.
+    // A little room below the lowest value, so that elements at `lo` show as stubs in their
+    // colour; element j spans [j - 0.5, j + 0.5], so ticks sit at element centres.
     let floor = lo - 0.03 * (hi - lo);
     let size = (matrix::panel_size(1, n, SIDE).0, 300);
     let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, hi + headroom));
-    let ticks = draw::index_ticks(n, SIDE as i32).into_iter();
-    plot.x.ticks = ticks.map(|i| (i as f64, i.to_string())).collect();
+    plot.x = Axis {
+        cells: true,
+        ticks: (SIDE as usize / 60),
+        ..plot.x
+    };
     let labels = labels(Swatch::Solid(BACKGROUND_BAR), &Swatch::Solid);
-    layout::render(&labels, &[plot], 1, |_, coords, area, _| {
-        let bottom = coords.map_coordinate(&(0.0, floor)).1;
+    figure::render(&labels, &[plot], 1, |_, chart, area| {
         for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
-            let (x0, top) =
-                coords.map_coordinate(&(j as f64 - 0.5, lo + position(value) * (hi - lo)));
-            let x1 = coords.map_coordinate(&(j as f64 + 0.5, lo)).0;
-            let top = top.min(bottom - 3);
-            draw::rect(
-                area,
-                (x0, top, x1 - x0, bottom - top),
-                hue(label, BACKGROUND_BAR),
-                1.0,
-            )?;
+            let top = lo + position(value) * (hi - lo);
+            let corners = [(j as f64 - 0.5, floor), (j as f64 + 0.5, top)];
+            let style = hue(label, BACKGROUND_BAR).rgb().filled();
+            chart
+                .plotting_area()
+                .draw(&Rectangle::new(corners, style))?;
         }
         for &(_, c) in fig.points {
-            draw::marker(area, coords.map_coordinate(&(c, hi + headroom / 2.0)), 4)?;
+            figure::marker(area, chart.backend_coord(&(c, hi + headroom / 2.0)), 4)?;
         }
         Ok(())
     })
@@ -189,7 +174,7 @@ fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: &dyn Fn(Rgb) 
     let name = |k: usize| {
         fig.object_names
             .get(k)
-            .map_or_else(|| format!("object {k}"), |n| (*n).to_owned())
+            .map_or_else(|| format!("object {k}"), |n| n.to_string())
     };
     let mut entries = vec![(background, "background".to_owned())];
     entries.extend((0..listed).map(|k| (swatch(palette(k)), name(k))));
@@ -215,7 +200,7 @@ pub const TRUE_COLOR: Rgb = Rgb(213, 94, 0);
 /// Colour of `false` cells in a [`BinaryMap`].
 pub const FALSE_COLOR: Rgb = Rgb(232, 232, 232);
 
-/// A boolean grid drawn as two colours with a legend that counts each; a one-row grid (a 1D
+/// A boolean grid drawn in two colours with a legend that counts each; a one-row grid (a 1D
 /// world) is drawn as a strip.
 #[derive(Clone, Debug)]
 pub struct BinaryMap<'a> {
@@ -239,11 +224,8 @@ pub struct BinaryMap<'a> {
 /// # Errors
 /// [`FigureError::Empty`] for a grid without cells.
 pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
-    error::non_empty(
-        &format!("map (shape {:?})", fig.data.shape()),
-        fig.data.len(),
-    )?;
     let (total, set) = (fig.data.len(), fig.data.iter().filter(|&&b| b).count());
+    error::non_empty(&format!("map (shape {:?})", fig.data.shape()), total)?;
     let color = |i, j| {
         if fig.data[[i, j]] {
             TRUE_COLOR

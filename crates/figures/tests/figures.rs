@@ -300,7 +300,7 @@ fn line_band_and_histogram_draw_their_data() {
     };
     Image::decode(histogram(&constant));
     let given = Histogram {
-        bins: Bins::Edges(&[0.0, 10.0, 20.0]),
+        bins: Bins::Count(2),
         ..fig
     };
     Image::decode(histogram(&given));
