@@ -1,6 +1,6 @@
-//! What every figure shares: the canvas (plotters' bitmap backend, with its text set in the
-//! bundled fonts), axes, keys (colour bars and legends) and the one layout: a title, plots in a
-//! grid, the axis labels, and the key right of the plots or, under short plots, below them.
+//! What every figure shares: the canvas (plotters' bitmap backend, its text set in the bundled
+//! fonts), axes, keys (colour bars and legends) and the one layout: a title, plots in a grid,
+//! the axis labels, and the key right of the plots or, under short plots, below them.
 
 use std::error::Error;
 use std::sync::LazyLock;
@@ -11,29 +11,27 @@ use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::types::{RangedCoordf64, RangedCoordi32};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters_backend::{
-    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind, FontTransform,
-};
+use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
 
 use crate::colormap::{Colormap, MISSING, Rgb};
 use crate::error::FigureError;
 
-/// Empty border around a figure; gap between a plot and its labels or key.
+/// Border around a figure; gap between a plot and its labels or key, and between plots.
 const MARGIN: i32 = 18;
 const GAP: i32 = 12;
-/// Room for an axis label, a row of tick labels under a plot, a title, a subtitle (plotters'
-/// caption: the text and 5 pixels above and below), and between plots.
+const PLOT_GAP: i32 = 28;
+/// Room for an axis label, tick labels under a plot, a title, a subtitle (plotters' caption:
+/// the text and 5 pixels above and below it).
 const LABEL_ROOM: i32 = 36;
 const X_TICK_ROOM: i32 = 28;
 const TITLE_ROOM: i32 = 40;
-const CAPTION_ROOM: i32 = SUBTITLE as i32 + 10;
-const PLOT_GAP: i32 = 28;
+const CAPTION_ROOM: i32 = LABEL as i32 + 10;
 /// Plots shorter than this get the key below rather than on the right.
 const KEY_BELOW_UNDER: i32 = 160;
-/// Text sizes in pixels (ascent to descent).
+/// Text sizes in pixels (ascent to descent): titles, labels and subtitles, ticks and legends.
 const TITLE: f64 = 24.0;
-const SUBTITLE: f64 = 19.0;
-const TICK: f64 = 16.0;
+const LABEL: f64 = 19.0;
+pub(crate) const TICK: f64 = 16.0;
 /// Colour of frames, ticks and text; of grid lines.
 pub(crate) const AXIS: Rgb = Rgb(30, 30, 30);
 const GRID: Rgb = Rgb(228, 228, 228);
@@ -51,42 +49,50 @@ pub(crate) type Rect = (i32, i32, i32, i32);
 /// The bundled DejaVu Sans, regular and bold.
 static FACES: LazyLock<[FontRef<'static>; 2]> = LazyLock::new(|| {
     let face = |bytes| FontRef::try_from_slice(bytes).expect("the bundled fonts are valid");
+    let regular = face(include_bytes!("../fonts/DejaVuSans.ttf"));
     [
-        face(include_bytes!("../fonts/DejaVuSans.ttf")),
+        regular,
         face(include_bytes!("../fonts/DejaVuSans-Bold.ttf")),
     ]
 });
 
-/// A text style: its size and weight pick the face; no system font is looked up.
-pub(crate) fn font(size: f64, bold: bool) -> TextStyle<'static> {
-    let style = if bold {
-        FontStyle::Bold
-    } else {
-        FontStyle::Normal
-    };
-    FontDesc::new(FontFamily::SansSerif, size, style).color(&AXIS.rgb())
+/// A text style of `size` pixels, bold or not, anchored at `(h, v)` of its box.
+pub(crate) fn font(size: f64, bold: bool, (h, v): (HPos, VPos)) -> TextStyle<'static> {
+    let style = [FontStyle::Normal, FontStyle::Bold][usize::from(bold)];
+    let desc = FontDesc::new(FontFamily::SansSerif, size, style);
+    desc.color(&AXIS.rgb()).pos(Pos::new(h, v))
 }
 
-/// The glyphs of `text` on one line from pen position 0 (kerned), and its width.
-fn glyphs(text: &str, size: f64, bold: bool) -> (Vec<Glyph>, f32) {
-    let font = FACES[usize::from(bold)].as_scaled(PxScale::from(size as f32));
+/// The face of `style`, and the glyphs of `text` on one line from pen position 0 (kerned) with
+/// their width.
+fn glyphs(
+    text: &str,
+    style: &impl BackendTextStyle,
+) -> (&'static FontRef<'static>, Vec<Glyph>, f32) {
+    let face = &FACES[usize::from(matches!(style.style(), FontStyle::Bold))];
+    let size = style.size() as f32;
+    let font = face.as_scaled(PxScale::from(size));
     let (mut x, mut previous, mut glyphs) = (0.0, None, Vec::new());
     for c in text.chars() {
         let id = font.glyph_id(c);
         x += previous.map_or(0.0, |p| font.kern(p, id));
-        glyphs.push(id.with_scale_and_position(size as f32, point(x, font.ascent())));
+        glyphs.push(id.with_scale_and_position(size, point(x, font.ascent())));
         x += font.h_advance(id);
         previous = Some(id);
     }
-    (glyphs, x)
+    (face, glyphs, x)
 }
 
+/// The width of `text` in regular type of `size` pixels.
 pub(crate) fn text_width(text: &str, size: f64) -> i32 {
-    glyphs(text, size, false).1.ceil() as i32
+    glyphs(text, &font(size, false, (HPos::Left, VPos::Top)))
+        .2
+        .ceil() as i32
 }
 
 /// Plotters' bitmap backend with the text set here: plotters 0.3.7 places `ab_glyph` glyphs
-/// without their side bearings, which breaks words apart ("ob ject").
+/// without their side bearings, which breaks words apart ("ob ject"). Shapes are drawn by
+/// plotters' rasteriser, pixel by pixel; bitmaps are copied whole.
 pub(crate) struct Canvas<'a>(BitMapBackend<'a>);
 
 type Drawing<'a> = Result<(), DrawingErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
@@ -105,46 +111,6 @@ impl<'a> DrawingBackend for Canvas<'a> {
     fn draw_pixel(&mut self, at: BackendCoord, color: BackendColor) -> Drawing<'a> {
         self.0.draw_pixel(at, color)
     }
-    fn draw_line<S: BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        s: &S,
-    ) -> Drawing<'a> {
-        self.0.draw_line(a, b, s)
-    }
-    fn draw_rect<S: BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        s: &S,
-        fill: bool,
-    ) -> Drawing<'a> {
-        self.0.draw_rect(a, b, s, fill)
-    }
-    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        path: I,
-        s: &S,
-    ) -> Drawing<'a> {
-        self.0.draw_path(path, s)
-    }
-    fn draw_circle<S: BackendStyle>(
-        &mut self,
-        at: BackendCoord,
-        r: u32,
-        s: &S,
-        fill: bool,
-    ) -> Drawing<'a> {
-        self.0.draw_circle(at, r, s, fill)
-    }
-    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        vertices: I,
-        s: &S,
-    ) -> Drawing<'a> {
-        self.0.fill_polygon(vertices, s)
-    }
     fn blit_bitmap(&mut self, at: BackendCoord, size: (u32, u32), src: &[u8]) -> Drawing<'a> {
         self.0.blit_bitmap(at, size, src)
     }
@@ -153,9 +119,10 @@ impl<'a> DrawingBackend for Canvas<'a> {
         text: &str,
         style: &S,
     ) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
-        let bold = matches!(style.style(), FontStyle::Bold);
-        let width = glyphs(text, style.size(), bold).1.ceil() as u32;
-        Ok((width, style.size().round() as u32))
+        Ok((
+            glyphs(text, style).2.ceil() as u32,
+            style.size().round() as u32,
+        ))
     }
     /// Rasterises `text` with `ab_glyph`, anchored and turned as plotters' own text is.
     fn draw_text<S: BackendTextStyle>(
@@ -164,33 +131,32 @@ impl<'a> DrawingBackend for Canvas<'a> {
         style: &S,
         at: BackendCoord,
     ) -> Drawing<'a> {
-        let (size, bold) = (style.size(), matches!(style.style(), FontStyle::Bold));
-        let (glyphs, width) = glyphs(text, size, bold);
-        let dx = match style.anchor().h_pos {
+        let (face, glyphs, width) = glyphs(text, style);
+        let (anchor, size) = (style.anchor(), style.size() as f32);
+        let dx = match anchor.h_pos {
             HPos::Left => 0.0,
             HPos::Center => -width / 2.0,
             HPos::Right => -width,
         };
-        let dy = match style.anchor().v_pos {
+        let dy = match anchor.v_pos {
             VPos::Top => 0.0,
-            VPos::Center => -size as f32 / 2.0,
-            VPos::Bottom => -size as f32,
+            VPos::Center => -size / 2.0,
+            VPos::Bottom => -size,
         };
-        let (color, turn) = (style.color(), style.transform());
         let mut drawn = Ok(());
-        for outline in glyphs
-            .into_iter()
-            .filter_map(|g| FACES[usize::from(bold)].outline_glyph(g))
-        {
+        for outline in glyphs.into_iter().filter_map(|g| face.outline_glyph(g)) {
             let min = outline.px_bounds().min;
             outline.draw(|x, y, coverage| {
                 let u = (min.x + x as f32 + dx).round() as i32;
-                let (u, v) = turn.transform(u, (min.y + y as f32 + dy).round() as i32);
-                let alpha = color.alpha * f64::from(coverage.min(1.0));
+                let (u, v) = style
+                    .transform()
+                    .transform(u, (min.y + y as f32 + dy).round() as i32);
+                let color = BackendColor {
+                    alpha: f64::from(coverage.min(1.0)),
+                    ..style.color()
+                };
                 if drawn.is_ok() {
-                    drawn = self
-                        .0
-                        .draw_pixel((at.0 + u, at.1 + v), BackendColor { alpha, ..color });
+                    drawn = self.0.draw_pixel((at.0 + u, at.1 + v), color);
                 }
             });
         }
@@ -199,8 +165,8 @@ impl<'a> DrawingBackend for Canvas<'a> {
 }
 
 /// A linear axis over `range` (backwards when `range.0 > range.1`) with at most `ticks`
-/// labelled ticks at plotters' round values, or at whole entries when it counts `cells`
-/// (entry `i` spanning `[i - 0.5, i + 0.5]`).
+/// labelled ticks at round values, or at whole entries when it counts `cells` (entry `i`
+/// spanning `[i - 0.5, i + 0.5]`).
 #[derive(Clone)]
 pub(crate) struct Axis {
     pub range: (f64, f64),
@@ -209,16 +175,35 @@ pub(crate) struct Axis {
 }
 
 impl Axis {
+    /// An axis of round values; of entries.
+    pub fn values(range: (f64, f64), ticks: usize) -> Self {
+        Axis {
+            range,
+            cells: false,
+            ticks,
+        }
+    }
+    pub fn cells(range: (f64, f64), ticks: usize) -> Self {
+        Axis {
+            range,
+            cells: true,
+            ticks,
+        }
+    }
+
+    /// The tick values, as plotters picks them.
     fn points(&self) -> Vec<f64> {
         let (lo, hi) = (
             self.range.0.min(self.range.1),
             self.range.0.max(self.range.1),
         );
-        if self.cells {
-            let entries = RangedCoordi32::from(0..(hi - 0.5) as i32).key_points(self.ticks);
-            return entries.into_iter().map(f64::from).collect();
+        match self.cells {
+            true => {
+                let entries = RangedCoordi32::from(0..(hi - 0.5) as i32).key_points(self.ticks);
+                entries.into_iter().map(f64::from).collect()
+            }
+            false => RangedCoordf64::from(lo..hi).key_points(self.ticks),
         }
-        RangedCoordf64::from(lo..hi).key_points(self.ticks)
     }
 
     /// The label of tick `v`, with as many decimals as the tick spacing needs.
@@ -238,7 +223,7 @@ impl Ranged for Axis {
         RangedCoordf64::from(self.range.0..self.range.1).map(value, limit)
     }
     fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
-        match hint.weight().allow_light_points() || self.ticks == 0 {
+        match hint.weight().allow_light_points() {
             true => Vec::new(),
             false => self.points(),
         }
@@ -261,35 +246,33 @@ pub(crate) struct Plot<'a> {
 impl Plot<'_> {
     /// A chart with grid lines at ticks about 90 pixels apart across and 50 up.
     pub fn chart(size: (i32, i32), x: (f64, f64), y: (f64, f64)) -> Self {
-        let axis = |range, length: i32| Axis {
-            range,
-            cells: false,
-            ticks: length.clamp(2, 10) as usize,
-        };
-        let (x, y) = (axis(x, size.0 / 90), axis(y, size.1 / 50));
+        let axis = |range, n: i32| Axis::values(range, n.clamp(2, 10) as usize);
+        let (x, y, subtitle) = (axis(x, size.0 / 90), axis(y, size.1 / 50), "");
         Plot {
             size,
             x,
             y,
             grid: true,
-            subtitle: "",
+            subtitle,
         }
     }
 }
 
-/// Draws the axes of `chart`, with `desc` along x and y, and grid lines if `grid`.
+/// Draws the axes of `chart`, with labels `desc` along x and y, and grid lines if `grid`.
 fn axes(chart: &mut Chart, grid: bool, desc: (&str, &str)) -> Drawn {
     let spec = chart.as_coord_spec();
     let (x, y) = (spec.x_spec().clone(), spec.y_spec().clone());
     let (x_label, y_label) = (|v: &f64| x.label(*v), |v: &f64| y.label(*v));
     let mut mesh = chart.configure_mesh();
-    mesh.x_label_formatter(&x_label).y_label_formatter(&y_label);
-    mesh.label_style(font(TICK, false))
-        .axis_desc_style(font(SUBTITLE, false));
-    mesh.axis_style(AXIS.rgb())
-        .bold_line_style(GRID.rgb())
-        .max_light_lines(0);
-    mesh.set_all_tick_mark_size(6).x_desc(desc.0).y_desc(desc.1);
+    mesh.x_label_formatter(&x_label)
+        .y_label_formatter(&y_label)
+        .x_desc(desc.0)
+        .y_desc(desc.1);
+    mesh.label_style(font(TICK, false, (HPos::Left, VPos::Top)))
+        .set_all_tick_mark_size(6);
+    mesh.axis_desc_style(font(LABEL, false, (HPos::Left, VPos::Top)))
+        .axis_style(AXIS.rgb());
+    mesh.bold_line_style(GRID.rgb()).max_light_lines(0);
     if !grid {
         mesh.disable_mesh();
     }
@@ -304,21 +287,22 @@ pub(crate) fn pixels(chart: &Chart) -> Rect {
 
 /// Fills `rect` with `color(column, row)` (offsets in the rectangle), as one bitmap.
 pub(crate) fn fill(area: &Area, (x, y, w, h): Rect, color: impl Fn(i32, i32) -> Rgb) -> Drawn {
-    let pixels = (0..h).flat_map(|r| (0..w).map(move |c| (c, r)));
-    let rgb: Vec<u8> = pixels
-        .flat_map(|(c, r)| {
-            let Rgb(a, b, d) = color(c, r);
-            [a, b, d]
-        })
-        .collect();
+    let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
+    for (r, c) in (0..h).flat_map(|r| (0..w).map(move |c| (r, c))) {
+        let Rgb(red, green, blue) = color(c, r);
+        rgb.extend([red, green, blue]);
+    }
     let bitmap = BitMapElement::with_owned_buffer((x, y), (w as u32, h as u32), rgb);
     Ok(area.draw(&bitmap.expect("w × h pixels"))?)
 }
 
-/// Fills `rect` in `color` at opacity `alpha`.
+/// Fills `rect` in `color` at opacity `alpha` (plotters fills both corners' rows and columns).
 pub(crate) fn rect(area: &Area, (x, y, w, h): Rect, color: Rgb, alpha: f64) -> Drawn {
     let style = color.rgb().mix(alpha).filled();
-    Ok(area.draw(&Rectangle::new([(x, y), (x + w, y + h)], style))?)
+    if w > 0 && h > 0 {
+        area.draw(&Rectangle::new([(x, y), (x + w - 1, y + h - 1)], style))?;
+    }
+    Ok(())
 }
 
 /// A one-pixel frame just outside `rect`.
@@ -335,23 +319,19 @@ pub(crate) fn marker(area: &Area, at: (i32, i32), radius: i32) -> Drawn {
     Ok(area.draw(&Circle::new(at, radius, WHITE.filled()))?)
 }
 
-/// What a legend entry's swatch shows.
+/// What a legend entry's swatch shows: a filled box, a box shading from one colour (left) to
+/// another, a line with a point over a light band of its colour, a [`marker`], or nothing.
 #[derive(Clone, Copy)]
 pub(crate) enum Swatch {
-    /// A filled box.
     Solid(Rgb),
-    /// A box shading from the first colour (left) to the second (right).
     Ramp(Rgb, Rgb),
-    /// A line with a point over a light band of its colour.
     LineBand(Rgb),
-    /// A [`marker`].
     Marker,
-    /// Nothing: a text-only entry.
     Empty,
 }
 
-/// A colour bar (a colour map over a value range, its label and, when some value is missing, a
-/// "missing" entry) or a legend.
+/// A colour bar (a colour map over a value range, with its label and, when some value is
+/// missing, a "missing" entry) or a legend.
 pub(crate) enum Key {
     ColorBar(Colormap, (f64, f64), String, bool),
     Legend(Vec<(Swatch, String)>),
@@ -363,136 +343,115 @@ const SWATCH: (i32, i32) = (30, 16);
 const ROW: i32 = 24;
 const BAR_BELOW: i32 = 400;
 
-fn entry_width((_, label): &(Swatch, String)) -> i32 {
-    SWATCH.0 + 8 + text_width(label, TICK)
-}
-
+/// The legend entry of missing values.
 fn missing() -> (Swatch, String) {
     (Swatch::Solid(MISSING), "missing (NaN)".into())
 }
 
 impl Key {
-    /// The colour bar's value axis along `length` pixels.
-    fn value_axis(range: (f64, f64), length: i32) -> Axis {
-        Axis {
-            range,
-            cells: false,
-            ticks: (length / 55).clamp(2, 8) as usize,
+    /// The entries of a legend, or of a colour bar's missing values.
+    fn entries(&self) -> Vec<(Swatch, String)> {
+        match self {
+            Key::ColorBar(.., with_missing) => with_missing.then(missing).into_iter().collect(),
+            Key::Legend(entries) => entries.clone(),
         }
     }
 
     /// Width and height of the key along a plot side of `length` pixels, `below` the plots or
-    /// right of them.
-    fn size(&self, below: bool, length: i32) -> (i32, i32) {
-        match self {
-            Key::ColorBar(_, range, _, missing_entry) => {
-                let m = if *missing_entry {
-                    entry_width(&missing())
-                } else {
-                    0
-                };
-                if below {
-                    let len = length.min(BAR_BELOW);
-                    return (len + m + 2 * GAP, BAR + X_TICK_ROOM + LABEL_ROOM);
-                }
-                let axis = Key::value_axis(*range, length);
-                let labels = axis
-                    .points()
-                    .into_iter()
-                    .map(|v| text_width(&axis.label(v), TICK));
-                let width = BAR + 12 + labels.max().unwrap_or(0) + 2 * GAP + SUBTITLE as i32;
-                (
-                    width.max(m),
-                    length + if *missing_entry { GAP + ROW } else { 0 },
-                )
-            }
-            Key::Legend(entries) if below => (
-                entries.iter().map(|e| entry_width(e) + 24).sum::<i32>() - 24,
-                ROW,
-            ),
-            Key::Legend(entries) => (
-                entries.iter().map(entry_width).max().unwrap_or(0),
-                ROW * entries.len() as i32,
-            ),
+    /// right of them, and where its entries start from its top-left corner.
+    fn size(&self, below: bool, length: i32) -> ((i32, i32), (i32, i32)) {
+        let entries = self.entries();
+        let n = entries.len() as i32;
+        let widths = entries.iter().map(|(_, label)| entry_width(label));
+        let legend = match below {
+            true => (widths.sum::<i32>() + 24 * (n - 1).max(0), ROW.min(ROW * n)),
+            false => (widths.max().unwrap_or(0), ROW * n),
+        };
+        let Key::ColorBar(_, range, ..) = self else {
+            return (legend, (0, 0));
+        };
+        if below {
+            let len = length.min(BAR_BELOW) + 2 * GAP * n;
+            let size = (len + legend.0, BAR + X_TICK_ROOM + LABEL_ROOM);
+            return (size, (len, (BAR - SWATCH.1) / 2));
         }
+        let axis = bar_axis(*range, length);
+        let labels = axis
+            .points()
+            .into_iter()
+            .map(|v| text_width(&axis.label(v), TICK));
+        let width = BAR + 12 + labels.max().unwrap_or(0) + 2 * GAP + LABEL as i32;
+        let entries_at = length + GAP * n;
+        (
+            (width.max(legend.0), entries_at + legend.1),
+            (0, entries_at),
+        )
     }
 
     /// Draws the key with its top-left corner at `(x, y)`, as measured by [`Key::size`].
     fn draw(&self, root: &Area, (x, y): (i32, i32), below: bool, length: i32) -> Drawn {
-        let (colormap, range, label, missing_entry) = match self {
-            Key::ColorBar(colormap, range, label, missing) => (colormap, range, label, missing),
-            Key::Legend(entries) => {
-                let mut at = (x, y);
-                for e in entries {
-                    entry(root, e, at)?;
-                    match below {
-                        true => at.0 += entry_width(e) + 24,
-                        false => at.1 += ROW,
-                    }
-                }
-                return Ok(());
+        let (size, entries_at) = self.size(below, length);
+        let mut at = (x + entries_at.0, y + entries_at.1);
+        for (swatch, label) in self.entries() {
+            entry(root, swatch, &label, at)?;
+            match below {
+                true => at.0 += entry_width(&label) + 24,
+                false => at.1 += ROW,
             }
+        }
+        let Key::ColorBar(colormap, range, label, _) = self else {
+            return Ok(());
         };
-        let (size, len) = (
-            self.size(below, length),
-            if below { length.min(BAR_BELOW) } else { length },
-        );
-        let value = Key::value_axis(*range, len);
-        let none = Axis {
-            range: (0.0, 1.0),
-            cells: false,
-            ticks: 0,
-        };
+        let len = if below { length.min(BAR_BELOW) } else { length };
+        let (value, none) = (bar_axis(*range, len), Axis::values((0.0, 1.0), 0));
         let area = root.clone().shrink((x, y), (size.0 as u32, size.1 as u32));
         let mut builder = ChartBuilder::on(&area);
-        let mut chart = match below {
-            true => builder
+        let (x_axis, y_axis, desc) = if below {
+            builder
                 .x_label_area_size(X_TICK_ROOM + LABEL_ROOM)
-                .margin_right(size.0 - len)
-                .build_cartesian_2d(value, none)?,
-            false => builder
+                .margin_right(size.0 - len);
+            (value, none, (label.as_str(), ""))
+        } else {
+            builder
                 .right_y_label_area_size(size.0 - BAR)
-                .margin_bottom(size.1 - len)
-                .build_cartesian_2d(none, value)?,
+                .margin_bottom(size.1 - len);
+            (none, value, ("", label.as_str()))
         };
-        axes(
-            &mut chart,
-            false,
-            if below { (label, "") } else { ("", label) },
-        )?;
-        let bar = pixels(&chart);
+        let mut chart = builder.build_cartesian_2d(x_axis, y_axis)?;
+        axes(&mut chart, false, desc)?;
         let t = |p: i32| (f64::from(p) + 0.5) / f64::from(len);
-        fill(root, bar, |c, r| {
+        fill(root, pixels(&chart), |c, r| {
             colormap.at(if below { t(c) } else { 1.0 - t(r) })
         })?;
-        frame(root, bar, AXIS)?;
-        match (missing_entry, below) {
-            (false, _) => Ok(()),
-            (true, true) => entry(
-                root,
-                &missing(),
-                (x + len + 2 * GAP, y + (BAR - SWATCH.1) / 2),
-            ),
-            (true, false) => entry(root, &missing(), (x, y + len + GAP)),
-        }
+        frame(root, pixels(&chart), AXIS)
     }
 }
 
-fn entry(area: &Area, (swatch, label): &(Swatch, String), (x, y): (i32, i32)) -> Drawn {
+/// The width of a legend entry labelled `label`.
+fn entry_width(label: &str) -> i32 {
+    SWATCH.0 + 8 + text_width(label, TICK)
+}
+
+/// The value axis of a colour bar `length` pixels long.
+fn bar_axis(range: (f64, f64), length: i32) -> Axis {
+    Axis::values(range, (length / 55).clamp(2, 8) as usize)
+}
+
+/// Draws a legend entry with its swatch's top-left corner at `(x, y)`.
+fn entry(area: &Area, swatch: Swatch, label: &str, (x, y): (i32, i32)) -> Drawn {
     let (w, h) = SWATCH;
     let middle = (x + w / 2, y + h / 2);
-    match *swatch {
+    match swatch {
         Swatch::Solid(c) => rect(area, (x, y, w, h), c, 1.0)?,
         Swatch::Ramp(a, b) => fill(area, (x, y, w, h), |c, _| {
             a.lerp(b, (f64::from(c) + 0.5) / f64::from(w))
         })?,
         Swatch::LineBand(c) => {
             rect(area, (x, y, w, h), c, BAND_ALPHA)?;
-            let line = PathElement::new(
+            area.draw(&PathElement::new(
                 [(x, middle.1), (x + w, middle.1)],
                 Color::stroke_width(&c.rgb(), 3),
-            );
-            area.draw(&line)?;
+            ))?;
             area.draw(&Circle::new(middle, 4, c.rgb().filled()))?;
         }
         Swatch::Marker => marker(area, middle, 4)?,
@@ -501,100 +460,79 @@ fn entry(area: &Area, (swatch, label): &(Swatch, String), (x, y): (i32, i32)) ->
     if let Swatch::Solid(_) | Swatch::Ramp(..) = swatch {
         frame(area, (x + 1, y + 1, w - 2, h - 2), Rgb::grey(90))?;
     }
-    let style = font(TICK, false).pos(Pos::new(HPos::Left, VPos::Center));
+    let style = font(TICK, false, (HPos::Left, VPos::Center));
     Ok(area.draw_text(label, &style, (x + w + 8, middle.1))?)
 }
 
-/// What a figure shows around its plots.
-pub(crate) struct Labels<'a> {
-    pub title: &'a str,
-    pub x_label: &'a str,
-    pub y_label: &'a str,
-    pub key: Option<Key>,
-}
+/// What a figure shows around its plots: a title, the x and y labels, and a key.
+pub(crate) struct Labels<'a>(pub (&'a str, &'a str, &'a str), pub Option<Key>);
 
-impl<'a> Labels<'a> {
-    pub fn new((title, x_label, y_label): (&'a str, &'a str, &'a str), key: Option<Key>) -> Self {
-        Labels {
-            title,
-            x_label,
-            y_label,
-            key,
-        }
-    }
-}
-
-/// Where consecutive spans of `sizes` start after `from`, and where the last ends.
-fn starts(from: i32, sizes: impl Iterator<Item = i32>) -> Vec<i32> {
-    std::iter::once(from)
-        .chain(sizes.scan(from, |at, s| {
-            *at += s;
-            Some(*at)
-        }))
-        .collect()
-}
-
-/// Lays out `plots`, `columns` to a row, with `fig`'s labels and key, and draws them: each
-/// plot's axes, then its data (`data` gets the plot's index, its chart and the figure), then
-/// its frame. The canvas fits the plots and key; a title too wide for it is set smaller.
+/// Lays out `plots` in a grid of `columns` with `fig`'s labels and key (the canvas fits them; a
+/// title too wide for it is set smaller), and draws each plot's axes, its data (`data` gets
+/// the plot's index, its chart and the figure), then its frame.
 pub(crate) fn render(
-    fig: &Labels,
+    Labels((title, x_label, y_label), key): &Labels,
     plots: &[Plot],
     columns: usize,
     data: impl Fn(usize, &Chart, &Area) -> Drawn,
 ) -> Result<Vec<u8>, FigureError> {
-    let columns = columns.clamp(1, plots.len());
-    let rows = plots.len().div_ceil(columns);
+    let (columns, max) = (columns.clamp(1, plots.len()), |f: &dyn Fn(&Plot) -> i32| {
+        plots.iter().map(f).max()
+    });
+    let rows = plots.len().div_ceil(columns) as i32;
+    let ticks = |p: &Plot| {
+        p.y.points()
+            .into_iter()
+            .map(|v| text_width(&p.y.label(v), TICK) + 14)
+            .max()
+    };
+    let tick_w = max(&|p| ticks(p).unwrap_or(1)).unwrap_or(1);
+    let (cell_w, cell_h) = (
+        max(&|p| p.size.0).unwrap_or(0),
+        max(&|p| p.size.1).unwrap_or(0),
+    );
     let caption = if plots.iter().any(|p| !p.subtitle.is_empty()) {
         CAPTION_ROOM
     } else {
         0
     };
-    let (mut tick_w, mut cell_w, mut cell_h) = (vec![0; columns], vec![0; columns], vec![0; rows]);
-    for (i, p) in plots.iter().enumerate() {
-        let widest =
-            p.y.points()
-                .into_iter()
-                .map(|v| text_width(&p.y.label(v), TICK) + 14);
-        tick_w[i % columns] = tick_w[i % columns].max(widest.max().unwrap_or(1));
-        cell_w[i % columns] = cell_w[i % columns].max(p.size.0);
-        cell_h[i / columns] = cell_h[i / columns].max(p.size.1);
-    }
     let room = |s: &str, r: i32| if s.is_empty() { 0 } else { r };
-    let col_x = starts(
-        MARGIN + room(fig.y_label, LABEL_ROOM),
-        (0..columns).map(|c| tick_w[c] + cell_w[c] + PLOT_GAP),
+    let (step_x, step_y) = (
+        tick_w + cell_w + PLOT_GAP,
+        caption + cell_h + X_TICK_ROOM + 2 * GAP,
     );
-    let row_y = starts(
-        MARGIN + room(fig.title, TITLE_ROOM),
-        cell_h.iter().map(|h| caption + h + X_TICK_ROOM + 2 * GAP),
+    let (x0, y0) = (
+        MARGIN + room(y_label, LABEL_ROOM),
+        MARGIN + room(title, TITLE_ROOM),
     );
-    let (left, right) = (col_x[0] + tick_w[0], col_x[columns] - PLOT_GAP);
-    let bottom = row_y[rows] - 2 * GAP + room(fig.x_label, LABEL_ROOM);
-    let below = cell_h[0] < KEY_BELOW_UNDER;
-    let length = if below { right - left } else { cell_h[0] };
-    let key_size = fig.key.as_ref().map_or((0, 0), |k| k.size(below, length));
-    let key_at = match below {
-        true => (left, bottom + GAP),
-        false => (right + 2 * GAP, row_y[0] + caption),
+    let (left, right) = (x0 + tick_w, x0 + columns as i32 * step_x - PLOT_GAP);
+    let grid_bottom = y0 + rows * step_y - 2 * GAP;
+    let bottom = grid_bottom + room(x_label, LABEL_ROOM);
+    let below = cell_h < KEY_BELOW_UNDER;
+    let length = if below { right - left } else { cell_h };
+    let key_at = if below {
+        (left, bottom + GAP)
+    } else {
+        (right + 2 * GAP, y0 + caption)
     };
-    let width = match &fig.key {
+    let key_size = key.as_ref().map_or((0, 0), |k| k.size(below, length).0);
+    let width = match key {
         Some(_) if !below => key_at.0 + key_size.0,
         _ => right.max(key_at.0 + key_size.0),
     } + MARGIN;
     let height = bottom.max(key_at.1 + key_size.1) + MARGIN;
     png((width, height), |root| {
         for (i, p) in plots.iter().enumerate() {
-            let (c, r) = (i % columns, i / columns);
-            let at = (col_x[c] + (cell_w[c] - p.size.0) / 2, row_y[r]);
-            let size = (tick_w[c] + p.size.0, caption + p.size.1 + X_TICK_ROOM);
+            let (c, r) = ((i % columns) as i32, (i / columns) as i32);
+            let at = (x0 + c * step_x + (cell_w - p.size.0) / 2, y0 + r * step_y);
+            let size = (tick_w + p.size.0, caption + p.size.1 + X_TICK_ROOM);
             let area = root.clone().shrink(at, (size.0 as u32, size.1 as u32));
             let mut builder = ChartBuilder::on(&area);
             builder
-                .y_label_area_size(tick_w[c])
+                .y_label_area_size(tick_w)
                 .x_label_area_size(X_TICK_ROOM);
             if caption > 0 {
-                builder.caption(p.subtitle, font(SUBTITLE, false));
+                builder.caption(p.subtitle, font(LABEL, false, (HPos::Center, VPos::Top)));
             }
             let mut chart = builder.build_cartesian_2d(p.x.clone(), p.y.clone())?;
             axes(&mut chart, p.grid, ("", ""))?;
@@ -602,32 +540,27 @@ pub(crate) fn render(
             frame(root, pixels(&chart), AXIS)?;
         }
         let mut size = TITLE;
-        while size > 12.0 && text_width(fig.title, size) > width - 2 * MARGIN {
+        while size > 12.0 && text_width(title, size) > width - 2 * MARGIN {
             size -= 1.0;
         }
-        let centre = |h, v| Pos::new(h, v);
         root.draw_text(
-            fig.title,
-            &font(size, true).pos(centre(HPos::Center, VPos::Top)),
+            title,
+            &font(size, true, (HPos::Center, VPos::Top)),
             (width / 2, MARGIN),
         )?;
-        let label = font(SUBTITLE, false);
-        let x_at = ((left + right) / 2, row_y[rows] - 2 * GAP + 4);
+        let x_at = ((left + right) / 2, grid_bottom + 4);
         root.draw_text(
-            fig.x_label,
-            &label.pos(centre(HPos::Center, VPos::Top)),
+            x_label,
+            &font(LABEL, false, (HPos::Center, VPos::Top)),
             x_at,
         )?;
+        let y_style = font(LABEL, false, (HPos::Center, VPos::Center));
         let y_at = (
             MARGIN + LABEL_ROOM / 2,
-            (row_y[0] + caption + row_y[rows] - 2 * GAP - X_TICK_ROOM) / 2,
+            (y0 + caption + grid_bottom - X_TICK_ROOM) / 2,
         );
-        let y_style = label
-            .transform(FontTransform::Rotate270)
-            .pos(centre(HPos::Center, VPos::Center));
-        root.draw_text(fig.y_label, &y_style, y_at)?;
-        fig.key
-            .as_ref()
+        root.draw_text(y_label, &y_style.transform(FontTransform::Rotate270), y_at)?;
+        key.as_ref()
             .map_or(Ok(()), |key| key.draw(root, key_at, below, length))
     })
 }

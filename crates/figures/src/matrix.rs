@@ -234,15 +234,16 @@ pub(crate) struct Cells<'a> {
 impl<'a> Cells<'a> {
     /// A panel of `dim` cells, one per entry, coloured by `color`, with no lines or markers.
     pub fn new(dim: (usize, usize), color: &'a dyn Fn(usize, usize) -> Rgb) -> Self {
-        let (boundaries, boundary_color, outlines) = ((Vec::new(), Vec::new()), Rgb::BLACK, None);
+        let (boundaries, boundary_color, outlines) = (Default::default(), Rgb::BLACK, None);
+        let (entries, drawn, points) = (dim, dim, &[][..]);
         Cells {
-            entries: dim,
-            drawn: dim,
+            entries,
+            drawn,
             color,
             boundaries,
             boundary_color,
             outlines,
-            points: &[],
+            points,
         }
     }
 
@@ -251,20 +252,21 @@ impl<'a> Cells<'a> {
     fn plot<'s>(&self, max_side: f64, subtitle: &'s str) -> Plot<'s> {
         let size = panel_size(self.drawn.0, self.drawn.1, max_side);
         let (rows, cols) = self.entries;
-        let axis = |len: i32, shown: bool, range| {
-            let ticks = if shown {
+        let ticks = |len: i32, shown: bool| {
+            if shown {
                 (len / 60).clamp(1, 10) as usize
             } else {
                 0
-            };
-            Axis {
-                range,
-                cells: true,
-                ticks,
             }
         };
-        let x = axis(size.0, !(cols == 1 && rows > 1), (-0.5, cols as f64 - 0.5));
-        let y = axis(size.1, !(rows == 1 && cols > 1), (rows as f64 - 0.5, -0.5));
+        let x = Axis::cells(
+            (-0.5, cols as f64 - 0.5),
+            ticks(size.0, !(cols == 1 && rows > 1)),
+        );
+        let y = Axis::cells(
+            (rows as f64 - 0.5, -0.5),
+            ticks(size.1, !(rows == 1 && cols > 1)),
+        );
         Plot {
             size,
             x,
@@ -281,40 +283,31 @@ impl<'a> Cells<'a> {
         })?;
         let x_edge = |c: usize| x + (c as f64 * f64::from(w) / cols as f64).round() as i32;
         let y_edge = |r: usize| y + (r as f64 * f64::from(h) / rows as f64).round() as i32;
-        // Lines LINE pixels thick centred on cell edges: across at row edge `r` and down at
-        // column edge `c`, over cells `from..to`.
-        let across = |r, (from, to)| {
-            (
-                x_edge(from),
-                y_edge(r) - LINE / 2,
-                x_edge(to) - x_edge(from),
-                LINE,
-            )
+        // The pixels from cell edge `a` to `b`, or LINE pixels centred on edge `a` when `a == b`.
+        let span = |edge: &dyn Fn(usize) -> i32, (a, b)| match a == b {
+            true => (edge(a) - LINE / 2, LINE),
+            false => (edge(a), edge(b) - edge(a)),
         };
-        let down = |c, (from, to)| {
-            (
-                x_edge(c) - LINE / 2,
-                y_edge(from),
-                LINE,
-                y_edge(to) - y_edge(from),
-            )
+        let line = |color, columns, rows| {
+            let ((x, w), (y, h)) = (span(&x_edge, columns), span(&y_edge, rows));
+            figure::rect(area, (x, y, w, h), color, 1.0)
         };
         if let Some(ids) = self.outlines {
             let outlined = |a: i32, b: i32| a != b && (a >= 0 || b >= 0);
             for ((r, c), &id) in ids.indexed_iter() {
                 if c + 1 < cols && outlined(id, ids[[r, c + 1]]) {
-                    figure::rect(area, down(c + 1, (r, r + 1)), AXIS, 1.0)?;
+                    line(AXIS, (c + 1, c + 1), (r, r + 1))?;
                 }
                 if r + 1 < rows && outlined(id, ids[[r + 1, c]]) {
-                    figure::rect(area, across(r + 1, (c, c + 1)), AXIS, 1.0)?;
+                    line(AXIS, (c, c + 1), (r + 1, r + 1))?;
                 }
             }
         }
         for &r in self.boundaries.0.iter().filter(|&&r| r > 0 && r < rows) {
-            figure::rect(area, across(r, (0, cols)), self.boundary_color, 1.0)?;
+            line(self.boundary_color, (0, cols), (r, r))?;
         }
         for &c in self.boundaries.1.iter().filter(|&&c| c > 0 && c < cols) {
-            figure::rect(area, down(c, (0, rows)), self.boundary_color, 1.0)?;
+            line(self.boundary_color, (c, c), (0, rows))?;
         }
         let cell = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
         let radius = (cell * 0.3).clamp(2.5, 6.0).round() as i32;
@@ -461,7 +454,7 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
     };
     let missing = reduced.iter().any(|r| r.1);
     let key = Key::ColorBar(colormap, range, fig.value_label.to_owned(), missing);
-    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), Some(key));
+    let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     panels(&labels, &cells, columns, side)
 }
 

@@ -2,7 +2,7 @@
 //! ([`histogram`]).
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::colormap::palette;
 use crate::error::{self, FigureError};
@@ -87,7 +87,7 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     let entries = fig.series.iter().enumerate();
     let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
     let key = labelled.then(|| Key::Legend(entries.collect()));
-    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), key);
+    let labels = Labels((fig.title, fig.x_label, fig.y_label), key);
     let plot = Plot::chart(PLOT_SIZE, x_range, (y_lo, y_hi));
     figure::render(&labels, &[plot], 1, |_, chart, area| {
         // Plotters presses points outside the plot onto its edge, so bands are filled a pixel
@@ -239,7 +239,7 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
     let top = (counts.iter().copied().max().unwrap_or(0) as f64 * 1.12).max(5.0);
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), None);
+    let labels = Labels((fig.title, fig.x_label, fig.y_label), None);
     let plot = Plot::chart(PLOT_SIZE, (lo - pad, hi + pad), (0.0, top));
     figure::render(&labels, &[plot], 1, |_, chart, root| {
         let area = chart.plotting_area();
@@ -249,7 +249,7 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
             area.draw(bar.set_margin(0, 0, 0, 1))?;
         }
         let note = format!("n = {}", fig.values.len());
-        let style = figure::font(16.0, false).pos(Pos::new(HPos::Right, VPos::Top));
+        let style = figure::font(figure::TICK, false, (HPos::Right, VPos::Top));
         let (right, top) = chart.backend_coord(&(hi + pad, top));
         Ok(root.draw_text(&note, &style, (right - 10, top + 10))?)
     })

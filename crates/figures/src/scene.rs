@@ -119,7 +119,7 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     let ramp = |base| Swatch::Ramp(shade(base, 0.0), shade(base, 1.0));
     let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| {
         let key = legend(fig, objects, background, swatch);
-        Labels::new((fig.title, fig.x_label, fig.y_label), Some(key))
+        Labels((fig.title, fig.x_label, fig.y_label), Some(key))
     };
     if fig.values.nrows() > 1 {
         let color = |i, j| {
@@ -142,11 +142,7 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     let floor = lo - 0.03 * (hi - lo);
     let size = (matrix::panel_size(1, n, SIDE).0, 300);
     let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, hi + headroom));
-    plot.x = Axis {
-        cells: true,
-        ticks: (SIDE as usize / 60),
-        ..plot.x
-    };
+    plot.x = Axis::cells(plot.x.range, SIDE as usize / 60);
     let labels = labels(Swatch::Solid(BACKGROUND_BAR), &Swatch::Solid);
     figure::render(&labels, &[plot], 1, |_, chart, area| {
         for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
@@ -244,6 +240,6 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
         ),
     ]);
     let cells = Cells::new(fig.data.dim(), &color);
-    let labels = Labels::new((fig.title, fig.x_label, fig.y_label), Some(key));
+    let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     matrix::panels(&labels, &[(cells, "")], 1, SIDE)
 }
