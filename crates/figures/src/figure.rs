@@ -1,6 +1,6 @@
 //! What every figure shares: the canvas (plotters' bitmap backend, its text set in the bundled
 //! fonts), axes, keys (colour bars and legends) and the one layout: a title, plots in a grid,
-//! the axis labels, and the key right of the plots or, under short plots, below them.
+//! the axis labels, and a key right of the plots.
 
 use std::error::Error;
 use std::sync::LazyLock;
@@ -26,8 +26,6 @@ const LABEL_ROOM: i32 = 36;
 const X_TICK_ROOM: i32 = 28;
 const TITLE_ROOM: i32 = 40;
 const CAPTION_ROOM: i32 = LABEL as i32 + 10;
-/// Plots shorter than this get the key below rather than on the right.
-const KEY_BELOW_UNDER: i32 = 160;
 /// Text sizes in pixels (ascent to descent): titles, labels and subtitles, ticks and legends.
 const TITLE: f64 = 24.0;
 const LABEL: f64 = 19.0;
@@ -198,12 +196,22 @@ impl Axis {
             self.range.0.max(self.range.1),
         );
         match self.cells {
+            _ if self.ticks == 0 => Vec::new(),
             true => {
                 let entries = RangedCoordi32::from(0..(hi - 0.5) as i32).key_points(self.ticks);
                 entries.into_iter().map(f64::from).collect()
             }
             false => RangedCoordf64::from(lo..hi).key_points(self.ticks),
         }
+    }
+
+    /// The width of the widest tick label.
+    fn widest_label(&self) -> i32 {
+        let widths = self
+            .points()
+            .into_iter()
+            .map(|v| text_width(&self.label(v), TICK));
+        widths.max().unwrap_or(0)
     }
 
     /// The label of tick `v`, with as many decimals as the tick spacing needs.
@@ -331,110 +339,72 @@ pub(crate) enum Swatch {
 }
 
 /// A colour bar (a colour map over a value range, with its label and, when some value is
-/// missing, a "missing" entry) or a legend.
+/// missing, a "missing" entry under it) or a legend, drawn right of the plots.
 pub(crate) enum Key {
     ColorBar(Colormap, (f64, f64), String, bool),
     Legend(Vec<(Swatch, String)>),
 }
 
-/// Thickness of a colour bar, size of a swatch, height of a legend row, longest bar below.
-const BAR: i32 = 22;
+/// Thickness and least length of a colour bar, size of a swatch, height of a legend row.
+const BAR: (i32, i32) = (22, 160);
 const SWATCH: (i32, i32) = (30, 16);
 const ROW: i32 = 24;
-const BAR_BELOW: i32 = 400;
-
-/// The legend entry of missing values.
-fn missing() -> (Swatch, String) {
-    (Swatch::Solid(MISSING), "missing (NaN)".into())
-}
 
 impl Key {
     /// The entries of a legend, or of a colour bar's missing values.
     fn entries(&self) -> Vec<(Swatch, String)> {
         match self {
-            Key::ColorBar(.., with_missing) => with_missing.then(missing).into_iter().collect(),
+            Key::ColorBar(.., false) => Vec::new(),
+            Key::ColorBar(..) => vec![(Swatch::Solid(MISSING), "missing (NaN)".into())],
             Key::Legend(entries) => entries.clone(),
         }
     }
 
-    /// Width and height of the key along a plot side of `length` pixels, `below` the plots or
-    /// right of them, and where its entries start from its top-left corner.
-    fn size(&self, below: bool, length: i32) -> ((i32, i32), (i32, i32)) {
-        let entries = self.entries();
-        let n = entries.len() as i32;
-        let widths = entries.iter().map(|(_, label)| entry_width(label));
-        let legend = match below {
-            true => (widths.sum::<i32>() + 24 * (n - 1).max(0), ROW.min(ROW * n)),
-            false => (widths.max().unwrap_or(0), ROW * n),
-        };
+    /// A colour bar's length beside plots `height` pixels tall, its value axis and its width.
+    fn bar(&self, height: i32) -> Option<(i32, Axis, i32)> {
         let Key::ColorBar(_, range, ..) = self else {
-            return (legend, (0, 0));
+            return None;
         };
-        if below {
-            let len = length.min(BAR_BELOW) + 2 * GAP * n;
-            let size = (len + legend.0, BAR + X_TICK_ROOM + LABEL_ROOM);
-            return (size, (len, (BAR - SWATCH.1) / 2));
-        }
-        let axis = bar_axis(*range, length);
-        let labels = axis
-            .points()
-            .into_iter()
-            .map(|v| text_width(&axis.label(v), TICK));
-        let width = BAR + 12 + labels.max().unwrap_or(0) + 2 * GAP + LABEL as i32;
-        let entries_at = length + GAP * n;
+        let length = height.max(BAR.1);
+        let axis = Axis::values(*range, (length / 55).clamp(2, 8) as usize);
+        let width = BAR.0 + axis.widest_label() + 3 * GAP + LABEL as i32;
+        Some((length, axis, width))
+    }
+
+    /// Width and height of the key beside plots `height` pixels tall.
+    fn size(&self, height: i32) -> (i32, i32) {
+        let entries = self.entries();
+        let widest = entries
+            .iter()
+            .map(|(_, label)| SWATCH.0 + 8 + text_width(label, TICK));
+        let (bar_width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
         (
-            (width.max(legend.0), entries_at + legend.1),
-            (0, entries_at),
+            widest.max().unwrap_or(0).max(bar_width),
+            top + ROW * entries.len() as i32,
         )
     }
 
-    /// Draws the key with its top-left corner at `(x, y)`, as measured by [`Key::size`].
-    fn draw(&self, root: &Area, (x, y): (i32, i32), below: bool, length: i32) -> Drawn {
-        let (size, entries_at) = self.size(below, length);
-        let mut at = (x + entries_at.0, y + entries_at.1);
-        for (swatch, label) in self.entries() {
-            entry(root, swatch, &label, at)?;
-            match below {
-                true => at.0 += entry_width(&label) + 24,
-                false => at.1 += ROW,
-            }
+    /// Draws the key with its top-left corner at `(x, y)` beside plots `height` pixels tall.
+    fn draw(&self, root: &Area, (x, y): (i32, i32), height: i32) -> Drawn {
+        let mut top = y;
+        if let (Some((length, value, width)), Key::ColorBar(colormap, _, label, _)) =
+            (self.bar(height), self)
+        {
+            let area = root.clone().shrink((x, y), (width as u32, length as u32));
+            let mut chart = ChartBuilder::on(&area);
+            chart.right_y_label_area_size(width - BAR.0);
+            let mut chart = chart.build_cartesian_2d(Axis::values((0.0, 1.0), 0), value)?;
+            axes(&mut chart, false, ("", label))?;
+            let t = |r: i32| 1.0 - (f64::from(r) + 0.5) / f64::from(length);
+            fill(root, pixels(&chart), |_, r| colormap.at(t(r)))?;
+            frame(root, pixels(&chart), AXIS)?;
+            top += length + GAP;
         }
-        let Key::ColorBar(colormap, range, label, _) = self else {
-            return Ok(());
-        };
-        let len = if below { length.min(BAR_BELOW) } else { length };
-        let (value, none) = (bar_axis(*range, len), Axis::values((0.0, 1.0), 0));
-        let area = root.clone().shrink((x, y), (size.0 as u32, size.1 as u32));
-        let mut builder = ChartBuilder::on(&area);
-        let (x_axis, y_axis, desc) = if below {
-            builder
-                .x_label_area_size(X_TICK_ROOM + LABEL_ROOM)
-                .margin_right(size.0 - len);
-            (value, none, (label.as_str(), ""))
-        } else {
-            builder
-                .right_y_label_area_size(size.0 - BAR)
-                .margin_bottom(size.1 - len);
-            (none, value, ("", label.as_str()))
-        };
-        let mut chart = builder.build_cartesian_2d(x_axis, y_axis)?;
-        axes(&mut chart, false, desc)?;
-        let t = |p: i32| (f64::from(p) + 0.5) / f64::from(len);
-        fill(root, pixels(&chart), |c, r| {
-            colormap.at(if below { t(c) } else { 1.0 - t(r) })
-        })?;
-        frame(root, pixels(&chart), AXIS)
+        for (k, (swatch, label)) in self.entries().into_iter().enumerate() {
+            entry(root, swatch, &label, (x, top + ROW * k as i32))?;
+        }
+        Ok(())
     }
-}
-
-/// The width of a legend entry labelled `label`.
-fn entry_width(label: &str) -> i32 {
-    SWATCH.0 + 8 + text_width(label, TICK)
-}
-
-/// The value axis of a colour bar `length` pixels long.
-fn bar_axis(range: (f64, f64), length: i32) -> Axis {
-    Axis::values(range, (length / 55).clamp(2, 8) as usize)
 }
 
 /// Draws a legend entry with its swatch's top-left corner at `(x, y)`.
@@ -444,14 +414,12 @@ fn entry(area: &Area, swatch: Swatch, label: &str, (x, y): (i32, i32)) -> Drawn 
     match swatch {
         Swatch::Solid(c) => rect(area, (x, y, w, h), c, 1.0)?,
         Swatch::Ramp(a, b) => fill(area, (x, y, w, h), |c, _| {
-            a.lerp(b, (f64::from(c) + 0.5) / f64::from(w))
+            a.lerp(b, (f64::from(c) + 0.5) / 30.0)
         })?,
         Swatch::LineBand(c) => {
             rect(area, (x, y, w, h), c, BAND_ALPHA)?;
-            area.draw(&PathElement::new(
-                [(x, middle.1), (x + w, middle.1)],
-                Color::stroke_width(&c.rgb(), 3),
-            ))?;
+            let line = ShapeStyle::from(c.rgb()).stroke_width(3);
+            area.draw(&PathElement::new([(x, middle.1), (x + w, middle.1)], line))?;
             area.draw(&Circle::new(middle, 4, c.rgb().filled()))?;
         }
         Swatch::Marker => marker(area, middle, 4)?,
@@ -476,21 +444,9 @@ pub(crate) fn render(
     columns: usize,
     data: impl Fn(usize, &Chart, &Area) -> Drawn,
 ) -> Result<Vec<u8>, FigureError> {
-    let (columns, max) = (columns.clamp(1, plots.len()), |f: &dyn Fn(&Plot) -> i32| {
-        plots.iter().map(f).max()
-    });
-    let rows = plots.len().div_ceil(columns) as i32;
-    let ticks = |p: &Plot| {
-        p.y.points()
-            .into_iter()
-            .map(|v| text_width(&p.y.label(v), TICK) + 14)
-            .max()
-    };
-    let tick_w = max(&|p| ticks(p).unwrap_or(1)).unwrap_or(1);
-    let (cell_w, cell_h) = (
-        max(&|p| p.size.0).unwrap_or(0),
-        max(&|p| p.size.1).unwrap_or(0),
-    );
+    let max = |f: &dyn Fn(&Plot) -> i32| plots.iter().map(f).max().unwrap_or(1);
+    let tick_w = max(&|p| p.y.widest_label() + 14);
+    let (cell_w, cell_h) = (max(&|p| p.size.0), max(&|p| p.size.1));
     let caption = if plots.iter().any(|p| !p.subtitle.is_empty()) {
         CAPTION_ROOM
     } else {
@@ -505,23 +461,19 @@ pub(crate) fn render(
         MARGIN + room(y_label, LABEL_ROOM),
         MARGIN + room(title, TITLE_ROOM),
     );
-    let (left, right) = (x0 + tick_w, x0 + columns as i32 * step_x - PLOT_GAP);
-    let grid_bottom = y0 + rows * step_y - 2 * GAP;
-    let bottom = grid_bottom + room(x_label, LABEL_ROOM);
-    let below = cell_h < KEY_BELOW_UNDER;
-    let length = if below { right - left } else { cell_h };
-    let key_at = if below {
-        (left, bottom + GAP)
-    } else {
-        (right + 2 * GAP, y0 + caption)
+    let columns = columns.clamp(1, plots.len());
+    let right = x0 + columns as i32 * step_x - PLOT_GAP;
+    let bottom = y0 + plots.len().div_ceil(columns) as i32 * step_y - 2 * GAP;
+    let key_at = (right + 2 * GAP, y0 + caption);
+    let (width, height) = match key {
+        Some(key) => (key_at.0 + key.size(cell_h).0, key_at.1 + key.size(cell_h).1),
+        None => (right, 0),
     };
-    let key_size = key.as_ref().map_or((0, 0), |k| k.size(below, length).0);
-    let width = match key {
-        Some(_) if !below => key_at.0 + key_size.0,
-        _ => right.max(key_at.0 + key_size.0),
-    } + MARGIN;
-    let height = bottom.max(key_at.1 + key_size.1) + MARGIN;
-    png((width, height), |root| {
+    let size = (
+        width + MARGIN,
+        height.max(bottom + room(x_label, LABEL_ROOM)) + MARGIN,
+    );
+    png(size, |root| {
         for (i, p) in plots.iter().enumerate() {
             let (c, r) = ((i % columns) as i32, (i / columns) as i32);
             let at = (x0 + c * step_x + (cell_w - p.size.0) / 2, y0 + r * step_y);
@@ -540,28 +492,21 @@ pub(crate) fn render(
             frame(root, pixels(&chart), AXIS)?;
         }
         let mut size = TITLE;
-        while size > 12.0 && text_width(title, size) > width - 2 * MARGIN {
+        while size > 12.0 && text_width(title, size) > width - MARGIN {
             size -= 1.0;
         }
-        root.draw_text(
-            title,
-            &font(size, true, (HPos::Center, VPos::Top)),
-            (width / 2, MARGIN),
-        )?;
-        let x_at = ((left + right) / 2, grid_bottom + 4);
-        root.draw_text(
-            x_label,
-            &font(LABEL, false, (HPos::Center, VPos::Top)),
-            x_at,
-        )?;
+        let title_style = font(size, true, (HPos::Center, VPos::Top));
+        root.draw_text(title, &title_style, ((width + MARGIN) / 2, MARGIN))?;
+        let x_style = font(LABEL, false, (HPos::Center, VPos::Top));
+        root.draw_text(x_label, &x_style, ((x0 + tick_w + right) / 2, bottom + 4))?;
         let y_style = font(LABEL, false, (HPos::Center, VPos::Center));
         let y_at = (
             MARGIN + LABEL_ROOM / 2,
-            (y0 + caption + grid_bottom - X_TICK_ROOM) / 2,
+            (y0 + caption + bottom - X_TICK_ROOM) / 2,
         );
         root.draw_text(y_label, &y_style.transform(FontTransform::Rotate270), y_at)?;
         key.as_ref()
-            .map_or(Ok(()), |key| key.draw(root, key_at, below, length))
+            .map_or(Ok(()), |key| key.draw(root, key_at, cell_h))
     })
 }
 

@@ -12,9 +12,9 @@
 //! once. Each pixel shows the block under its centre; a cluster boundary is drawn at the start
 //! of the block that holds it.
 //!
-//! Cells are squares scaled to fit the panel, all of one integer size when a cell gets at least
-//! two pixels and rounding down loses under 15 % of the panel. A single row or column is a
-//! strip at least [`MIN_STRIP`] pixels thick, with the key below it.
+//! Cells are squares, all of one integer size when a cell gets at least two pixels and rounding
+//! down loses under 15 % of the panel; a single row or column is a strip [`MIN_STRIP`] pixels
+//! thick.
 //!
 //! ```
 //! use ndarray::array;
@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use crate::colormap::{Colormap, Rgb};
 use crate::error::{self, FigureError};
-use crate::figure::{self, AXIS, Area, Axis, Drawn, Key, Labels, Plot, Rect};
+use crate::figure::{self, Area, Axis, Drawn, Key, Labels, Plot, Rect};
 
 /// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
 pub const MAX_BLOCKS: usize = 640;
@@ -215,34 +215,28 @@ fn cell_at(p: i32, len: i32, n: usize) -> usize {
 }
 
 /// A panel of cells: `entries` (rows, columns) on its axes, painted as a `drawn` grid of cells
-/// (fewer when a matrix was reduced to block means).
+/// (fewer when a matrix was reduced to block means), with lines along cell edges and markers.
 pub(crate) struct Cells<'a> {
     pub entries: (usize, usize),
     pub drawn: (usize, usize),
     /// The colour of drawn cell `(row, col)`.
-    pub color: &'a dyn Fn(usize, usize) -> Rgb,
-    /// Drawn cells before which a line runs: across the rows, and down the columns.
-    pub boundaries: (Vec<usize>, Vec<usize>),
-    pub boundary_color: Rgb,
-    /// Region ids of the drawn cells: neighbours whose ids differ, one of them a region
-    /// (id ≥ 0), get a line between them.
-    pub outlines: Option<ArrayView2<'a, i32>>,
+    pub color: Box<dyn Fn(usize, usize) -> Rgb + 'a>,
+    /// Lines LINE pixels thick: their colour and their spans of columns and rows, from cell
+    /// edge `a` to `b`, or centred on edge `a` when `a == b`.
+    pub lines: Vec<(Rgb, (usize, usize), (usize, usize))>,
     /// Markers at `(row, col)` in drawn cells, integers at cell centres.
     pub points: &'a [(f64, f64)],
 }
 
 impl<'a> Cells<'a> {
     /// A panel of `dim` cells, one per entry, coloured by `color`, with no lines or markers.
-    pub fn new(dim: (usize, usize), color: &'a dyn Fn(usize, usize) -> Rgb) -> Self {
-        let (boundaries, boundary_color, outlines) = (Default::default(), Rgb::BLACK, None);
-        let (entries, drawn, points) = (dim, dim, &[][..]);
+    pub fn new(dim: (usize, usize), color: impl Fn(usize, usize) -> Rgb + 'a) -> Self {
+        let (color, lines, points) = (Box::new(color), Vec::new(), &[][..]);
         Cells {
-            entries,
-            drawn,
+            entries: dim,
+            drawn: dim,
             color,
-            boundaries,
-            boundary_color,
-            outlines,
+            lines,
             points,
         }
     }
@@ -281,33 +275,17 @@ impl<'a> Cells<'a> {
         figure::fill(area, (x, y, w, h), |c, r| {
             (self.color)(cell_at(r, h, rows), cell_at(c, w, cols))
         })?;
-        let x_edge = |c: usize| x + (c as f64 * f64::from(w) / cols as f64).round() as i32;
-        let y_edge = |r: usize| y + (r as f64 * f64::from(h) / rows as f64).round() as i32;
-        // The pixels from cell edge `a` to `b`, or LINE pixels centred on edge `a` when `a == b`.
-        let span = |edge: &dyn Fn(usize) -> i32, (a, b)| match a == b {
-            true => (edge(a) - LINE / 2, LINE),
-            false => (edge(a), edge(b) - edge(a)),
-        };
-        let line = |color, columns, rows| {
-            let ((x, w), (y, h)) = (span(&x_edge, columns), span(&y_edge, rows));
-            figure::rect(area, (x, y, w, h), color, 1.0)
-        };
-        if let Some(ids) = self.outlines {
-            let outlined = |a: i32, b: i32| a != b && (a >= 0 || b >= 0);
-            for ((r, c), &id) in ids.indexed_iter() {
-                if c + 1 < cols && outlined(id, ids[[r, c + 1]]) {
-                    line(AXIS, (c + 1, c + 1), (r, r + 1))?;
-                }
-                if r + 1 < rows && outlined(id, ids[[r + 1, c]]) {
-                    line(AXIS, (c, c + 1), (r + 1, r + 1))?;
-                }
+        let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
+            let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
+            if a == b {
+                (edge(a) - LINE / 2, LINE)
+            } else {
+                (edge(a), edge(b) - edge(a))
             }
-        }
-        for &r in self.boundaries.0.iter().filter(|&&r| r > 0 && r < rows) {
-            line(self.boundary_color, (0, cols), (r, r))?;
-        }
-        for &c in self.boundaries.1.iter().filter(|&&c| c > 0 && c < cols) {
-            line(self.boundary_color, (c, c), (0, rows))?;
+        };
+        for &(color, columns, rows_span) in &self.lines {
+            let ((x, w), (y, h)) = (span(x, w, cols, columns), span(y, h, rows, rows_span));
+            figure::rect(area, (x, y, w, h), color, 1.0)?;
         }
         let cell = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
         let radius = (cell * 0.3).clamp(2.5, 6.0).round() as i32;
@@ -413,33 +391,32 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
         .collect();
     let range = error::range("value range", fig.range, reduced.iter().flat_map(|r| &r.0))?;
     let colormap = fig.colormap;
-    let colors: Vec<_> = reduced
-        .iter()
-        .map(|(m, _)| move |i, j| colormap.map(m[[i, j]], range))
-        .collect();
     let cells: Vec<_> = fig
         .panels
         .iter()
         .zip(&reduced)
-        .zip(&colors)
-        .map(|((p, (m, _)), color)| {
-            // The block holding each boundary entry (at most `n`, which is past the last block).
-            let at = |n: usize, blocks: usize| {
-                let starts = block_starts(n, blocks);
-                let within = p.boundaries.iter().filter(|&&b| b <= n);
-                within
-                    .map(|&b| starts.partition_point(|&s| s <= b) - 1)
-                    .collect()
-            };
+        .map(|(p, (m, _))| {
             let (rows, cols) = p.data.dim();
-            let boundaries = (at(rows, m.nrows()), at(cols, m.ncols()));
-            let boundary_color = colormap.overlay();
-            let cells = Cells {
+            let mut cells = Cells {
                 entries: (rows, cols),
-                boundaries,
-                boundary_color,
-                ..Cells::new(m.dim(), color)
+                ..Cells::new(m.dim(), move |i, j| colormap.map(m[[i, j]], range))
             };
+            // A boundary is drawn at the start of the block holding its entry: the last block `k`
+            // with `k * n / blocks <= b`.
+            for &b in p.boundaries {
+                let block = |n: usize, blocks: usize| ((b + 1) * blocks - 1) / n;
+                let (r, c) = (block(rows, m.nrows()), block(cols, m.ncols()));
+                if b <= rows && r > 0 && r < m.nrows() {
+                    cells
+                        .lines
+                        .push((colormap.overlay(), (0, m.ncols()), (r, r)));
+                }
+                if b <= cols && c > 0 && c < m.ncols() {
+                    cells
+                        .lines
+                        .push((colormap.overlay(), (c, c), (0, m.nrows())));
+                }
+            }
             (cells, p.subtitle)
         })
         .collect();

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 
 use crate::colormap::{Rgb, palette};
 use crate::error::{self, FigureError};
-use crate::figure::{self, Axis, Key, Labels, Plot, Swatch};
+use crate::figure::{self, AXIS, Axis, Key, Labels, Plot, Swatch};
 use crate::matrix::{self, Cells};
 
 /// Base colour of background cells in 2D, of background bars in 1D.
@@ -128,11 +128,20 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
                 position(fig.values[[i, j]]),
             )
         };
-        let cells = Cells {
-            outlines: Some(fig.labels.view()),
+        let mut cells = Cells {
             points: fig.points,
-            ..Cells::new(fig.values.dim(), &color)
+            ..Cells::new(fig.values.dim(), color)
         };
+        // Outlines between neighbours of different objects, or an object and the background.
+        let outlined = |a: i32, b: i32| a != b && (a >= 0 || b >= 0);
+        for ((r, c), &id) in fig.labels.indexed_iter() {
+            if c + 1 < fig.labels.ncols() && outlined(id, fig.labels[[r, c + 1]]) {
+                cells.lines.push((AXIS, (c + 1, c + 1), (r, r + 1)));
+            }
+            if r + 1 < fig.labels.nrows() && outlined(id, fig.labels[[r + 1, c]]) {
+                cells.lines.push((AXIS, (c, c + 1), (r + 1, r + 1)));
+            }
+        }
         return matrix::panels(&labels(ramp(BACKGROUND), &ramp), &[(cells, "")], 1, SIDE);
     }
     let n = fig.values.ncols();
@@ -239,7 +248,7 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
             format!("{}: {} of {total}", fig.false_label, total - set),
         ),
     ]);
-    let cells = Cells::new(fig.data.dim(), &color);
+    let cells = Cells::new(fig.data.dim(), color);
     let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     matrix::panels(&labels, &[(cells, "")], 1, SIDE)
 }
