@@ -81,9 +81,9 @@ fn glyphs(
     (face, glyphs, x)
 }
 
-/// The width of `text` in regular type of `size` pixels.
-pub(crate) fn text_width(text: &str, size: f64) -> i32 {
-    glyphs(text, &font(size, false, (HPos::Left, VPos::Top)))
+/// The width of `text` in type of `size` pixels, bold or not.
+pub(crate) fn text_width(text: &str, size: f64, bold: bool) -> i32 {
+    glyphs(text, &font(size, bold, (HPos::Left, VPos::Top)))
         .2
         .ceil() as i32
 }
@@ -210,7 +210,7 @@ impl Axis {
         let widths = self
             .points()
             .into_iter()
-            .map(|v| text_width(&self.label(v), TICK));
+            .map(|v| text_width(&self.label(v), TICK, false));
         widths.max().unwrap_or(0)
     }
 
@@ -376,7 +376,7 @@ impl Key {
         let entries = self.entries();
         let widest = entries
             .iter()
-            .map(|(_, label)| SWATCH.0 + 8 + text_width(label, TICK));
+            .map(|(_, label)| SWATCH.0 + 8 + text_width(label, TICK, false));
         let (bar_width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
         (
             widest.max().unwrap_or(0).max(bar_width),
@@ -492,7 +492,7 @@ pub(crate) fn render(
             frame(root, pixels(&chart), AXIS)?;
         }
         let mut size = TITLE;
-        while size > 12.0 && text_width(title, size) > width - MARGIN {
+        while size > 12.0 && text_width(title, size, true) > width - MARGIN {
             size -= 1.0;
         }
         let title_style = font(size, true, (HPos::Center, VPos::Top));

@@ -501,3 +501,35 @@ fn line_band_clips_lines_and_bands_to_a_given_y_range() {
         "nor above the plot"
     );
 }
+
+#[test]
+fn a_long_title_is_set_smaller_and_never_widens_the_figure() {
+    let m = Array2::from_elem((5, 5), 0.5);
+    let short = Image::decode(one(
+        &m,
+        &[],
+        Heatmap {
+            title: "C",
+            ..Heatmap::default()
+        },
+    ));
+    let title = "a title far too long for its figure, ".repeat(3);
+    let long = Image::decode(one(
+        &m,
+        &[],
+        Heatmap {
+            title: &title,
+            ..Heatmap::default()
+        },
+    ));
+    assert_eq!((long.width, long.height), (short.width, short.height));
+    // The title is drawn: its dark pixels run across most of the width, inside the margins.
+    let inked = |x: usize| (0..40).any(|y| long.at(x, y).0 < 100);
+    let columns: Vec<usize> = (0..long.width).filter(|&x| inked(x)).collect();
+    assert!(
+        columns.len() > long.width / 2,
+        "{} inked columns",
+        columns.len()
+    );
+    assert!(columns[0] >= 18 && *columns.last().unwrap() < long.width - 18);
+}
