@@ -246,7 +246,7 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
         for (i, &c) in counts.iter().enumerate() {
             let corners = [(edges[i], c as f64), (edges[i + 1], 0.0)];
             let mut bar = Rectangle::new(corners, palette(0).rgb().filled());
-            area.draw(bar.set_margin(0, 0, 0, 1))?;
+            area.draw(bar.set_margin(0, 0, 0, 2))?;
         }
         let note = format!("n = {}", fig.values.len());
         let style = figure::font(figure::TICK, false, (HPos::Right, VPos::Top));
