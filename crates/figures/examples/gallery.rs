@@ -382,7 +382,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         }),
     )?;
 
-    // Layout edge cases: a one-row heatmap (horizontal colour bar) and a 2 × 2 panel grid.
+    // Layout edge cases: a one-row heatmap (its colour bar longer than the strip) and a 2 × 2
+    // panel grid.
     let profile = Array2::from_shape_fn((1, 150), |(_, j)| (j as f64 / 20.0).sin());
     save(
         &out.join("edge_strip.png"),

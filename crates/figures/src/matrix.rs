@@ -434,23 +434,3 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
     let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     panels(&labels, &cells, columns, side)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn small_matrices_get_exact_integer_cells_large_ones_fill_the_panel() {
-        assert_eq!(panel_size(27, 27, 640.0), (621, 621));
-        assert_eq!(panel_size(10, 20, 640.0), (640, 320));
-        assert_eq!(panel_size(350, 350, 640.0), (640, 640));
-        assert_eq!(panel_size(1, 148, 640.0), (592, MIN_STRIP as i32));
-    }
-
-    #[test]
-    fn pixels_show_the_cell_under_their_centre() {
-        let cells: Vec<usize> = (0..6).map(|p| cell_at(p, 6, 3)).collect();
-        assert_eq!(cells, [0, 0, 1, 1, 2, 2]);
-        assert_eq!((cell_at(0, 250, 640), cell_at(249, 250, 640)), (1, 638));
-    }
-}

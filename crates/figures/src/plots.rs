@@ -93,7 +93,7 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
         // Plotters presses points outside the plot onto its edge, so bands are filled a pixel
         // column at a time between their interpolated ends, clamped to the y range, and lines
         // are clipped to it.
-        let (left, _, width, _) = figure::pixels(chart);
+        let ((left, _, width, _), plotting) = (figure::pixels(chart), chart.plotting_area());
         for (k, s) in fig.series.iter().enumerate() {
             for px in left..left + width {
                 let t = (f64::from(px - left) + 0.5) / f64::from(width);
@@ -118,14 +118,10 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
                 .windows(2)
                 .filter_map(|w| clip(w[0], w[1], (y_lo, y_hi)))
             {
-                chart
-                    .plotting_area()
-                    .draw(&PathElement::new(segment, Color::stroke_width(&style, 3)))?;
+                plotting.draw(&PathElement::new(segment, Color::stroke_width(&style, 3)))?;
             }
             for p in points.into_iter().filter(|p| (y_lo..=y_hi).contains(&p.1)) {
-                chart
-                    .plotting_area()
-                    .draw(&Circle::new(p, 4, style.filled()))?;
+                plotting.draw(&Circle::new(p, 4, style.filled()))?;
             }
         }
         Ok(())

@@ -127,7 +127,7 @@ fn heatmap_sizes_from_one_to_two_thousand() {
 }
 
 #[test]
-fn heatmap_of_a_single_row_is_a_strip_with_a_colour_bar_below() {
+fn heatmap_of_a_single_row_is_a_strip_with_its_colour_bar_beside_it() {
     let m = Array2::from_shape_fn((1, 148), |(_, j)| j as f64);
     let fig = Heatmap {
         x_label: "position",
@@ -141,7 +141,21 @@ fn heatmap_of_a_single_row_is_a_strip_with_a_colour_bar_below() {
         img.width,
         img.height
     );
-    assert!(img.count(Colormap::Viridis.at(1.0)) > 0);
+    // The colour bar starts level with the strip, right of it, and runs on below it: it is at
+    // least 160 pixels long, the strip 56 pixels thick.
+    let (x, y) = img
+        .find(Colormap::Viridis.at(1.0))
+        .expect("the strip's last cell");
+    let viridis: Vec<Rgb> = (0..=1000)
+        .map(|t| Colormap::Viridis.at(f64::from(t) / 1000.0))
+        .collect();
+    let bar: Vec<usize> = (0..img.width)
+        .filter(|&c| viridis.contains(&img.at(c, y + 120)))
+        .collect();
+    assert!(
+        bar.len() > 15 && bar[0] > x,
+        "bar columns {bar:?}, strip ends at {x}"
+    );
 }
 
 #[test]
@@ -532,4 +546,35 @@ fn a_long_title_is_set_smaller_and_never_widens_the_figure() {
         columns.len()
     );
     assert!(columns[0] >= 18 && *columns.last().unwrap() < long.width - 18);
+}
+
+#[test]
+fn small_matrices_get_exact_integer_cells_and_pixels_show_the_cell_under_their_centre() {
+    // (rows, cols) -> the panel's pixels: 27 cells of 23 pixels (640 / 27 = 23.7 rounds down),
+    // 20 × 10 cells of 32, and 350 cells over 640 pixels (1.83 each, not rounded).
+    for ((rows, cols), size) in [
+        ((27, 27), (621, 621)),
+        ((10, 20), (640, 320)),
+        ((350, 350), (640, 640)),
+    ] {
+        let m = Array2::from_shape_fn(
+            (rows, cols),
+            |(i, j)| if i == 0 && j == 0 { 0.0 } else { 1.0 },
+        );
+        let img = Image::decode(one(
+            &m,
+            &[],
+            Heatmap {
+                range: Some((0.0, 1.0)),
+                ..Heatmap::default()
+            },
+        ));
+        let (x0, y0, w, h) = img.raster(Colormap::Viridis.at(0.0));
+        assert_eq!((w, h), size, "{rows} x {cols}");
+        // The pixel at (x, y) shows cell ((y + 0.5) rows / h, (x + 0.5) cols / w).
+        let low = (0..w)
+            .filter(|&x| img.at(x0 + x, y0) == Colormap::Viridis.at(0.0))
+            .count();
+        assert_eq!(low, (0..w).filter(|&x| (2 * x + 1) * cols < 2 * w).count());
+    }
 }
