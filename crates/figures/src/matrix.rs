@@ -214,6 +214,10 @@ fn cell_at(p: i32, len: i32, n: usize) -> usize {
     (((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize).min(n - 1)
 }
 
+/// A line [`LINE`] pixels thick over a panel of cells: its colour and its spans of columns and
+/// rows, from cell edge `a` to `b`, or centred on edge `a` when `a == b`.
+pub(crate) type Line = (Rgb, (usize, usize), (usize, usize));
+
 /// A panel of cells: `entries` (rows, columns) on its axes, painted as a `drawn` grid of cells
 /// (fewer when a matrix was reduced to block means), with lines along cell edges and markers.
 pub(crate) struct Cells<'a> {
@@ -221,9 +225,7 @@ pub(crate) struct Cells<'a> {
     pub drawn: (usize, usize),
     /// The colour of drawn cell `(row, col)`.
     pub color: Box<dyn Fn(usize, usize) -> Rgb + 'a>,
-    /// Lines LINE pixels thick: their colour and their spans of columns and rows, from cell
-    /// edge `a` to `b`, or centred on edge `a` when `a == b`.
-    pub lines: Vec<(Rgb, (usize, usize), (usize, usize))>,
+    pub lines: Vec<Line>,
     /// Markers at `(row, col)` in drawn cells, integers at cell centres.
     pub points: &'a [(f64, f64)],
 }
