@@ -414,7 +414,7 @@ fn entry(area: &Area, swatch: Swatch, label: &str, (x, y): (i32, i32)) -> Drawn 
     match swatch {
         Swatch::Solid(c) => rect(area, (x, y, w, h), c, 1.0)?,
         Swatch::Ramp(a, b) => fill(area, (x, y, w, h), |c, _| {
-            a.lerp(b, (f64::from(c) + 0.5) / 30.0)
+            a.lerp(b, (f64::from(c) + 0.5) / f64::from(w))
         })?,
         Swatch::LineBand(c) => {
             rect(area, (x, y, w, h), c, BAND_ALPHA)?;
