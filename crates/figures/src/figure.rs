@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
 
-use crate::colormap::{Colormap, MISSING, Rgb};
+use crate::colormap::{Colormap, Rgb};
 use crate::error::FigureError;
 
 /// Border around a figure; gap between a plot and its labels or key, and between plots.
@@ -338,12 +338,12 @@ pub(crate) enum Swatch {
     Empty,
 }
 
-/// A colour bar (a colour map over a value range, with its label and, when some value is
-/// missing, a "missing" entry under it) or a legend, drawn right of the plots.
-pub(crate) enum Key {
-    ColorBar(Colormap, (f64, f64), String, bool),
-    Legend(Vec<(Swatch, String)>),
-}
+/// What is drawn right of the plots: a colour bar (a colour map over a value range, and its
+/// label), if any, then legend entries.
+pub(crate) struct Key(
+    pub Option<(Colormap, (f64, f64), String)>,
+    pub Vec<(Swatch, String)>,
+);
 
 /// Thickness and least length of a colour bar, size of a swatch, height of a legend row.
 const BAR: (i32, i32) = (22, 160);
@@ -351,20 +351,9 @@ const SWATCH: (i32, i32) = (30, 16);
 const ROW: i32 = 24;
 
 impl Key {
-    /// The entries of a legend, or of a colour bar's missing values.
-    fn entries(&self) -> Vec<(Swatch, String)> {
-        match self {
-            Key::ColorBar(.., false) => Vec::new(),
-            Key::ColorBar(..) => vec![(Swatch::Solid(MISSING), "missing (NaN)".into())],
-            Key::Legend(entries) => entries.clone(),
-        }
-    }
-
-    /// A colour bar's length beside plots `height` pixels tall, its value axis and its width.
+    /// The colour bar's length beside plots `height` pixels tall, its value axis and its width.
     fn bar(&self, height: i32) -> Option<(i32, Axis, i32)> {
-        let Key::ColorBar(_, range, ..) = self else {
-            return None;
-        };
+        let (_, range, _) = self.0.as_ref()?;
         let length = height.max(BAR.1);
         let axis = Axis::values(*range, (length / 55).clamp(2, 8) as usize);
         let width = BAR.0 + axis.widest_label() + 3 * GAP + LABEL as i32;
@@ -373,22 +362,22 @@ impl Key {
 
     /// Width and height of the key beside plots `height` pixels tall.
     fn size(&self, height: i32) -> (i32, i32) {
-        let entries = self.entries();
-        let widest = entries
+        let widths = self
+            .1
             .iter()
             .map(|(_, label)| SWATCH.0 + 8 + text_width(label, TICK, false));
         let (bar_width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
         (
-            widest.max().unwrap_or(0).max(bar_width),
-            top + ROW * entries.len() as i32,
+            widths.fold(bar_width, i32::max),
+            top + ROW * self.1.len() as i32,
         )
     }
 
     /// Draws the key with its top-left corner at `(x, y)` beside plots `height` pixels tall.
     fn draw(&self, root: &Area, (x, y): (i32, i32), height: i32) -> Drawn {
         let mut top = y;
-        if let (Some((length, value, width)), Key::ColorBar(colormap, _, label, _)) =
-            (self.bar(height), self)
+        if let (Some((length, value, width)), Some((colormap, _, label))) =
+            (self.bar(height), &self.0)
         {
             let area = root.clone().shrink((x, y), (width as u32, length as u32));
             let mut chart = ChartBuilder::on(&area);
@@ -400,8 +389,8 @@ impl Key {
             frame(root, pixels(&chart), AXIS)?;
             top += length + GAP;
         }
-        for (k, (swatch, label)) in self.entries().into_iter().enumerate() {
-            entry(root, swatch, &label, (x, top + ROW * k as i32))?;
+        for (k, (swatch, label)) in self.1.iter().enumerate() {
+            entry(root, *swatch, label, (x, top + ROW * k as i32))?;
         }
         Ok(())
     }

@@ -32,9 +32,9 @@
 use ndarray::{Array2, ArrayView2};
 use rayon::prelude::*;
 
-use crate::colormap::{Colormap, Rgb};
+use crate::colormap::{Colormap, MISSING, Rgb};
 use crate::error::{self, FigureError};
-use crate::figure::{self, Area, Axis, Drawn, Key, Labels, Plot, Rect};
+use crate::figure::{self, Area, Axis, Drawn, Key, Labels, Plot, Rect, Swatch};
 
 /// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
 pub const MAX_BLOCKS: usize = 640;
@@ -432,7 +432,11 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
         n => (1000.0 / columns.min(n) as f64).clamp(220.0, 480.0),
     };
     let missing = reduced.iter().any(|r| r.1);
-    let key = Key::ColorBar(colormap, range, fig.value_label.to_owned(), missing);
+    let missing = missing.then(|| (Swatch::Solid(MISSING), "missing (NaN)".to_owned()));
+    let key = Key(
+        Some((colormap, range, fig.value_label.to_owned())),
+        missing.into_iter().collect(),
+    );
     let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     panels(&labels, &cells, columns, side)
 }

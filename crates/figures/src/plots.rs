@@ -86,7 +86,7 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     let labelled = fig.series.iter().any(|s| !s.label.is_empty());
     let entries = fig.series.iter().enumerate();
     let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
-    let key = labelled.then(|| Key::Legend(entries.collect()));
+    let key = labelled.then(|| Key(None, entries.collect()));
     let labels = Labels((fig.title, fig.x_label, fig.y_label), key);
     let plot = Plot::chart(PLOT_SIZE, x_range, (y_lo, y_hi));
     figure::render(&labels, &[plot], 1, |_, chart, area| {

@@ -197,7 +197,7 @@ fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: &dyn Fn(Rgb) 
         };
         entries.push((Swatch::Marker, label.into()));
     }
-    Key::Legend(entries)
+    Key(None, entries)
 }
 
 /// Colour of `true` cells in a [`BinaryMap`].
@@ -238,16 +238,19 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
             FALSE_COLOR
         }
     };
-    let key = Key::Legend(vec![
-        (
-            Swatch::Solid(TRUE_COLOR),
-            format!("{}: {set} of {total}", fig.true_label),
-        ),
-        (
-            Swatch::Solid(FALSE_COLOR),
-            format!("{}: {} of {total}", fig.false_label, total - set),
-        ),
-    ]);
+    let key = Key(
+        None,
+        vec![
+            (
+                Swatch::Solid(TRUE_COLOR),
+                format!("{}: {set} of {total}", fig.true_label),
+            ),
+            (
+                Swatch::Solid(FALSE_COLOR),
+                format!("{}: {} of {total}", fig.false_label, total - set),
+            ),
+        ],
+    );
     let cells = Cells::new(fig.data.dim(), color);
     let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
     matrix::panels(&labels, &[(cells, "")], 1, SIDE)
