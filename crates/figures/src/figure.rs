@@ -252,7 +252,7 @@ pub(crate) struct Plot<'a> {
 }
 
 impl Plot<'_> {
-    /// A chart with grid lines at ticks about 90 pixels apart across and 50 up.
+    /// A chart with grid lines at its ticks, at most one per 90 pixels across and 50 up.
     pub fn chart(size: (i32, i32), x: (f64, f64), y: (f64, f64)) -> Self {
         let axis = |range, n: i32| Axis::values(range, n.clamp(2, 10) as usize);
         let (x, y, subtitle) = (axis(x, size.0 / 90), axis(y, size.1 / 50), "");

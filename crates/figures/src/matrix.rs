@@ -243,8 +243,8 @@ impl<'a> Cells<'a> {
         }
     }
 
-    /// The panel as a plot at most `max_side` pixels a side, ticked at entries about 60 pixels
-    /// apart (row 0 on top), with no ticks along a strip's length.
+    /// The panel as a plot at most `max_side` pixels a side, ticked at entries (at most one
+    /// tick per 60 pixels, row 0 on top), with no ticks along a strip's length.
     fn plot<'s>(&self, max_side: f64, subtitle: &'s str) -> Plot<'s> {
         let size = panel_size(self.drawn.0, self.drawn.1, max_side);
         let (rows, cols) = self.entries;
