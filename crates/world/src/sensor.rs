@@ -76,9 +76,33 @@ impl Lane for i32 {
     }
 }
 
-/// Positions whose responses are computed together: one vector register of
+/// Positions whose responses are summed together: one vector register of
 /// 16-bit lanes with AVX2, two with SSE2 or NEON.
 const LANES: usize = 16;
+
+/// Chunks of [`LANES`] positions whose responses are summed together, each
+/// weight applied to all of them in turn.
+const BLOCK: usize = 8;
+
+/// `PICK[b][..8]`: the indices of the bits set in byte `b`, lowest first
+/// (then 0s); `PICK[b][8]`: how many there are.
+const PICK: [[u8; 9]; 256] = {
+    let mut table = [[0; 9]; 256];
+    let mut b = 0;
+    while b < 256 {
+        let (mut k, mut bit) = (0, 0);
+        while bit < 8 {
+            if b >> bit & 1 == 1 {
+                table[b][k] = bit as u8;
+                k += 1;
+            }
+            bit += 1;
+        }
+        table[b][8] = k as u8;
+        b += 1;
+    }
+    table
+};
 
 /// Writes to the front of `salient` (grown to room for every position) the
 /// index of every position whose response `Σ_k w_k x_k` exceeds `bound`, in
@@ -86,10 +110,13 @@ const LANES: usize = 16;
 ///
 /// Positions come in rows of `row` (the last axis), contiguous in the world;
 /// `rows` holds the flat world index of each row's first position. A row is
-/// read in chunks of [`LANES`] positions, each a sum of shifted, weighted
-/// slices of the world kept in registers; the last `row % LANES` positions
-/// of a row are summed one at a time. Every position is written at the end of
-/// the list, which grows by one if it is salient: no branch per position.
+/// read in blocks of up to [`BLOCK`] chunks of [`LANES`] positions, the sum of
+/// shifted, weighted slices of the world; each chunk is compared with the
+/// bound into a mask, and each byte's [`PICK`] entry writes the salient
+/// positions of its 8 at the end of the list (8 writes, the salient ones
+/// kept): no branch per position. The last `row % LANES` positions of a row are summed one at a
+/// time, each written at the end of the list, which grows by one if it is
+/// salient.
 ///
 /// Compiled for several instruction sets, the best one the CPU has chosen
 /// at run time.
@@ -110,25 +137,37 @@ fn salient_positions<L: Lane>(
     let full = row - row % LANES;
     for (r, &base) in rows.iter().enumerate() {
         let first = r * row;
-        for start in (0..full).step_by(LANES) {
-            let mut acc = [L::default(); LANES];
+        for start in (0..full).step_by(LANES * BLOCK) {
+            let chunks = ((full - start) / LANES).min(BLOCK);
+            let mut acc = [[L::default(); LANES]; BLOCK];
             for (&w, &o) in weights.iter().zip(offsets) {
-                let x: &[u8; LANES] = values[base + o + start..][..LANES]
-                    .try_into()
-                    .expect("a chunk of LANES cells");
-                for (a, &x) in acc.iter_mut().zip(x) {
-                    *a += w * L::from(x);
+                let x = &values[base + o + start..][..chunks * LANES];
+                for (acc, x) in acc.iter_mut().zip(x.chunks_exact(LANES)) {
+                    for (a, &x) in acc.iter_mut().zip(x) {
+                        *a += w * L::from(x);
+                    }
                 }
             }
-            // At most `start + first` positions were salient before the chunk, so
-            // its 16 fit; `k ≤ j < LANES` at each write, which the mask makes plain.
-            let out = &mut salient[count..count + LANES];
-            let mut k = 0;
-            for (j, &response) in acc.iter().enumerate() {
-                out[k & (LANES - 1)] = (first + start + j) as u32;
-                k += usize::from(response > bound);
+            for (c, acc) in acc[..chunks].iter().enumerate() {
+                // Bit `j` says whether position `start + c·LANES + j` is salient.
+                let mask = acc.iter().enumerate().fold(0, |m, (j, &response)| {
+                    m | usize::from(response > bound) << j
+                });
+                // At most `first + at` positions were salient before the
+                // first of these 8, so the 8 writes fit.
+                for h in 0..LANES / 8 {
+                    let byte = mask >> (8 * h) & 0xff;
+                    let at = (first + start + c * LANES + 8 * h) as u32;
+                    let out: &mut [u32; 8] = (&mut salient[count..count + 8])
+                        .try_into()
+                        .expect("8 positions");
+                    let pick = &PICK[byte];
+                    for (out, &bit) in out.iter_mut().zip(&pick[..8]) {
+                        *out = at + u32::from(bit);
+                    }
+                    count += usize::from(pick[8]);
+                }
             }
-            count += k;
         }
         for p in full..row {
             let response = weights

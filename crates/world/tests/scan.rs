@@ -1,8 +1,8 @@
 //! The sensor's scan against the straightforward reading of every position:
 //! the filter response summed cell by cell against the bound, and the state
 //! read cell by cell, on random worlds, sensors and filters of dimension 1, 2
-//! and 3. Rows of positions are long enough to be read in whole chunks and
-//! with a remainder; filters are small enough for 16-bit responses or not;
+//! and 3. Rows of positions are long enough to be read in whole chunks, in
+//! several blocks of chunks (1D) and with a remainder; filters are small enough for 16-bit responses or not;
 //! cells take 4 or 8 bits, so sensor rows fit a row word or do not.
 
 use proptest::prelude::*;
@@ -80,7 +80,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 
     #[test]
-    fn scan_reads_every_position_as_the_cells_say_1d(case in cases([1], [90])) {
+    fn scan_reads_every_position_as_the_cells_say_1d(case in cases([1], [300])) {
         check(case)?;
     }
 
