@@ -36,6 +36,7 @@
 
 use std::ops::Range;
 
+use multiversion::multiversion;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 
@@ -518,10 +519,26 @@ impl Tally {
     }
 }
 
+/// `BITS[b]`: bit `b` of a `u32`.
+const BITS: [u32; 32] = {
+    let mut bits = [0; 32];
+    let mut b = 0;
+    while b < 32 {
+        bits[b] = 1 << b;
+        b += 1;
+    }
+    bits
+};
+
 /// Adds one row of bit-sliced counters (`[word][plane]`) into `row`: for each
 /// word of 64 counters, the planes are summed lane by lane (`bit b of plane k`
-/// is worth `2^k` to counter `b`), a loop the compiler vectorises, and words
-/// whose planes are all zero are skipped.
+/// is worth `2^k` to counter `b`), each half of a plane tested against
+/// [`BITS`] in a loop the compiler vectorises with no per-lane shift, and
+/// words whose planes are all zero are skipped.
+///
+/// Compiled for several instruction sets, the best one the CPU has chosen at
+/// run time.
+#[multiversion(targets = "simd")]
 fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
     for (chunk, planes) in row.chunks_mut(64).zip(counters.chunks_exact(planes)) {
         if planes.iter().all(|&plane| plane == 0) {
@@ -529,8 +546,11 @@ fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
         }
         let mut sums = [0u32; 64];
         for (k, &plane) in planes.iter().enumerate() {
-            for (b, sum) in sums.iter_mut().enumerate() {
-                *sum += ((plane >> b) as u32 & 1) << k;
+            for (half, sums) in sums.chunks_exact_mut(32).enumerate() {
+                let bits = (plane >> (32 * half)) as u32;
+                for (sum, &bit) in sums.iter_mut().zip(&BITS) {
+                    *sum += u32::from(bits & bit != 0) << k;
+                }
             }
         }
         // Bits past the memory's last entry are never set: the last chunk may be short.
