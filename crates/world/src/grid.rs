@@ -129,23 +129,26 @@ impl<const D: usize> Grid<D> {
             overlay(&mut self.values[..1], &patch.values);
             return;
         };
-        let rows = patch.values.len() / row_len.max(1);
-        let mut row_shape = patch.shape;
-        row_shape[D - 1] = 1;
-        for row in 0..rows {
-            let mut at = unravel(row_shape, row);
-            for k in 0..D {
-                at[k] += origin[k];
-            }
+        if row_len == 0 {
+            return;
+        }
+        // The first element of each patch row, counted like an odometer over
+        // the axes before the last (no division per row).
+        let mut at = origin;
+        for from in patch.values.chunks_exact(row_len) {
             let start = self.index(at);
-            let (to, from) = (
-                &mut self.values[start..start + row_len],
-                &patch.values[row * row_len..(row + 1) * row_len],
-            );
+            let to = &mut self.values[start..start + row_len];
             if patch.holes {
                 overlay(to, from);
             } else {
                 to.copy_from_slice(from);
+            }
+            for k in (0..D - 1).rev() {
+                at[k] += 1;
+                if at[k] < origin[k] + patch.shape[k] {
+                    break;
+                }
+                at[k] = origin[k];
             }
         }
     }
