@@ -8,6 +8,8 @@
 //! * `validity::sim2_scene`: the fast validity of one scene (scan, offset
 //!   cliques, the n × n validity bits);
 //! * `merge::sim2_counts`: adding one batch's counts into another's;
+//! * `tally::sim2_counts`: reading the counts out of the bit-sliced tally of
+//!   the sim2 agent's whole exploration (as each batch ends);
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
 //!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
@@ -36,7 +38,7 @@ use umwelt::run::{batches, snapshot_ends};
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, K, SpectralOptions, spectral_affinity};
-use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Validity};
+use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Tally, Validity};
 use umwelt_record::Recorder;
 use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
 
@@ -132,6 +134,28 @@ fn merge((mut total, batch): (Counts, Counts)) -> Counts {
     black_box(total)
 }
 
+/// A tally of the sim2 agent's whole exploration (351 scenes).
+fn tally_setup() -> Tally {
+    let agent = sim2();
+    let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
+    let mut matcher = Matcher::new(&agent.memory, sensor);
+    let mut validity = Validity::new(agent.memory.len());
+    let mut tally = Tally::new(agent.memory.len(), agent.plan.len() as u32);
+    let mut buffer = SceneBuffer::new(&agent.world);
+    for layout in &agent.plan {
+        let scene = buffer.render(layout);
+        matcher.validity(&agent.memory, sensor, saliency, scene, &mut validity);
+        tally.add(&validity);
+    }
+    tally
+}
+
+#[library_benchmark]
+#[bench::sim2_counts(setup = tally_setup)]
+fn tally(tally: Tally) -> (Counts, Tally) {
+    black_box((tally.counts(), tally))
+}
+
 fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {
     // Three objects and a background, as in simulation 2's C.
     let blocks = PlantedBlocks::dense(vec![87, 87, 87, 89], vec![0.65, 0.65, 0.65, 0.03], 0.005);
@@ -209,7 +233,7 @@ fn record(log: Log) -> Log {
 
 library_benchmark_group!(
     name = hot_paths;
-    benchmarks = scan, validity, merge, spectral_clustering, record
+    benchmarks = scan, validity, merge, tally, spectral_clustering, record
 );
 
 main!(library_benchmark_groups = hot_paths);
