@@ -32,9 +32,7 @@ mod common;
 use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
-use umwelt::agent::AgentRun;
 use umwelt::config::Config;
-use umwelt::run::{batches, snapshot_ends};
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, K, SpectralOptions, spectral_affinity};
