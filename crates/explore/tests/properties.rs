@@ -3,10 +3,10 @@
 
 mod common;
 
-use common::{moved, saliency, small_sim2};
+use common::{moved, saliency, same_for_any_thread_count_and_batch, small_sim2};
 use proptest::prelude::*;
 use umwelt_explore::{
-    Agent, Algorithm, Counts, Matcher, Memory, Tally, Tolerance, Validity, literal, split,
+    Agent, Algorithm, Counts, Matcher, Memory, Tally, Tolerance, Validity, literal,
 };
 use umwelt_world::{Grid, Noise, Sensor, volume};
 
@@ -139,20 +139,7 @@ proptest! {
 fn one_and_two_threads_count_the_same() {
     let agent = Agent::new(small_sim2(3, 100, 0.05), 11, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
-    let run = |threads: usize, batch: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let ends = [1, 5, 50, 101];
-                let batches = split(101, &ends, batch);
-                explorer.explore(&batches, &ends, &|_| {}).counts
-            })
-    };
-    let one = run(1, 101);
-    assert_eq!(one, run(2, 7));
-    assert_eq!(one, run(2, 1));
+    let one = same_for_any_thread_count_and_batch(&explorer, &[1, 5, 50, 101]);
     assert_eq!(one[3], explorer.batch(0..101, |_, _, _| {}));
 }
 

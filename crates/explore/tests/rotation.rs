@@ -7,11 +7,11 @@
 
 mod common;
 
-use common::{Case, cases, saliency};
+use common::{Case, cases, saliency, same_for_any_thread_count_and_batch};
 use proptest::prelude::*;
 use umwelt_explore::{
     Agent, Algorithm, Matcher, Memory, Tolerance, TurnMatcher, Validity, literal, literal_rotating,
-    split, turned_memory, turns,
+    turned_memory, turns,
 };
 use umwelt_world::{
     Appearance, Filter, Grid, Noise, Rational, Saliency, Scale, Sensor, Turn, WorldSpec,
@@ -262,19 +262,5 @@ fn rotating_explorations_are_the_same_for_any_thread_count_and_batch() {
         .unwrap()
         .with_rotations(true);
     let explorer = agent.explorer(Algorithm::Fast);
-    let run = |threads: usize, batch: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let ends = [1, 5, 41];
-                explorer
-                    .explore(&split(41, &ends, batch), &ends, &|_| {})
-                    .counts
-            })
-    };
-    let one = run(1, 41);
-    assert_eq!(one, run(2, 7));
-    assert_eq!(one, run(2, 1));
+    same_for_any_thread_count_and_batch(&explorer, &[1, 5, 41]);
 }

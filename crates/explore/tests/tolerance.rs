@@ -6,10 +6,10 @@
 
 mod common;
 
-use common::{Case, cases, moved, saliency, small_sim2};
+use common::{Case, cases, moved, saliency, same_for_any_thread_count_and_batch, small_sim2};
 use proptest::prelude::*;
 use umwelt_explore::{
-    Agent, Algorithm, Matcher, Memory, MemoryMode, Neighbours, Tolerance, Validity, literal, split,
+    Agent, Algorithm, Matcher, Memory, MemoryMode, Neighbours, Tolerance, Validity, literal,
 };
 use umwelt_world::{Noise, NoiseKind, NoiseSpec, Sensor};
 
@@ -139,20 +139,7 @@ fn noisy_explorations_are_the_same_for_any_thread_count_and_batch() {
     let tolerance = Tolerance { cells: 1, delta: 0 };
     let agent = Agent::sensing(small_sim2(4, 60, 0.1), (noise, tolerance), FIRST, 4, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
-    let run = |threads: usize, batch: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let ends = [1, 5, 61];
-                let batches = split(61, &ends, batch);
-                explorer.explore(&batches, &ends, &|_| {}).counts
-            })
-    };
-    let one = run(1, 61);
-    assert_eq!(one, run(2, 7));
-    assert_eq!(one, run(2, 1));
+    same_for_any_thread_count_and_batch(&explorer, &[1, 5, 61]);
 }
 
 #[test]

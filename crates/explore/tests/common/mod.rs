@@ -1,8 +1,11 @@
 //! Fixtures shared by the explorer's property tests: random filters, random
-//! scene pairs with noise and a tolerance, a moved "object", and a small sim2.
+//! scene pairs with noise and a tolerance, a moved "object", a small sim2, and
+//! the check that an exploration counts the same for any thread count and
+//! batch.
 #![allow(dead_code)]
 
 use proptest::prelude::*;
+use umwelt_explore::{Counts, Explorer, split};
 use umwelt_world::{
     Appearance, Filter, Grid, NoiseKind, NoiseSpec, Rational, Saliency, Scale, WorldSpec, volume,
 };
@@ -93,4 +96,36 @@ pub fn small_sim2(values: u8, changes: usize, p_env: f64) -> WorldSpec<2> {
         placement_tries: 1000,
         appearance: Appearance::default(),
     }
+}
+
+/// The counts after each of `ends` (the last: every scene) of `explorer`'s
+/// exploration in batches of `batch` scenes on `threads` threads.
+pub fn explored<const D: usize>(
+    explorer: &Explorer<'_, D>,
+    ends: &[usize],
+    threads: usize,
+    batch: usize,
+) -> Vec<Counts> {
+    let scenes = *ends.last().expect("an end");
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| {
+            explorer
+                .explore(&split(scenes, ends, batch), ends, &|_| {})
+                .counts
+        })
+}
+
+/// Asserts that `explorer` counts the same on one thread in one batch as on
+/// two threads in batches of 7 and of 1 scene, and returns the counts.
+pub fn same_for_any_thread_count_and_batch<const D: usize>(
+    explorer: &Explorer<'_, D>,
+    ends: &[usize],
+) -> Vec<Counts> {
+    let one = explored(explorer, ends, 1, *ends.last().expect("an end"));
+    assert_eq!(one, explored(explorer, ends, 2, 7));
+    assert_eq!(one, explored(explorer, ends, 2, 1));
+    one
 }
