@@ -114,9 +114,9 @@ const PICK: [[u8; 9]; 256] = {
 /// shifted, weighted slices of the world; each chunk is compared with the
 /// bound into a mask, and each byte's [`PICK`] entry writes the salient
 /// positions of its 8 at the end of the list (8 writes, the salient ones
-/// kept): no branch per position. The last `row % LANES` positions of a row are summed one at a
-/// time, each written at the end of the list, which grows by one if it is
-/// salient.
+/// kept): no branch per position. The last `row % LANES` positions of a row
+/// are summed one at a time, each written at the end of the list, which grows
+/// by one if it is salient.
 ///
 /// Compiled for several instruction sets, the best one the CPU has chosen
 /// at run time.
@@ -153,11 +153,11 @@ fn salient_positions<L: Lane>(
                 let mask = acc.iter().enumerate().fold(0, |m, (j, &response)| {
                     m | usize::from(response > bound) << j
                 });
-                // At most `first + at` positions were salient before the
-                // first of these 8, so the 8 writes fit.
                 for h in 0..LANES / 8 {
                     let byte = mask >> (8 * h) & 0xff;
                     let at = (first + start + c * LANES + 8 * h) as u32;
+                    // At most `at` positions were salient before these 8
+                    // (positions `at..at + 8`), so their 8 writes fit.
                     let out: &mut [u32; 8] = (&mut salient[count..count + 8])
                         .try_into()
                         .expect("8 positions");
