@@ -426,7 +426,7 @@ impl Tally {
     /// Counters for an `n`-entry memory and at most `capacity` scenes.
     pub fn new(n: usize, capacity: u32) -> Self {
         let words = n.div_ceil(64);
-        let planes = (u32::BITS - capacity.leading_zeros()).max(1) as usize;
+        let planes = planes_for(capacity);
         Self {
             n,
             words,
@@ -434,6 +434,17 @@ impl Tally {
             scenes: 0,
             bits: vec![0; n * words * planes],
         }
+    }
+
+    /// Empties the tally and gives it room for `capacity` scenes, in the
+    /// memory it already holds where that suffices: a tally made for the
+    /// largest capacity first is reused without fresh pages (and their
+    /// faults) for each later one.
+    pub fn reset(&mut self, capacity: u32) {
+        self.planes = planes_for(capacity);
+        self.scenes = 0;
+        self.bits.clear();
+        self.bits.resize(self.n * self.words * self.planes, 0);
     }
 
     /// Number of scenes added.
@@ -519,6 +530,11 @@ impl Tally {
     }
 }
 
+/// Bit planes for counters up to `capacity`: `⌈log₂(capacity + 1)⌉`, at least one.
+fn planes_for(capacity: u32) -> usize {
+    (u32::BITS - capacity.leading_zeros()).max(1) as usize
+}
+
 /// `BITS[b]`: bit `b` of a `u32`.
 const BITS: [u32; 32] = {
     let mut bits = [0; 32];
@@ -585,6 +601,35 @@ mod tests {
         }
         assert_eq!(tally.counts(), plain);
         assert!(plain.valid().to_u32().iter().any(|&c| c == 300));
+    }
+
+    #[test]
+    fn a_reset_tally_counts_like_a_new_one() {
+        let n = 70;
+        let scene = |seed: u64| {
+            let mut v = Validity::new(n);
+            for i in 0..n {
+                for j in 0..n {
+                    if umwelt_world::mix(seed * 7_919 + (i * n + j) as u64).is_multiple_of(3) {
+                        v.set(i, j);
+                    }
+                }
+            }
+            v
+        };
+        // Filled to a large capacity, then reset to smaller and larger ones.
+        let mut reused = Tally::new(n, 300);
+        (0..200).for_each(|s| reused.add(&scene(s)));
+        for (capacity, scenes) in [(4u32, 4u64), (1, 1), (300, 250)] {
+            reused.reset(capacity);
+            let mut fresh = Tally::new(n, capacity);
+            for s in 0..scenes {
+                reused.add(&scene(1_000 + s));
+                fresh.add(&scene(1_000 + s));
+            }
+            assert_eq!(reused.capacity(), fresh.capacity());
+            assert_eq!(reused.counts(), fresh.counts());
+        }
     }
 
     #[test]

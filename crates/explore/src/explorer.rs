@@ -317,17 +317,34 @@ impl<'a, const D: usize> Explorer<'a, D> {
             stages: Stages::default(),
             merge: Duration::ZERO,
         };
+        // The batches up to each end, and the scenes they hold.
+        let mut segments = Vec::with_capacity(ends.len());
         let mut rest = batches;
-        for (e, &end) in ends.iter().enumerate() {
+        for &end in ends {
             let cut = rest.iter().position(|r| r.end > end).unwrap_or(rest.len());
             let (segment, later) = rest.split_at(cut);
             assert!(
                 later.first().is_none_or(|r| r.start >= end),
                 "scene {end} falls inside a batch"
             );
+            let scenes = segment.iter().map(Range::len).sum::<usize>() as u32;
+            segments.push((segment, scenes));
             rest = later;
-            let pool = Mutex::new(Vec::<Tally>::new());
-            let capacity = segment.iter().map(Range::len).sum::<usize>() as u32;
+        }
+        assert!(rest.is_empty(), "a batch lies beyond the last end");
+        // One pool of tallies for every segment, each made for the largest
+        // segment and reset for the next: a thread's counters are paged in once.
+        let largest = segments
+            .iter()
+            .map(|&(_, scenes)| scenes)
+            .max()
+            .unwrap_or(0);
+        let pool = Mutex::new(Vec::<Tally>::new());
+        let mut done = 0;
+        for (e, &(segment, capacity)) in segments.iter().enumerate() {
+            for tally in pool.lock().expect("no panic holding the pool").iter_mut() {
+                tally.reset(capacity);
+            }
             explored.stages += segment
                 .par_iter()
                 .map(|range| {
@@ -335,27 +352,31 @@ impl<'a, const D: usize> Explorer<'a, D> {
                         tracing::info_span!("batch", first = range.start, scenes = range.len())
                             .entered();
                     let taken = pool.lock().expect("no panic holding the pool").pop();
-                    let mut tally = taken.unwrap_or_else(|| Tally::new(n, capacity));
+                    let mut tally = taken.unwrap_or_else(|| {
+                        let mut tally = Tally::new(n, largest);
+                        tally.reset(capacity);
+                        tally
+                    });
                     let stages = self.tally(range.clone(), &mut tally, observer(range));
                     pool.lock().expect("no panic holding the pool").push(tally);
                     progress(range.len());
                     stages
                 })
                 .reduce(Stages::default, Add::add);
+            done += segment.len();
             let _span = tracing::info_span!("merge").entered();
             let clock = Instant::now();
-            for tally in pool.into_inner().expect("no panic holding the pool") {
+            let pool = pool.lock().expect("no panic holding the pool");
+            for tally in pool.iter().filter(|t| t.scenes() > 0) {
                 tally.add_to(&mut total);
             }
             if e + 1 < ends.len() {
-                let explored_so_far = &batches[..batches.len() - rest.len()];
                 explored
                     .counts
-                    .push(total.compact().since(explored_so_far, self.memory));
+                    .push(total.compact().since(&batches[..done], self.memory));
             }
             explored.merge += clock.elapsed();
         }
-        assert!(rest.is_empty(), "a batch lies beyond the last end");
         if !ends.is_empty() {
             explored.counts.push(total.since(batches, self.memory));
         }
