@@ -119,23 +119,36 @@ impl NormalisedAffinity {
     }
 
     /// Builds `L` from the symmetrised affinity `A` (no diagonal; positive
-    /// values only, zeros elsewhere in the dense form): one pass over its rows
-    /// gives the components and the degrees (the positive values of each row
-    /// summed in column order, as the sparse form stores them), then `A` is
-    /// scaled in place.
+    /// values only, zeros elsewhere in the dense form): the degrees (the
+    /// positive values of each row summed in column order, as the sparse
+    /// form stores them), the components ([`walk`]), then `A` is scaled in
+    /// place.
     fn from_symmetric(mut operator: Operator) -> Self {
         let n = operator.n();
-        let (components, stored, degrees) = match &operator {
-            Operator::Sparse(a) => walk(n, |i| {
-                let (columns, values) = a.row(i);
-                columns.iter().copied().zip(values.iter().copied())
-            }),
-            Operator::Dense(a) => walk(n, |i| {
+        let (degrees, stored): (Vec<f64>, Vec<usize>) = (0..n)
+            .map(|i| match &operator {
+                Operator::Sparse(a) => {
+                    let (columns, values) = a.row(i);
+                    (values.iter().sum::<f64>(), columns.len())
+                }
+                // Adding -0.0 changes no sum: the sum of the positive values.
+                Operator::Dense(a) => (
+                    a.row(i)
+                        .iter()
+                        .map(|&v| if v > 0.0 { v } else { -0.0 })
+                        .sum::<f64>(),
+                    a.row(i).iter().filter(|&&v| v > 0.0).count(),
+                ),
+            })
+            .unzip();
+        let (components, stored) = match &operator {
+            Operator::Sparse(a) => walk(&stored, |i| a.row(i).0.iter().copied()),
+            Operator::Dense(a) => walk(&stored, |i| {
                 a.row(i)
                     .iter()
-                    .copied()
                     .enumerate()
-                    .filter(|&(_, v)| v > 0.0)
+                    .filter(|&(_, &v)| v > 0.0)
+                    .map(|(j, _)| j)
             }),
         };
         let scale: Vec<f64> = degrees

@@ -1,6 +1,5 @@
 //! The connected components of the affinity's graph (an edge per positive
-//! off-diagonal similarity), found in the same pass that sums the degrees,
-//! and `L` restricted to each of them in the form the eigensolvers apply
+//! off-diagonal similarity), and `L` restricted to each of them in the form the eigensolvers apply
 //! best: dense when the component stores at least one pair in
 //! [`DENSE_OPERATOR_SHARE`], CSR otherwise.
 //!
@@ -56,45 +55,47 @@ impl NormalisedAffinity {
     }
 }
 
-/// One pass over the rows of a symmetric matrix, each given as its stored
-/// `(column, value)` pairs in column order: the connected components, by
-/// breadth-first search from each unvisited entry in index order; the number
-/// of stored values in each; and the sum of each row.
-pub(super) fn walk<I: Iterator<Item = (usize, f64)>>(
-    n: usize,
-    row: impl Fn(usize) -> I,
-) -> (Vec<Vec<usize>>, Vec<usize>, Vec<f64>) {
+/// The connected components of a symmetric matrix's graph, whose row `i`
+/// has the stored columns `neighbours(i)`: by breadth-first search from each
+/// unvisited entry in index order, each sorted ascending; and the number of
+/// stored values in each, the sum of its rows' `stored`. Once every entry has
+/// been visited no further row is read (a dense C is one component, found
+/// from its first row).
+pub(super) fn walk<I: Iterator<Item = usize>>(
+    stored: &[usize],
+    neighbours: impl Fn(usize) -> I,
+) -> (Vec<Vec<usize>>, Vec<usize>) {
+    let n = stored.len();
     let mut seen = vec![false; n];
-    let mut sums = vec![0.0; n];
+    let mut unseen = n;
     let mut components = Vec::new();
-    let mut stored = Vec::new();
     for start in 0..n {
         if seen[start] {
             continue;
         }
         seen[start] = true;
+        unseen -= 1;
         let mut members = vec![start];
-        let mut values = 0;
         let mut next = 0;
-        while next < members.len() {
-            let i = members[next];
+        // With every entry visited, the members are the whole component.
+        while next < members.len() && unseen > 0 {
+            for j in neighbours(members[next]) {
+                if !seen[j] {
+                    seen[j] = true;
+                    unseen -= 1;
+                    members.push(j);
+                }
+            }
             next += 1;
-            sums[i] = row(i)
-                .map(|(j, v)| {
-                    values += 1;
-                    if !seen[j] {
-                        seen[j] = true;
-                        members.push(j);
-                    }
-                    v
-                })
-                .sum();
         }
         members.sort_unstable();
         components.push(members);
-        stored.push(values);
     }
-    (components, stored, sums)
+    let stored = components
+        .iter()
+        .map(|members| members.iter().map(|&i| stored[i]).sum())
+        .collect();
+    (components, stored)
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 /// Width of the vector operations of [`SymmetricCsr::apply`] (an AVX-512
@@ -48,7 +49,8 @@ impl SymmetricCsr {
     /// row by row (row-major copies of `X` and of the result, each row padded
     /// to a whole number of [`LANES`]), so the matrix is read once per block
     /// rather than once per vector and the inner loop is a fixed-width
-    /// vector operation. Large products split their rows over rayon's
+    /// vector operation, compiled for the widest instruction set the CPU
+    /// has ([`row_product`]). Large products split their rows over rayon's
     /// threads. Each entry of the result is summed by one thread over its
     /// row's stored values in order, `v · x` then `+` as written, so its bits
     /// depend neither on the padding nor on the number of threads.
@@ -73,16 +75,8 @@ impl SymmetricCsr {
             .with_min_len(min_rows)
             .enumerate()
             .for_each(|(i, acc)| {
-                let (acc, _) = acc.as_chunks_mut::<LANES>();
                 let (columns, values) = self.row(i);
-                for (&v, &j) in values.iter().zip(columns) {
-                    let (x, _) = rows[j * width..(j + 1) * width].as_chunks::<LANES>();
-                    for (a, x) in acc.iter_mut().zip(x) {
-                        for (a, x) in a.iter_mut().zip(x) {
-                            *a += v * x;
-                        }
-                    }
-                }
+                row_product(acc, columns, values, &rows);
             });
         for j in 0..b {
             for (i, o) in out.as_mut().col_mut(j).iter_mut().enumerate() {
@@ -139,6 +133,25 @@ impl SymmetricCsr {
             }
         }
         SymmetricDense { n, values }
+    }
+}
+
+/// `acc += Σ v · x_j` over a row's stored `(j, v)` in order, where `x_j` is
+/// row `j` of the row-major block `rows` (rows as long as `acc`, a whole
+/// number of [`LANES`]): each lane is the literal sum, a multiply then an add
+/// (never fused), so its bits do not depend on the instruction set
+/// `multiversion` picks at run time (AVX-512, AVX2, SSE or NEON).
+#[multiversion(targets = "simd")]
+fn row_product(acc: &mut [f64], columns: &[usize], values: &[f64], rows: &[f64]) {
+    let width = acc.len();
+    let (acc, _) = acc.as_chunks_mut::<LANES>();
+    for (&v, &j) in values.iter().zip(columns) {
+        let (x, _) = rows[j * width..(j + 1) * width].as_chunks::<LANES>();
+        for (a, x) in acc.iter_mut().zip(x) {
+            for (a, x) in a.iter_mut().zip(x) {
+                *a += v * x;
+            }
+        }
     }
 }
 

@@ -81,8 +81,10 @@ pub(super) fn symmetrised_fast(csr: CsMatView<'_, f64>) -> Option<SymmetricCsr> 
 /// valid and whose pairs are within tolerance, as a dense matrix; `None`
 /// otherwise (the sparse path then reports the first offending entry). Entry
 /// `(i, j)`, `j ≠ i`, is the mean `(s_ij + s_ji)/2` when positive, 0 otherwise:
-/// the values the sparse paths keep, computed once per pair (the sum is
-/// commutative).
+/// the values the sparse paths keep (the sum is commutative, so both entries
+/// of a pair get the same bits). `Sᵀ` is written first, then every entry is
+/// replaced by its mean with `S`'s, in one pass over contiguous rows that
+/// vectorises.
 pub(super) fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricDense> {
     let n = s.nrows();
     if n == 0 || s.ncols() != n {
@@ -94,18 +96,23 @@ pub(super) fn symmetrised_dense(s: ArrayView2<'_, f64>) -> Option<SymmetricDense
         return None;
     }
     let mut values = vec![0.0; n * n];
-    for i in 0..n {
-        for j in i + 1..n {
-            let (v, w) = (data[i * n + j], data[j * n + i]);
-            if asymmetric(v, w) {
-                return None;
-            }
-            let m = (v + w) / 2.0;
-            if m > 0.0 {
-                values[i * n + j] = m;
-                values[j * n + i] = m;
-            }
+    for (i, row) in data.chunks_exact(n).enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            values[j * n + i] = v;
         }
+    }
+    let mut skewed = false;
+    for (m, &v) in values.iter_mut().zip(data) {
+        let w = *m;
+        skewed |= asymmetric(v, w);
+        let mean = (v + w) / 2.0;
+        *m = if mean > 0.0 { mean } else { 0.0 };
+    }
+    if skewed {
+        return None;
+    }
+    for i in 0..n {
+        values[i * n + i] = 0.0;
     }
     Some(SymmetricDense { n, values })
 }
