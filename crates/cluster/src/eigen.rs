@@ -18,9 +18,10 @@
 //!   eigenvalues; the random starting block has a fixed seed. A component
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
 //!   dense matrix, one GEMM per block (a connected affinity built by
-//!   [`NormalisedAffinity::from_dense`] is used as it is, without a copy),
-//!   and restarts after three blocks rather than five: its products are
-//!   cheap next to Rayleigh–Ritz on a long basis.
+//!   [`NormalisedAffinity::from_dense`] is used as it is, without a copy).
+//!   The basis restarts after three blocks (at least [`MIN_BASIS`] vectors
+//!   with a sparse operator): on C, whose spectrum beyond the clusters is
+//!   small, short cycles of narrow blocks cost less than long ones.
 //!
 //! Both solve each connected component separately and merge the spectra, so
 //! a disconnected graph is handled exactly: every component of two or more
@@ -85,9 +86,9 @@ use std::fmt;
 /// one dense GEMM per block, it wins well below that: on a simulation-2 C
 /// (n = 327, every pair stored) a whole `spectral` call costs 104 M
 /// instructions on the dense path against 23 M (`Fixed(4)`) and 45 M (`Auto`)
-/// on the sparse one (callgrind, with the short basis of
-/// `DENSE_KRYLOV_BLOCKS`). The dense path's cost falls as n³, so the switch
-/// sits at 160, where both are a few million instructions.
+/// on the sparse one (callgrind, 12-13, with wider blocks than now: see
+/// [`OVERSAMPLING`]). The dense path's cost falls as n³, so the switch sits
+/// at 160, where both are a few million instructions.
 pub const DENSE_MAX_N: usize = 160;
 
 /// Largest residual `‖L y − θ y‖` the sparse solver accepts for an eigenpair
@@ -104,24 +105,26 @@ pub const RESIDUAL_TOLERANCE: f64 = 1e-10;
 pub const VALUE_TOLERANCE: f64 = 1e-3;
 
 /// Extra vectors in the sparse solver's block beyond the wanted pairs.
-pub const OVERSAMPLING: usize = 8;
+///
+/// With [`KRYLOV_BLOCKS`], chosen by callgrind on the sim2 preset's C
+/// (n = 327, `spectral` without the affinity, `Fixed(4)` / `Auto`): 8 extra
+/// vectors and three blocks 16.2 M / 28.9 M instructions, 4 and two blocks
+/// 11.7 M / 24.6 M, 2 and three blocks 10.0 M / 18.7 M; and on a 300²
+/// world's kNN graph (n = 12 857, `Auto`, k = 13): 8 extra vectors and five
+/// blocks 3.36 s, 2 and three blocks 1.27 s, with the same labels.
+pub const OVERSAMPLING: usize = 2;
 
-/// The sparse solver's Krylov basis holds this many blocks before a restart
-/// (and at least [`MIN_BASIS`] vectors), with a sparse operator.
-const KRYLOV_BLOCKS: usize = 4;
+/// The sparse solver's Krylov basis holds this many blocks beyond the first
+/// before a restart (and at least [`MIN_BASIS`] vectors with a sparse
+/// operator): a block gains about 50× in residual per product on a C, whose
+/// spectrum beyond the clusters is small, and short cycles spend less on
+/// Rayleigh–Ritz (its `d × d` eigendecomposition and `d² n` projection)
+/// than a long basis saves in restarts.
+const KRYLOV_BLOCKS: usize = 2;
 
-/// Smallest Krylov basis of the sparse solver before a restart.
+/// Smallest Krylov basis of the sparse solver before a restart, with a
+/// sparse operator.
 const MIN_BASIS: usize = 64;
-
-/// With a dense operator the basis holds this many blocks before a restart,
-/// with no [`MIN_BASIS`]: on a simulation-2 C the spectrum beyond the objects
-/// is small, a block gains about 50× in residual per product, and short
-/// cycles spend less on Rayleigh–Ritz (its `d × d` eigendecomposition and
-/// `d² n` projection) than a long basis saves in restarts. `spectral` with
-/// `K::Fixed(4)` on such a C (n = 327) costs 15 M instructions in the solver
-/// instead of 26 M with the sparse basis; a 2000-entry dense C costs 10 %
-/// less for 4 pairs and 5 % more for 11 values (callgrind).
-const DENSE_KRYLOV_BLOCKS: usize = 2;
 
 /// Restarts after which the sparse solver gives up.
 const MAX_RESTARTS: usize = 500;
@@ -401,7 +404,7 @@ fn block_lanczos(
     // A component that stores most of its pairs (C is dense by construction)
     // comes as a dense matrix, applied as one cache-friendly GEMM per block.
     let max_dim = n.min(match op {
-        Operator::Dense(_) => block + DENSE_KRYLOV_BLOCKS * block,
+        Operator::Dense(_) => block + KRYLOV_BLOCKS * block,
         Operator::Sparse(_) => (block + KRYLOV_BLOCKS * block).max(MIN_BASIS),
     });
     let mut q = Mat::<f64>::zeros(n, max_dim);
@@ -474,7 +477,9 @@ fn block_lanczos(
                 *r -= t * yi;
             }
         }
-        let norms: Vec<f64> = (0..count).map(|j| residuals.col(j).norm_l2()).collect();
+        let norms: Vec<f64> = (0..count)
+            .map(|j| norm(residuals.col_as_slice(j)))
+            .collect();
         let converged = norms.iter().enumerate().all(|(j, &r)| {
             r <= if j < tight {
                 RESIDUAL_TOLERANCE
@@ -519,9 +524,10 @@ fn block_lanczos(
 /// their norm. Applied twice, the result is orthonormal to working precision
 /// ("twice is enough").
 ///
-/// The norms before projection serve only the drop test, so they are plain
-/// sums of squares in eight lanes ([`norm`]), many times cheaper than faer's
-/// overflow-safe `norm_l2` (which still normalises the columns).
+/// Norms and inner products are sums in eight lanes ([`norm`], [`dot`]),
+/// many times cheaper than faer's overflow-safe `norm_l2` and a sequential
+/// sum; the basis's vectors are of unit order, so nothing overflows or
+/// underflows.
 fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
     let before: Vec<f64> = (0..block.ncols())
         .map(|j| norm(block.col_as_slice(j)))
@@ -551,12 +557,12 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
             let (x, w) = block.two_cols_mut(i, j);
             let x = contiguous(x);
             let w = contiguous(w);
-            let r: f64 = x.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+            let r = dot(x, w);
             for (wk, xk) in w.iter_mut().zip(x.iter()) {
                 *wk -= r * xk;
             }
         }
-        let norm = block.col(j).norm_l2();
+        let norm = norm(block.col_as_slice(j));
         if norm > DROP_TOLERANCE * before && norm > 0.0 {
             for w in block.col_as_slice_mut(j) {
                 *w /= norm;
@@ -570,20 +576,23 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
 }
 
-/// The Euclidean norm of `v`, its squares summed in eight lanes, then the
-/// lanes and the remainder in order: for vectors whose squares neither
-/// overflow nor underflow (the Lanczos basis's), at a fraction of the cost
-/// of faer's `norm_l2`.
+/// The Euclidean norm of `v`, for vectors whose squares neither overflow
+/// nor underflow (the Lanczos basis's and its residuals): `√(v · v)`.
 fn norm(v: &[f64]) -> f64 {
-    let (chunks, rest) = v.as_chunks::<8>();
+    dot(v, v).sqrt()
+}
+
+/// The inner product of `x` and `w` (of equal lengths), its products summed
+/// in eight lanes, then the lanes and the remainder in order.
+fn dot(x: &[f64], w: &[f64]) -> f64 {
+    let ((xs, x_rest), (ws, w_rest)) = (x.as_chunks::<8>(), w.as_chunks::<8>());
     let mut lanes = [0.0; 8];
-    for chunk in chunks {
-        for (lane, &x) in lanes.iter_mut().zip(chunk) {
-            *lane += x * x;
+    for (a, b) in xs.iter().zip(ws) {
+        for ((lane, &p), &q) in lanes.iter_mut().zip(a).zip(b) {
+            *lane += p * q;
         }
     }
-    let sum = lanes.iter().sum::<f64>() + rest.iter().map(|x| x * x).sum::<f64>();
-    sum.sqrt()
+    lanes.iter().sum::<f64>() + x_rest.iter().zip(w_rest).map(|(p, q)| p * q).sum::<f64>()
 }
 
 /// A column of an owned matrix as a slice (owned matrices are column-major).

@@ -4,7 +4,9 @@ use ndarray::Array2;
 use proptest::prelude::*;
 use sprs::{CsMat, TriMat};
 use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
-use umwelt_cluster::eigen::{RESIDUAL_TOLERANCE, leading_eigenpairs, refine_eigenpairs};
+use umwelt_cluster::eigen::{
+    RESIDUAL_TOLERANCE, VALUE_TOLERANCE, leading_eigenpairs, refine_eigenpairs,
+};
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{
     ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, cluster_means,
@@ -256,6 +258,57 @@ proptest! {
         prop_assert_eq!(refined.accurate, auto.k);
         for (r, f) in refined.values.iter().zip(&fresh.values) {
             prop_assert!((r - f).abs() <= 2.0 * RESIDUAL_TOLERANCE, "{} against {}", r, f);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 16,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x1abe1),
+        ..ProptestConfig::default()
+    })]
+
+    /// The sparse solver (narrow blocks, eight-lane sums) clusters as the
+    /// exact one (faer's full eigendecomposition) on planted blocks like
+    /// simulation 2's C, every pair stored or a few partners per entry: the
+    /// same k and labels, `K::Fixed` and `K::Auto`, and eigenvalues within
+    /// `RESIDUAL_TOLERANCE` for the pairs whose vectors are used (within
+    /// `VALUE_TOLERANCE` for `K::Auto`'s others, which only read the gap).
+    #[test]
+    fn sparse_solver_clusters_as_the_exact_one(
+        sizes in prop::collection::vec(40usize..100, 3..=6),
+        background: bool,
+        inter in 0.001f64..0.01,
+        sparse in prop::option::of((12usize..30, 1usize..4)),
+        fixed: bool,
+        seed in any::<u64>(),
+    ) {
+        let mut intra = vec![0.65; sizes.len()];
+        if background {
+            *intra.last_mut().unwrap() = 0.03;
+        }
+        let k = sizes.len();
+        let blocks = PlantedBlocks {
+            intra_degree: sparse.map(|(intra, _)| intra),
+            inter_degree: sparse.map(|(_, inter)| inter),
+            ..PlantedBlocks::dense(sizes, intra, inter)
+        };
+        let affinity = NormalisedAffinity::new(&blocks.sample(seed)).unwrap();
+        let opts = |solver| SpectralOptions {
+            k: if fixed { K::Fixed(k) } else { K::Auto },
+            seed,
+            solver: Some(solver),
+            ..SpectralOptions::default()
+        };
+        let exact = spectral_affinity(&affinity, &opts(Solver::Dense)).unwrap();
+        let lanczos = spectral_affinity(&affinity, &opts(Solver::Sparse)).unwrap();
+        prop_assert_eq!(lanczos.k, exact.k);
+        prop_assert_eq!(&lanczos.labels, &exact.labels);
+        prop_assert_eq!(lanczos.eigenvalues.len(), exact.eigenvalues.len());
+        for (j, (l, e)) in lanczos.eigenvalues.iter().zip(&exact.eigenvalues).enumerate() {
+            let tolerance = if j < exact.k { RESIDUAL_TOLERANCE } else { VALUE_TOLERANCE };
+            prop_assert!((l - e).abs() <= tolerance, "eigenvalue {}: {} against {}", j, l, e);
         }
     }
 }
