@@ -13,6 +13,18 @@ use umwelt_cluster::{
     objects_recovered, order_by_cluster, permute, spectral, spectral_affinity,
 };
 
+/// The options of a property test: `k` clusters (`K::Auto` for 0), three
+/// k-means restarts.
+fn options(k: usize, seed: u64, solver: Option<Solver>) -> SpectralOptions {
+    SpectralOptions {
+        k: if k == 0 { K::Auto } else { K::Fixed(k) },
+        seed,
+        restarts: 3,
+        solver,
+        ..SpectralOptions::default()
+    }
+}
+
 /// A labelling of `n` entries into at most `k` clusters.
 fn labelling(n: usize, k: usize) -> impl Strategy<Value = Vec<usize>> {
     prop::collection::vec(0..k, n)
@@ -165,13 +177,7 @@ proptest! {
         solver in prop_oneof![Just(None), Just(Some(Solver::Dense)), Just(Some(Solver::Sparse))],
     ) {
         let n = s.rows();
-        let opts = SpectralOptions {
-            k: if k == 0 { K::Auto } else { K::Fixed(k) },
-            seed,
-            restarts: 3,
-            solver,
-            ..SpectralOptions::default()
-        };
+        let opts = options(k, seed, solver);
         let c = spectral(&s, &opts).unwrap();
         prop_assert_eq!(c.labels.len(), n);
         prop_assert!(c.k >= 1 && c.k <= n);
@@ -204,13 +210,7 @@ proptest! {
         let dense = NormalisedAffinity::from_dense(c.view()).unwrap();
         let sparse = NormalisedAffinity::new(&sparse_from_dense(c.view())).unwrap();
         prop_assert_eq!(dense.components(), sparse.components());
-        let opts = SpectralOptions {
-            k: if k == 0 { K::Auto } else { K::Fixed(k) },
-            seed,
-            restarts: 3,
-            solver,
-            ..SpectralOptions::default()
-        };
+        let opts = options(k, seed, solver);
         prop_assert_eq!(
             bits(&spectral_affinity(&dense, &opts)),
             bits(&spectral_affinity(&sparse, &opts))
@@ -295,12 +295,7 @@ proptest! {
             ..PlantedBlocks::dense(sizes, intra, inter)
         };
         let affinity = NormalisedAffinity::new(&blocks.sample(seed)).unwrap();
-        let opts = |solver| SpectralOptions {
-            k: if fixed { K::Fixed(k) } else { K::Auto },
-            seed,
-            solver: Some(solver),
-            ..SpectralOptions::default()
-        };
+        let opts = |solver| options(if fixed { k } else { 0 }, seed, Some(solver));
         let exact = spectral_affinity(&affinity, &opts(Solver::Dense)).unwrap();
         let lanczos = spectral_affinity(&affinity, &opts(Solver::Sparse)).unwrap();
         prop_assert_eq!(lanczos.k, exact.k);
