@@ -19,7 +19,7 @@
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
 //!   dense matrix, one GEMM per block (a connected affinity built by
 //!   [`NormalisedAffinity::from_dense`] is used as it is, without a copy).
-//!   The basis restarts after three blocks (at least [`MIN_BASIS`] vectors
+//!   The basis restarts after three blocks (at least 64 vectors
 //!   with a sparse operator): on C, whose spectrum beyond the clusters is
 //!   small, short cycles of narrow blocks cost less than long ones.
 //!
@@ -106,12 +106,13 @@ pub const VALUE_TOLERANCE: f64 = 1e-3;
 
 /// Extra vectors in the sparse solver's block beyond the wanted pairs.
 ///
-/// With [`KRYLOV_BLOCKS`], chosen by callgrind on the sim2 preset's C
-/// (n = 327, `spectral` without the affinity, `Fixed(4)` / `Auto`): 8 extra
-/// vectors and three blocks 16.2 M / 28.9 M instructions, 4 and two blocks
-/// 11.7 M / 24.6 M, 2 and three blocks 10.0 M / 18.7 M; and on a 300²
-/// world's kNN graph (n = 12 857, `Auto`, k = 13): 8 extra vectors and five
-/// blocks 3.36 s, 2 and three blocks 1.27 s, with the same labels.
+/// With `KRYLOV_BLOCKS`, chosen by measurement on the sim2 preset's C
+/// (n = 327, `spectral_affinity`, `Fixed(4)` / `Auto`, callgrind): 8 extra
+/// vectors 16.2 M / 28.9 M instructions, 2 extra vectors (and the eight-lane
+/// sums of `orthonormalise`) 10.0 M / 18.7 M; and on a 300² world's kNN
+/// graph (n = 12 857, `Auto`, k = 13, wall time on a loaded machine): 8
+/// extra vectors and five blocks 3.36 s, 2 and three blocks 1.27 s; the same
+/// labels.
 pub const OVERSAMPLING: usize = 2;
 
 /// The sparse solver's Krylov basis holds this many blocks beyond the first
