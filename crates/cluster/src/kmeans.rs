@@ -64,7 +64,16 @@ pub fn kmeans<R: Rng>(
     );
     let mut best: Option<(Vec<usize>, f64)> = None;
     for _ in 0..restarts {
-        let run = lloyd(points, dim, k, rng);
+        let run = match dim {
+            2 => lloyd_in::<2, R>(points, k, rng),
+            3 => lloyd_in::<3, R>(points, k, rng),
+            4 => lloyd_in::<4, R>(points, k, rng),
+            5 => lloyd_in::<5, R>(points, k, rng),
+            6 => lloyd_in::<6, R>(points, k, rng),
+            7 => lloyd_in::<7, R>(points, k, rng),
+            8 => lloyd_in::<8, R>(points, k, rng),
+            _ => lloyd(points, dim, k, rng),
+        };
         if best.as_ref().is_none_or(|b| run.1 < b.1) {
             best = Some(run);
         }
@@ -74,8 +83,16 @@ pub fn kmeans<R: Rng>(
     KMeans { labels, k, inertia }
 }
 
+/// [`lloyd`] for points of `D` coordinates, a constant: inlined, its
+/// distances are straight-line code (the same operations in the same order,
+/// so the same bits as for any `dim`).
+fn lloyd_in<const D: usize, R: Rng>(points: &[f64], k: usize, rng: &mut R) -> (Vec<usize>, f64) {
+    lloyd(points, D, k, rng)
+}
+
 /// One seeded run of Lloyd's algorithm: its labels (not yet canonical) and
 /// inertia.
+#[inline(always)]
 fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> (Vec<usize>, f64) {
     let n = points.len() / dim;
     if n == 0 {
@@ -109,6 +126,7 @@ fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> (Vec<usiz
 /// k-means++ seeding: the first centre uniformly, each next one with
 /// probability proportional to the squared distance to the nearest chosen
 /// centre. Stops early when every point coincides with a centre.
+#[inline(always)]
 fn seed<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> Vec<f64> {
     let n = points.len() / dim;
     let first = rng.random_range(0..n);
@@ -170,6 +188,7 @@ fn refill_empty(c: usize, labels: &mut [usize], d2: &mut [f64]) {
 }
 
 /// The centre nearest to `x` (lowest index on ties) and its squared distance.
+#[inline(always)]
 fn nearest(x: &[f64], centres: &[f64], dim: usize) -> (usize, f64) {
     let mut best = (0, f64::INFINITY);
     for (j, centre) in centres.chunks_exact(dim).enumerate() {
@@ -182,6 +201,7 @@ fn nearest(x: &[f64], centres: &[f64], dim: usize) -> (usize, f64) {
 }
 
 /// The mean of each of the `c` clusters (a zero vector for an empty one).
+#[inline(always)]
 fn means(points: &[f64], dim: usize, c: usize, labels: &[usize]) -> Vec<f64> {
     let mut sums = vec![0.0; c * dim];
     let mut sizes = vec![0usize; c];
@@ -222,11 +242,13 @@ pub(crate) fn canonical(labels: &[usize]) -> (Vec<usize>, usize) {
 }
 
 /// Point `i` of a row-major array of `dim`-D points.
+#[inline(always)]
 fn point(points: &[f64], dim: usize, i: usize) -> &[f64] {
     &points[i * dim..(i + 1) * dim]
 }
 
 /// `‖a − b‖²`.
+#[inline(always)]
 fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
