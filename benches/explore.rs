@@ -52,7 +52,7 @@ fn single_agent(c: &mut Criterion) {
     group.throughput(Throughput::Elements(20));
     group.bench_function("literal-20-scenes", |b| {
         let explorer = agent.explorer(Algorithm::Literal);
-        b.iter(|| black_box(explorer.batch(0..20, |_, _, _| {})));
+        b.iter(|| black_box(explorer.batch(0..20, |_| {})));
     });
     group.finish();
 }
@@ -63,7 +63,7 @@ fn whole_exploration(group: &mut BenchmarkGroup<'_, WallTime>, name: &str, agent
     group.throughput(Throughput::Elements(scenes as u64));
     group.bench_function(name, |b| {
         let explorer = agent.explorer(Algorithm::Fast);
-        b.iter(|| black_box(explorer.batch(0..scenes, |_, _, _| {})));
+        b.iter(|| black_box(explorer.batch(0..scenes, |_| {})));
     });
 }
 
@@ -103,11 +103,7 @@ fn memory_modes(c: &mut Criterion) {
             b.iter(|| {
                 let agent = Agent::sensing(sim2(), exact, mode, 1, 0).unwrap();
                 let scenes = agent.plan.len();
-                black_box(
-                    agent
-                        .explorer(Algorithm::Fast)
-                        .batch(0..scenes, |_, _, _| {}),
-                )
+                black_box(agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {}))
             });
         });
     }
@@ -157,7 +153,7 @@ fn many_agents(c: &mut Criterion) {
                             let scenes = agent.plan.len();
                             agent
                                 .explorer(Algorithm::Fast)
-                                .batch(0..scenes, |_, _, _| {})
+                                .batch(0..scenes, |_| {})
                                 .scenes()
                         })
                         .sum::<u32>()

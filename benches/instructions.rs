@@ -14,8 +14,9 @@
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
 //!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
 //!   sim2 preset's own C (327 entries), with its `k = 4` and with `K::Auto`;
-//! * `record::sim2_scene`: encoding one scene's log messages (scene and
-//!   outcomes) and handing them to the log's writer, for scene 1 (right after
+//! * `record::sim2_scene`: encoding one scene's log messages (scene, stats,
+//!   outcomes, image and annotations, from the salient readings the explorer
+//!   hands its observer) and handing them to the log's writer, for scene 1 (right after
 //!   the first scene, nearly every row of the validity holds: the densest
 //!   outcomes) and for scene 200 (a typical one).
 //!
@@ -36,9 +37,9 @@ use umwelt::config::Config;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, K, SpectralOptions, spectral_affinity};
-use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Tally, Validity};
+use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Observation, Tally, Validity};
 use umwelt_record::Recorder;
-use umwelt_world::{Grid, ScanBuffer, SceneBuffer};
+use umwelt_world::{Grid, ScanBuffer, SceneBuffer, State};
 
 /// A simulation-2 agent (the preset, seed 1).
 fn sim2() -> Agent<2> {
@@ -120,8 +121,8 @@ fn merge_setup() -> (Counts, Counts) {
     let agent = sim2();
     let explorer = agent.explorer(Algorithm::Fast);
     (
-        explorer.batch(0..20, |_, _, _| {}),
-        explorer.batch(20..40, |_, _, _| {}),
+        explorer.batch(0..20, |_| {}),
+        explorer.batch(20..40, |_| {}),
     )
 }
 
@@ -187,6 +188,8 @@ struct Log {
     recorder: Recorder<2>,
     scene: Grid<2>,
     validity: Validity,
+    /// The scene's salient readings, as the explorer hands them to its observer.
+    sensed: Vec<(u32, State)>,
 }
 
 fn record_setup(index: usize) -> Log {
@@ -199,23 +202,27 @@ fn record_setup(index: usize) -> Log {
     let mut matcher = Matcher::new(&agent.memory, sensor);
     let first = scene(&agent, 0);
     matcher.validity(&agent.memory, sensor, saliency, &first, &mut validity);
-    recorder.observer(&(0..1))(0, &first, &validity);
+    recorder.observer(&(0..1))(Observation {
+        index: 0,
+        scene: &first,
+        validity: &validity,
+        sensed: matcher.sensed(),
+    });
     let scene = scene(&agent, index);
     matcher.validity(&agent.memory, sensor, saliency, &scene, &mut validity);
+    let sensed = matcher.sensed().to_vec();
     Log {
         agent,
         index,
         recorder,
         scene,
         validity,
+        sensed,
     }
 }
 
 fn record_teardown(log: Log) {
-    let counts = log
-        .agent
-        .explorer(Algorithm::Fast)
-        .batch(0..2, |_, _, _| {}); // as many scenes as were recorded
+    let counts = log.agent.explorer(Algorithm::Fast).batch(0..2, |_| {}); // as many scenes as were recorded
     let path = log.recorder.finish(&counts, "{}").unwrap().path;
     std::fs::remove_file(path).unwrap();
 }
@@ -225,7 +232,12 @@ fn record_teardown(log: Log) {
 #[bench::sim2_scene_200(args = (200), setup = record_setup, teardown = record_teardown)]
 fn record(log: Log) -> Log {
     let index = log.index;
-    log.recorder.observer(&(index..index + 1))(index, &log.scene, &log.validity);
+    log.recorder.observer(&(index..index + 1))(Observation {
+        index,
+        scene: &log.scene,
+        validity: &log.validity,
+        sensed: &log.sensed,
+    });
     log
 }
 

@@ -19,9 +19,7 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     let objects = spec.objects.len();
     let agent = Agent::new(spec, seed, 0).unwrap();
     let scenes = agent.plan.len();
-    let counts = agent
-        .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {});
+    let counts = agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {});
     let c = counts.probability();
     assert_eq!(c, c.t(), "C is symmetric by construction");
     let mut config = config.clone();
@@ -66,9 +64,7 @@ fn sim2_clusters_are_the_three_objects_and_the_background() {
 fn agent_blocks<const D: usize>(spec: &WorldSpec<D>, seed: u64) -> umwelt::metrics::Blocks {
     let agent = Agent::new(spec.clone(), seed, 0).unwrap();
     let scenes = agent.plan.len();
-    let counts = agent
-        .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {});
+    let counts = agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {});
     blocks(&counts, &agent.truth(), spec.objects.len())
 }
 
@@ -178,10 +174,8 @@ fn a_3d_world_scans_and_reports_its_salient_positions() {
         let cells = sensor.cells(sensor.state(&scene, p));
         assert!(agent.world.saliency().is_salient(&cells));
     }
-    let fast = agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});
-    let literal = agent
-        .explorer(Algorithm::Literal)
-        .batch(0..21, |_, _, _| {});
+    let fast = agent.explorer(Algorithm::Fast).batch(0..21, |_| {});
+    let literal = agent.explorer(Algorithm::Literal).batch(0..21, |_| {});
     assert_eq!(fast, literal);
 }
 
@@ -210,7 +204,7 @@ fn labels<const D: usize>(preset: &str, affinity: &str, seed: u64) -> (Vec<usize
     let agent = Agent::new(spec, seed, 0).unwrap();
     let counts = agent
         .explorer(Algorithm::Fast)
-        .batch(0..agent.plan.len(), |_, _, _| {});
+        .batch(0..agent.plan.len(), |_| {});
     let truth = agent.truth();
     let (clustering, _) = umwelt::agent::cluster(&config, &counts, &truth, objects).unwrap();
     let mixed = truth.iter().map(|&t| t == Truth::Mixed).collect();

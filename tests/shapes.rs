@@ -109,12 +109,8 @@ fn fast_equals_literal<const D: usize>(max_extent: usize) {
             };
             built.fetch_add(1, Ordering::Relaxed);
             let scenes = agent.plan.len();
-            let fast = agent
-                .explorer(Algorithm::Fast)
-                .batch(0..scenes, |_, _, _| {});
-            let literal = agent
-                .explorer(Algorithm::Literal)
-                .batch(0..scenes, |_, _, _| {});
+            let fast = agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {});
+            let literal = agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {});
             prop_assert_eq!(fast, literal);
             Ok(())
         })

@@ -30,7 +30,7 @@
 //! assert_eq!(counts[0].scenes(), 5);
 //! assert_eq!(counts[1].scenes(), 51);
 //! // Sequential and parallel exploration agree exactly.
-//! assert_eq!(counts[1], explorer.batch(0..51, |_, _, _| {}));
+//! assert_eq!(counts[1], explorer.batch(0..51, |_| {}));
 //! ```
 
 use std::ops::{Add, Range};
@@ -38,7 +38,9 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use umwelt_world::{Grid, Layout, Noise, NoiseSpec, SceneBuffer, Truth, World, WorldSpec};
+use umwelt_world::{
+    Grid, Layout, Noise, NoiseSpec, ScanBuffer, SceneBuffer, State, Truth, World, WorldSpec,
+};
 
 use crate::stages::Lap;
 use crate::{
@@ -54,6 +56,22 @@ pub enum Algorithm {
     /// Offset cliques over salient positions.
     #[default]
     Fast,
+}
+
+/// What an observer of an exploration sees of each scene, on the thread that
+/// explores it (see [`Explorer::batch`] and [`Explorer::explore_with`]): e.g. a
+/// recorder encoding the scene's messages.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a, const D: usize> {
+    /// The scene's index in the plan.
+    pub index: usize,
+    /// The scene as the world renders it (before any sensor noise).
+    pub scene: &'a Grid<D>,
+    /// The validity of every transition in the scene.
+    pub validity: &'a Validity,
+    /// The salient positions of the agent's reading of the scene (through its
+    /// sensor noise), ascending, with their states.
+    pub sensed: &'a [(u32, State)],
 }
 
 /// One agent: its world, its scene plan, and its memory.
@@ -189,13 +207,9 @@ impl<'a, const D: usize> Explorer<'a, D> {
         }
     }
 
-    /// Explores `scenes` in order on this thread; `observe(index, scene, validity)`
-    /// sees every scene and its validity.
-    pub fn batch(
-        &self,
-        scenes: Range<usize>,
-        observe: impl FnMut(usize, &Grid<D>, &Validity),
-    ) -> Counts {
+    /// Explores `scenes` in order on this thread; `observe` sees every scene,
+    /// its validity and its salient readings ([`Observation`]).
+    pub fn batch(&self, scenes: Range<usize>, observe: impl FnMut(Observation<'_, D>)) -> Counts {
         self.batch_timed(scenes, observe).0
     }
 
@@ -203,7 +217,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
     pub fn batch_timed(
         &self,
         scenes: Range<usize>,
-        observe: impl FnMut(usize, &Grid<D>, &Validity),
+        observe: impl FnMut(Observation<'_, D>),
     ) -> (Counts, Stages) {
         let mut tally = Tally::new(self.memory.len(), scenes.len() as u32);
         let mut stages = self.tally(scenes.clone(), &mut tally, observe);
@@ -219,7 +233,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
         &self,
         scenes: Range<usize>,
         tally: &mut Tally,
-        mut observe: impl FnMut(usize, &Grid<D>, &Validity),
+        mut observe: impl FnMut(Observation<'_, D>),
     ) -> Stages {
         let mut lap = Lap::start();
         let mut stages = Stages::default();
@@ -236,6 +250,8 @@ impl<'a, const D: usize> Explorer<'a, D> {
             )),
             Algorithm::Literal => None,
         };
+        // The literal form senses each scene for its observer only.
+        let (mut scan, mut sensed) = (ScanBuffer::default(), Vec::new());
         stages.matching += lap.next();
         for index in scenes {
             let scene = buffer.render(&self.plan[index]);
@@ -259,7 +275,22 @@ impl<'a, const D: usize> Explorer<'a, D> {
             stages.matching += lap.next();
             tally.add(&validity);
             stages.count += lap.next();
-            observe(index, scene, &validity);
+            let sensed = match &matcher {
+                Some(m) => m.sensed(),
+                None => {
+                    sensed.clear();
+                    noise.scan(sensor, scene, saliency, &mut scan, |p, state| {
+                        sensed.push((p as u32, state));
+                    });
+                    &sensed
+                }
+            };
+            observe(Observation {
+                index,
+                scene,
+                validity: &validity,
+                sensed,
+            });
             stages.record += lap.next();
         }
         stages
@@ -275,14 +306,12 @@ impl<'a, const D: usize> Explorer<'a, D> {
         ends: &[usize],
         progress: &(dyn Fn(usize) + Sync),
     ) -> Explored {
-        self.explore_with(batches, ends, progress, |_| {
-            |_: usize, _: &Grid<D>, _: &Validity| {}
-        })
+        self.explore_with(batches, ends, progress, |_| |_: Observation<'_, D>| {})
     }
 
     /// [`Explorer::explore`] with an observer per batch: `observer(range)` makes
-    /// the function that sees each of the batch's scenes and its validity, on the
-    /// batch's thread (e.g. a recorder encoding the scene's messages).
+    /// the function that sees each of the batch's scenes ([`Observation`]), on
+    /// the batch's thread (e.g. a recorder encoding the scene's messages).
     ///
     /// The scenes up to each end are explored together: each thread adds its
     /// batches into a [`Tally`] of its own (bit-sliced, `n²·⌈log₂(s+1)⌉/8`
@@ -306,7 +335,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
     ) -> Explored
     where
         F: Fn(&Range<usize>) -> O + Sync,
-        O: FnMut(usize, &Grid<D>, &Validity),
+        O: FnMut(Observation<'_, D>),
     {
         let n = self.memory.len();
         let scenes: usize = batches.iter().map(Range::len).sum();

@@ -24,7 +24,7 @@
 //!     appearance: Appearance::default(),
 //! };
 //! let agent = Agent::new(spec, 1, 0).unwrap();
-//! let counts = agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});
+//! let counts = agent.explorer(Algorithm::Fast).batch(0..21, |_| {});
 //! let c = counts.probability();
 //! // An entry's transition to itself holds wherever its state is seen.
 //! assert!(c.diag().iter().all(|&p| p > 0.0));
@@ -39,7 +39,7 @@ mod tolerance;
 mod validity;
 
 pub use counts::{CountMatrix, Counts, Tally};
-pub use explorer::{Agent, Algorithm, Explored, Explorer, split};
+pub use explorer::{Agent, Algorithm, Explored, Explorer, Observation, split};
 pub use memory::{Entry, Memory, MemoryMode};
 pub use rotation::{TurnMatcher, literal_rotating, turned_cells, turned_memory, turns};
 pub use stages::Stages;

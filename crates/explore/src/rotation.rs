@@ -172,6 +172,12 @@ impl<const D: usize> TurnMatcher<D> {
         self.matcher.sense_through(sensor, saliency, noise, scene);
     }
 
+    /// The salient positions of the scene last sensed, ascending, with their
+    /// readings ([`Matcher::sensed`]).
+    pub fn sensed(&self) -> &[(u32, State)] {
+        self.matcher.sensed()
+    }
+
     /// Writes into `out` the validity of every transition of `memory` (the
     /// memory this matcher was made for) in the scene last sensed: valid
     /// under one of the turns.

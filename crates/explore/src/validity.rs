@@ -404,8 +404,9 @@ impl Matcher {
         self.sensed = sensed;
     }
 
-    /// The salient positions and readings of the scene last sensed.
-    pub(crate) fn sensed(&self) -> &[(u32, State)] {
+    /// The salient positions of the scene last sensed, ascending, with their
+    /// readings.
+    pub fn sensed(&self) -> &[(u32, State)] {
         &self.sensed
     }
 

@@ -127,7 +127,8 @@ fn literal_counts<const D: usize>(agent: &Agent<D>) -> (Vec<Vec<u32>>, Vec<Vec<u
     let entries = agent.memory.entries();
     agent
         .explorer(Algorithm::Literal)
-        .batch(0..agent.plan.len(), |scene, _, validity| {
+        .batch(0..agent.plan.len(), |seen| {
+            let (scene, validity) = (seen.index, seen.validity);
             for i in 0..n {
                 for j in 0..n {
                     let known = |k: usize| entries[k].scene as usize <= scene;
@@ -160,14 +161,10 @@ fn agree<const D: usize>(
     prop_assert_eq!(literal.entries(), agent.memory.entries());
     follows_the_rule(&agent, max)?;
     let scenes = agent.plan.len();
-    let fast = agent
-        .explorer(Algorithm::Fast)
-        .batch(0..scenes, |_, _, _| {});
+    let fast = agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {});
     prop_assert_eq!(
         &fast,
-        &agent
-            .explorer(Algorithm::Literal)
-            .batch(0..scenes, |_, _, _| {})
+        &agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {})
     );
     let (counts, explored) = literal_counts(&agent);
     let n = agent.memory.len();
@@ -208,18 +205,18 @@ proptest! {
         let exact = (NoiseSpec::default(), Tolerance::EXACT);
         let agent = Agent::sensing(spec, exact, mode, seed, 0).unwrap();
         let explorer = agent.explorer(Algorithm::Fast);
-        let sequential = explorer.batch(0..31, |_, _, _| {});
+        let sequential = explorer.batch(0..31, |_| {});
         let ends = [cut, 31];
         let explored = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap()
             .install(|| explorer.explore(&split(31, &ends, batch), &ends, &|_| {}));
         prop_assert_eq!(&explored.counts[1], &sequential);
-        prop_assert_eq!(&explored.counts[0], &explorer.batch(0..cut, |_, _, _| {}));
+        prop_assert_eq!(&explored.counts[0], &explorer.batch(0..cut, |_| {}));
         let mut ranges: Vec<Range<usize>> = split(31, &[], batch);
         let turn = order as usize % ranges.len();
         ranges.rotate_left(turn);
         let mut merged = Counts::zeros(agent.memory.len(), 31);
         for range in ranges {
-            merged.merge(&explorer.batch(range, |_, _, _| {}));
+            merged.merge(&explorer.batch(range, |_| {}));
         }
         prop_assert_eq!(merged, sequential);
     }
@@ -236,7 +233,7 @@ fn a_memory_that_cannot_grow_is_the_papers() {
     let capped = MemoryMode::Continuous { max_entries: n };
     let same = Agent::sensing(spec.clone(), exact, capped, 4, 0).unwrap();
     assert_eq!(same.memory.entries(), paper.memory.entries());
-    let c = |agent: &Agent<2>| agent.explorer(Algorithm::Fast).batch(0..21, |_, _, _| {});
+    let c = |agent: &Agent<2>| agent.explorer(Algorithm::Fast).batch(0..21, |_| {});
     assert_eq!(c(&same), c(&paper));
     assert!(c(&paper).uniform());
     // With room to grow it learns after the first scene, and pairs of later

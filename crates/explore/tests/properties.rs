@@ -103,8 +103,8 @@ proptest! {
     #[test]
     fn fast_and_literal_explorations_count_the_same(seed in 0u64..1000, p_env in 0.0f64..0.5) {
         let agent = Agent::new(small_sim2(3, 12, p_env), seed, 3).unwrap();
-        let fast = agent.explorer(Algorithm::Fast).batch(0..13, |_, _, _| {});
-        let literal = agent.explorer(Algorithm::Literal).batch(0..13, |_, _, _| {});
+        let fast = agent.explorer(Algorithm::Fast).batch(0..13, |_| {});
+        let literal = agent.explorer(Algorithm::Literal).batch(0..13, |_| {});
         prop_assert_eq!(fast, literal);
     }
 
@@ -117,10 +117,10 @@ proptest! {
     ) {
         let agent = Agent::new(small_sim2(3, 40, 0.1), seed, 0).unwrap();
         let explorer = agent.explorer(Algorithm::Fast);
-        let sequential = explorer.batch(0..41, |_, _, _| {});
+        let sequential = explorer.batch(0..41, |_| {});
         let mut bounds: Vec<usize> = std::iter::once(0).chain(cuts).chain(std::iter::once(41)).collect();
         bounds.dedup();
-        let mut batches: Vec<Counts> = bounds.windows(2).map(|w| explorer.batch(w[0]..w[1], |_, _, _| {})).collect();
+        let mut batches: Vec<Counts> = bounds.windows(2).map(|w| explorer.batch(w[0]..w[1], |_| {})).collect();
         // A deterministic shuffle driven by `order`.
         let mut state = order;
         for i in (1..batches.len()).rev() {
@@ -140,14 +140,14 @@ fn one_and_two_threads_count_the_same() {
     let agent = Agent::new(small_sim2(3, 100, 0.05), 11, 0).unwrap();
     let explorer = agent.explorer(Algorithm::Fast);
     let one = same_for_any_thread_count_and_batch(&explorer, &[1, 5, 50, 101]);
-    assert_eq!(one[3], explorer.batch(0..101, |_, _, _| {}));
+    assert_eq!(one[3], explorer.batch(0..101, |_| {}));
 }
 
 #[test]
 fn the_first_scene_validates_every_transition() {
     let agent = Agent::new(small_sim2(3, 3, 0.0), 5, 0).unwrap();
     for algorithm in [Algorithm::Fast, Algorithm::Literal] {
-        let counts = agent.explorer(algorithm).batch(0..1, |_, _, _| {});
+        let counts = agent.explorer(algorithm).batch(0..1, |_| {});
         assert!(counts.valid().to_u32().iter().all(|&c| c == 1));
     }
 }

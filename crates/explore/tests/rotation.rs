@@ -218,8 +218,8 @@ proptest! {
         rotations in any::<bool>(),
     ) {
         let agent = Agent::new(sim2_like(6, p_rotate), seed, 2).unwrap().with_rotations(rotations);
-        let fast = agent.explorer(Algorithm::Fast).batch(0..7, |_, _, _| {});
-        let literal = agent.explorer(Algorithm::Literal).batch(0..7, |_, _, _| {});
+        let fast = agent.explorer(Algorithm::Fast).batch(0..7, |_| {});
+        let literal = agent.explorer(Algorithm::Literal).batch(0..7, |_| {});
         prop_assert_eq!(fast, literal);
     }
 }
@@ -227,7 +227,7 @@ proptest! {
 #[test]
 fn rotation_aware_matching_restores_turned_objects() {
     let mean = |agent: &Agent<2>| -> f64 {
-        let counts = agent.explorer(Algorithm::Fast).batch(0..41, |_, _, _| {});
+        let counts = agent.explorer(Algorithm::Fast).batch(0..41, |_| {});
         let truth = agent.truth();
         let c = counts.probability();
         let (mut sum, mut pairs) = (0.0, 0usize);

@@ -124,8 +124,8 @@ proptest! {
         let kind = if jitter { NoiseKind::Jitter } else { NoiseKind::Uniform };
         let tolerance = Tolerance { cells: h, delta: d };
         let agent = Agent::sensing(small_sim2(4, 8, 0.1), (NoiseSpec { p, kind }, tolerance), FIRST, seed, 3).unwrap();
-        let fast = agent.explorer(Algorithm::Fast).batch(0..9, |_, _, _| {});
-        let literal = agent.explorer(Algorithm::Literal).batch(0..9, |_, _, _| {});
+        let fast = agent.explorer(Algorithm::Fast).batch(0..9, |_| {});
+        let literal = agent.explorer(Algorithm::Literal).batch(0..9, |_| {});
         prop_assert_eq!(fast, literal);
     }
 }
@@ -169,7 +169,7 @@ fn noise_reaches_the_memory_and_tolerance_recovers_matches() {
     .unwrap();
     assert_eq!(noisy.memory.entries(), tolerant.memory.entries());
     let valid = |agent: &Agent<2>| -> u64 {
-        let counts = agent.explorer(Algorithm::Fast).batch(0..31, |_, _, _| {});
+        let counts = agent.explorer(Algorithm::Fast).batch(0..31, |_| {});
         counts.valid().to_u32().iter().map(|&c| u64::from(c)).sum()
     };
     // Noise breaks exact matches; one cell of tolerance brings many back.

@@ -14,8 +14,8 @@ use std::time::Duration;
 use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
-use umwelt_explore::{Agent, Counts, MemoryMode, Validity};
-use umwelt_world::{Grid, Layout, Noise, NoiseKind, ScanBuffer, World};
+use umwelt_explore::{Agent, Counts, MemoryMode, Observation};
+use umwelt_world::{Layout, Noise, NoiseKind, World};
 
 use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
@@ -240,14 +240,6 @@ struct Channels {
     summary: u16,
 }
 
-/// An observer's scratch space, reused from scene to scene.
-#[derive(Default)]
-struct Scratch {
-    scan: ScanBuffer,
-    /// The salient positions of the scene.
-    salient: Vec<usize>,
-}
-
 /// Where the log is written until [`Recorder::finish`] moves it to its path:
 /// `<path>.partial`, beside it (so that the move is a rename in one directory).
 pub fn partial_path(path: &Path) -> PathBuf {
@@ -348,8 +340,6 @@ pub struct Recorder<const D: usize> {
     recorded: AtomicUsize,
     plan: Vec<Layout<D>>,
     world: World<D>,
-    /// The sensor's noise: the salient positions are those of the readings.
-    noise: Noise,
     /// The image point of each sensor position ([`foxglove::centres`]).
     centres: Vec<foxglove::Point2>,
     entries: usize,
@@ -676,7 +666,6 @@ impl<const D: usize> Recorder<D> {
             recorded: AtomicUsize::new(0),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
-            noise: agent.noise.clone(),
             centres: foxglove::centres(agent.world.sensor()),
             entries: agent.memory.len(),
             period,
@@ -692,17 +681,18 @@ impl<const D: usize> Recorder<D> {
     pub fn observer<'a>(
         &'a self,
         range: &Range<usize>,
-    ) -> impl FnMut(usize, &Grid<D>, &Validity) + use<'a, D> {
+    ) -> impl FnMut(Observation<'_, D>) + use<'a, D> {
         let range = range.clone();
         let mut group = Vec::new();
         let mut scenes = 0;
-        let mut scratch = Scratch::default();
-        move |index, scene, validity| {
+        let mut salient = Vec::new();
+        move |seen| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
+            let index = seen.index;
             let recorded = self
-                .encode(&range, index, scene, validity, &mut group, &mut scratch)
+                .encode(&range, seen, &mut group, &mut salient)
                 .and_then(|()| {
                     scenes += 1;
                     if scenes < SCENES_PER_SEND && index + 1 < range.end {
@@ -739,12 +729,16 @@ impl<const D: usize> Recorder<D> {
     fn encode(
         &self,
         range: &Range<usize>,
-        index: usize,
-        scene: &Grid<D>,
-        validity: &Validity,
+        seen: Observation<'_, D>,
         out: &mut Vec<Encoded>,
-        scratch: &mut Scratch,
+        salient: &mut Vec<usize>,
     ) -> Result<(), RecordError> {
+        let Observation {
+            index,
+            scene,
+            validity,
+            sensed,
+        } = seen;
         let layout = self
             .plan
             .get(index)
@@ -781,10 +775,8 @@ impl<const D: usize> Recorder<D> {
             push(channels.environment, environment.encode_to_vec());
         }
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
-        let Scratch { scan, salient } = scratch;
         salient.clear();
-        let (noise, saliency) = (self.noise.scene(index), self.world.saliency());
-        noise.scan(sensor, scene, saliency, scan, |p, _| salient.push(p));
+        salient.extend(sensed.iter().map(|&(p, _)| p as usize));
         let outcomes = schema::Outcomes::of(index, validity);
         let stats = schema::SceneStats {
             index: index as u32,

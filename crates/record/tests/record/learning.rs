@@ -30,9 +30,7 @@ fn learning_memories_replay_three_ways_in_1d_2d_and_3d() {
     fn round_trip<const D: usize>(agent: &Agent<D>, path: &std::path::Path) {
         let (counts, _) = record(agent, path, 4, 2, RecordOptions::default());
         let scenes = agent.plan.len();
-        let literal = agent
-            .explorer(Algorithm::Literal)
-            .batch(0..scenes, |_, _, _| {});
+        let literal = agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {});
         assert_eq!(counts, literal);
         assert!(!counts.uniform());
         let replayed = replay(path).unwrap();

@@ -29,7 +29,7 @@ fn round_trip<const D: usize>(agent: &Agent<D>, path: &Path) -> Replay {
     let (counts, _) = record(agent, path, 4, 2, RecordOptions::default());
     let scenes = agent.plan.len();
     let literal = agent.explorer(Algorithm::Literal);
-    assert_eq!(counts, literal.batch(0..scenes, |_, _, _| {}));
+    assert_eq!(counts, literal.batch(0..scenes, |_| {}));
     let replayed = replay(path).unwrap();
     assert!(replayed.agrees());
     assert_eq!(replayed.logged, counts);
@@ -56,9 +56,7 @@ fn noisy_tolerant_runs_replay_three_ways_to_the_explorers_counts_in_1d_2d_and_3d
     let scenes = exact.plan.len();
     assert_ne!(
         replayed.logged,
-        exact
-            .explorer(Algorithm::Fast)
-            .batch(0..scenes, |_, _, _| {})
+        exact.explorer(Algorithm::Fast).batch(0..scenes, |_| {})
     );
 
     let jitter = NoiseSpec {

@@ -14,9 +14,7 @@ fn a_1d_run_replays_to_the_explorers_counts() {
     let scenes = agent.plan.len();
     assert_eq!(
         counts,
-        agent
-            .explorer(Algorithm::Literal)
-            .batch(0..scenes, |_, _, _| {})
+        agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {})
     );
     assert_eq!((stats.scenes, stats.entries), (31, agent.memory.len()));
     let environments = agent
@@ -50,9 +48,7 @@ fn a_2d_run_in_parallel_batches_replays_to_the_explorers_counts() {
     let scenes = agent.plan.len();
     assert_eq!(
         counts,
-        agent
-            .explorer(Algorithm::Fast)
-            .batch(0..scenes, |_, _, _| {})
+        agent.explorer(Algorithm::Fast).batch(0..scenes, |_| {})
     );
     let replayed = replay(&path).unwrap();
     assert!(replayed.agrees());
@@ -123,9 +119,7 @@ fn a_3d_run_replays_to_the_explorers_counts() {
     let scenes = agent.plan.len();
     assert_eq!(
         counts,
-        agent
-            .explorer(Algorithm::Literal)
-            .batch(0..scenes, |_, _, _| {})
+        agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {})
     );
     let replayed = replay(&path).unwrap();
     assert!(replayed.agrees());

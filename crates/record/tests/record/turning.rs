@@ -29,9 +29,7 @@ fn round_trip<const D: usize>(agent: &Agent<D>, path: &std::path::Path) {
             .iter()
             .any(|l| l.turns.iter().any(|t| !t.is_none()))
     );
-    let literal = agent
-        .explorer(Algorithm::Literal)
-        .batch(0..scenes, |_, _, _| {});
+    let literal = agent.explorer(Algorithm::Literal).batch(0..scenes, |_| {});
     assert_eq!(counts, literal);
     let replayed = replay(path).unwrap();
     assert!(replayed.agrees());
