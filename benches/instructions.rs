@@ -9,7 +9,7 @@
 //!   cliques, the n × n validity bits);
 //! * `merge::sim2_counts`: adding one batch's counts into another's;
 //! * `tally::sim2_counts`: reading the counts out of the bit-sliced tally of
-//!   the sim2 agent's whole exploration (as each batch ends);
+//!   the sim2 agent's whole exploration, and emptying it (as each segment ends);
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
 //!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
@@ -151,8 +151,9 @@ fn tally_setup() -> Tally {
 
 #[library_benchmark]
 #[bench::sim2_counts(setup = tally_setup)]
-fn tally(tally: Tally) -> (Counts, Tally) {
-    black_box((tally.counts(), tally))
+fn tally(mut tally: Tally) -> (Counts, Tally) {
+    let counts = tally.drain();
+    black_box((counts, tally))
 }
 
 fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {

@@ -22,7 +22,7 @@
 //! let mut tally = Tally::new(3, 10);
 //! tally.add(&v);
 //! tally.add(&v);
-//! let counts = tally.counts();
+//! let counts = tally.drain();
 //! assert_eq!(counts.scenes(), 2);
 //! assert_eq!(counts.valid().get(0, 1), 2);
 //! assert_eq!(counts.valid().get(1, 0), 0);
@@ -438,13 +438,20 @@ impl Tally {
 
     /// Empties the tally and gives it room for `capacity` scenes, in the
     /// memory it already holds where that suffices: a tally made for the
-    /// largest capacity first is reused without fresh pages (and their
-    /// faults) for each later one.
+    /// largest capacity first and drained ([`Tally::drain_into`]) is reused
+    /// for each later one without touching a page it has not used, so it
+    /// costs no fresh pages (and their faults) and no clearing pass.
     pub fn reset(&mut self, capacity: u32) {
+        if self.scenes > 0 {
+            self.bits.fill(0);
+            self.scenes = 0;
+        }
+        // Counters that are all zero read as zero in any number of planes.
         self.planes = planes_for(capacity);
-        self.scenes = 0;
-        self.bits.clear();
-        self.bits.resize(self.n * self.words * self.planes, 0);
+        let len = self.n * self.words * self.planes;
+        if self.bits.len() < len {
+            self.bits.resize(len, 0);
+        }
     }
 
     /// Number of scenes added.
@@ -490,10 +497,11 @@ impl Tally {
         self.scenes += 1;
     }
 
-    /// The counts accumulated so far, in the smallest type for the tally's capacity.
-    pub fn counts(&self) -> Counts {
+    /// The counts accumulated so far, in the smallest type for the tally's
+    /// capacity; the tally is left empty ([`Tally::drain_into`]).
+    pub fn drain(&mut self) -> Counts {
         let mut counts = Counts::zeros(self.n, self.capacity());
-        self.add_to(&mut counts);
+        self.drain_into(&mut counts);
         counts
     }
 
@@ -503,30 +511,40 @@ impl Tally {
     }
 
     /// Adds the counts accumulated so far into `counts` (of the same memory,
-    /// every entry known in every scene: [`Counts::since`] applies after),
-    /// without an `n × n` matrix of its own; rows are spread over rayon's
-    /// threads when the memory is large.
+    /// every entry known in every scene: [`Counts::since`] applies after) and
+    /// empties the tally, without an `n × n` matrix of its own: only the words
+    /// that held a count are cleared, so the pages of rows that never held
+    /// one are never touched. Rows are spread over rayon's threads when the
+    /// memory is large.
     ///
     /// # Panics
     /// If the memories differ, `counts` are not [`Counts::uniform`], or
     /// `counts`' type cannot hold the sum.
-    pub fn add_to(&self, counts: &mut Counts) {
+    pub fn drain_into(&mut self, counts: &mut Counts) {
         assert_eq!(counts.len(), self.n, "counts of different memories");
         assert!(counts.uniform(), "a tally adds into uniform counts");
         counts.reserve(self.scenes);
         if self.n > 0 {
             let (n, planes, stride) = (self.n, self.planes, self.words * self.planes);
+            let bits = &mut self.bits[..n * stride];
             // At least 64 Ki pairs per task: small memories stay on one thread.
             let min_rows = (1 << 16) / n + 1;
             each!(&mut counts.valid, a => {
                 let rows = a.as_slice_mut().expect("standard layout");
                 rows.par_chunks_mut(n)
-                    .zip(self.bits.par_chunks(stride))
+                    .zip(bits.par_chunks_mut(stride))
                     .with_min_len(min_rows)
-                    .for_each(|(row, counters)| add_row(row, counters, planes));
+                    .for_each(|(row, counters)| {
+                        add_row(row, counters, planes);
+                        for word in counters.chunks_exact_mut(planes) {
+                            if word.iter().any(|&plane| plane != 0) {
+                                word.fill(0);
+                            }
+                        }
+                    });
             });
         }
-        counts.scenes += self.scenes;
+        counts.scenes += std::mem::take(&mut self.scenes);
     }
 }
 
@@ -599,12 +617,12 @@ mod tests {
             tally.add(&v);
             plain.add(&v);
         }
-        assert_eq!(tally.counts(), plain);
+        assert_eq!(tally.drain(), plain);
         assert!(plain.valid().to_u32().iter().any(|&c| c == 300));
     }
 
     #[test]
-    fn a_reset_tally_counts_like_a_new_one() {
+    fn a_drained_or_reset_tally_counts_like_a_new_one() {
         let n = 70;
         let scene = |seed: u64| {
             let mut v = Validity::new(n);
@@ -617,18 +635,26 @@ mod tests {
             }
             v
         };
-        // Filled to a large capacity, then reset to smaller and larger ones.
+        let fill = |tally: &mut Tally, scenes: Range<u64>| {
+            scenes.for_each(|s| tally.add(&scene(s)));
+        };
+        // Filled to a large capacity, then drained or left full, and reset
+        // to smaller and larger capacities.
         let mut reused = Tally::new(n, 300);
-        (0..200).for_each(|s| reused.add(&scene(s)));
-        for (capacity, scenes) in [(4u32, 4u64), (1, 1), (300, 250)] {
+        fill(&mut reused, 0..200);
+        for (capacity, scenes, drained) in [(4u32, 4, true), (1, 1, false), (300, 250, true)] {
+            if drained {
+                let mut into = Counts::zeros(n, 300);
+                reused.drain_into(&mut into);
+                assert_eq!(reused.scenes(), 0);
+            }
             reused.reset(capacity);
             let mut fresh = Tally::new(n, capacity);
-            for s in 0..scenes {
-                reused.add(&scene(1_000 + s));
-                fresh.add(&scene(1_000 + s));
-            }
+            fill(&mut reused, 1_000..1_000 + scenes);
+            fill(&mut fresh, 1_000..1_000 + scenes);
             assert_eq!(reused.capacity(), fresh.capacity());
-            assert_eq!(reused.counts(), fresh.counts());
+            assert_eq!(reused.drain(), fresh.drain());
+            fill(&mut reused, 0..scenes);
         }
     }
 

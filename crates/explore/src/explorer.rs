@@ -222,7 +222,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
         let mut tally = Tally::new(self.memory.len(), scenes.len() as u32);
         let mut stages = self.tally(scenes.clone(), &mut tally, observe);
         let mut lap = Lap::start();
-        let counts = tally.counts().since(&[scenes], self.memory);
+        let counts = tally.drain().since(&[scenes], self.memory);
         stages.count += lap.next();
         (counts, stages)
     }
@@ -362,7 +362,8 @@ impl<'a, const D: usize> Explorer<'a, D> {
         }
         assert!(rest.is_empty(), "a batch lies beyond the last end");
         // One pool of tallies for every segment, each made for the largest
-        // segment and reset for the next: a thread's counters are paged in once.
+        // segment, drained into the total at each end and reset for the next:
+        // a thread's counters are paged in once, and never cleared whole.
         let largest = segments
             .iter()
             .map(|&(_, scenes)| scenes)
@@ -395,9 +396,9 @@ impl<'a, const D: usize> Explorer<'a, D> {
             done += segment.len();
             let _span = tracing::info_span!("merge").entered();
             let clock = Instant::now();
-            let pool = pool.lock().expect("no panic holding the pool");
-            for tally in pool.iter().filter(|t| t.scenes() > 0) {
-                tally.add_to(&mut total);
+            let mut pool = pool.lock().expect("no panic holding the pool");
+            for tally in pool.iter_mut().filter(|t| t.scenes() > 0) {
+                tally.drain_into(&mut total);
             }
             if e + 1 < ends.len() {
                 explored

@@ -200,6 +200,6 @@ proptest! {
             tally.add(&reused);
             plain.add(&reused);
         }
-        prop_assert_eq!(tally.counts(), plain);
+        prop_assert_eq!(tally.drain(), plain);
     }
 }
