@@ -116,7 +116,7 @@ impl Replay {
 ///
 /// - adds up the logged `/outcomes` into [`Replay::from_outcomes`];
 /// - re-checks every triplet on the logged `/scene` values against the logged
-///   `/memory` with the explorer's fast checker ([`Matcher`]), under the
+///   `/memory` with the explorer's fast checker ([`TurnMatcher`]), under the
 ///   saliency test rebuilt from the logged integer weights and bound, each
 ///   scene read through the logged sensor noise (rebuilt from its spec, the
 ///   logged agent and the seed of `/config`) and matched under the logged
