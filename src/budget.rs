@@ -4,8 +4,8 @@
 //!
 //! Two checks, each before the allocations it covers: [`world_bytes`] from the
 //! configuration alone (grids, scene plan and matcher tables of every thread),
-//! before the world is built; [`memory_bytes`] once the first scene has fixed
-//! the memory's `n` entries ([`peak_bytes`]: the `n × n` matrices of
+//! before the world is built; [`peak_bytes`] once the first scene has fixed
+//! the memory's `n` entries (the `n × n` matrices of
 //! counting, merging, clustering and outputs), before the exploration. A run over budget is
 //! refused with one line that names the estimate, the limit and the keys that
 //! set the size.

@@ -242,7 +242,7 @@ impl SceneNoise<'_> {
     /// Calls `visit(position, reading)` for every position whose reading is
     /// salient, in position order: [`Sensor::scan`] when there is no noise;
     /// otherwise the clean scan's results for clean readings, and the
-    /// corrupted readings (found by [`corrupted_positions`]) read cell by cell.
+    /// corrupted readings (found by `corrupted_positions`) read cell by cell.
     pub fn scan<const D: usize>(
         &self,
         sensor: &Sensor<D>,
