@@ -534,14 +534,7 @@ impl Tally {
                 rows.par_chunks_mut(n)
                     .zip(bits.par_chunks_mut(stride))
                     .with_min_len(min_rows)
-                    .for_each(|(row, counters)| {
-                        add_row(row, counters, planes);
-                        for word in counters.chunks_exact_mut(planes) {
-                            if word.iter().any(|&plane| plane != 0) {
-                                word.fill(0);
-                            }
-                        }
-                    });
+                    .for_each(|(row, counters)| drain_row(row, counters, planes));
             });
         }
         counts.scenes += std::mem::take(&mut self.scenes);
@@ -564,17 +557,18 @@ const BITS: [u32; 32] = {
     bits
 };
 
-/// Adds one row of bit-sliced counters (`[word][plane]`) into `row`: for each
-/// word of 64 counters, the planes are summed lane by lane (`bit b of plane k`
-/// is worth `2^k` to counter `b`), each half of a plane tested against
-/// [`BITS`] in a loop the compiler vectorises with no per-lane shift, and
-/// words whose planes are all zero are skipped.
+/// Adds one row of bit-sliced counters (`[word][plane]`) into `row` and
+/// clears them: for each word of 64 counters, the planes are summed lane by
+/// lane (`bit b of plane k` is worth `2^k` to counter `b`), each half of a
+/// plane tested against [`BITS`] in a loop the compiler vectorises with no
+/// per-lane shift; words whose planes are all zero are skipped, neither read
+/// further nor written.
 ///
 /// Compiled for several instruction sets, the best one the CPU has chosen at
 /// run time.
 #[multiversion(targets = "simd")]
-fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
-    for (chunk, planes) in row.chunks_mut(64).zip(counters.chunks_exact(planes)) {
+fn drain_row<T: Count>(row: &mut [T], counters: &mut [u64], planes: usize) {
+    for (chunk, planes) in row.chunks_mut(64).zip(counters.chunks_exact_mut(planes)) {
         if planes.iter().all(|&plane| plane == 0) {
             continue;
         }
@@ -587,6 +581,7 @@ fn add_row<T: Count>(row: &mut [T], counters: &[u64], planes: usize) {
                 }
             }
         }
+        planes.fill(0);
         // Bits past the memory's last entry are never set: the last chunk may be short.
         for (count, &sum) in chunk.iter_mut().zip(&sums) {
             *count = T::narrow(count.wide() + sum);

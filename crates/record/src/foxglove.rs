@@ -287,7 +287,7 @@ pub fn sensor_world<const D: usize>(sensor: &Sensor<D>) -> [usize; D] {
 /// were built and encoded as messages).
 pub fn encode_annotations<const D: usize>(
     centres: &[Point2],
-    salient: &[usize],
+    salient: impl ExactSizeIterator<Item = usize>,
     layout: &Layout<D>,
     shapes: &[[usize; D]],
     world: [usize; D],
@@ -315,7 +315,7 @@ pub fn encode_annotations<const D: usize>(
     message::encode(1, &stamp, out);
     encode_key(2, WireType::Varint, out);
     encode_varint(points_type::POINTS as u64, out);
-    for &p in salient {
+    for p in salient {
         let Point2 { x, y } = centres[p];
         out.extend_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
         out.extend_from_slice(&x.to_le_bytes());
@@ -494,7 +494,15 @@ mod tests {
         let expected = annotations(&sensor, &salient, &layout, &shapes, time).encode_to_vec();
         let mut out = vec![7];
         let (centres, extent) = (centres(&sensor), sensor_world(&sensor));
-        encode_annotations(&centres, &salient, &layout, &shapes, extent, time, &mut out);
+        encode_annotations(
+            &centres,
+            salient.iter().copied(),
+            &layout,
+            &shapes,
+            extent,
+            time,
+            &mut out,
+        );
         assert_eq!(out[1..], expected[..]);
     }
 

@@ -685,26 +685,23 @@ impl<const D: usize> Recorder<D> {
         let range = range.clone();
         let mut group = Vec::new();
         let mut scenes = 0;
-        let mut salient = Vec::new();
         move |seen| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
             let index = seen.index;
-            let recorded = self
-                .encode(&range, seen, &mut group, &mut salient)
-                .and_then(|()| {
-                    scenes += 1;
-                    if scenes < SCENES_PER_SEND && index + 1 < range.end {
-                        return Ok(());
-                    }
-                    let capacity = group.len();
-                    let full = std::mem::replace(&mut group, Vec::with_capacity(capacity));
-                    self.send(Command::Write(full))?;
-                    self.recorded
-                        .fetch_add(std::mem::take(&mut scenes), Ordering::Relaxed);
-                    Ok(())
-                });
+            let recorded = self.encode(&range, seen, &mut group).and_then(|()| {
+                scenes += 1;
+                if scenes < SCENES_PER_SEND && index + 1 < range.end {
+                    return Ok(());
+                }
+                let capacity = group.len();
+                let full = std::mem::replace(&mut group, Vec::with_capacity(capacity));
+                self.send(Command::Write(full))?;
+                self.recorded
+                    .fetch_add(std::mem::take(&mut scenes), Ordering::Relaxed);
+                Ok(())
+            });
             if let Err(error) = recorded {
                 self.fail(error);
             }
@@ -731,7 +728,6 @@ impl<const D: usize> Recorder<D> {
         range: &Range<usize>,
         seen: Observation<'_, D>,
         out: &mut Vec<Encoded>,
-        salient: &mut Vec<usize>,
     ) -> Result<(), RecordError> {
         let Observation {
             index,
@@ -775,13 +771,11 @@ impl<const D: usize> Recorder<D> {
             push(channels.environment, environment.encode_to_vec());
         }
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
-        salient.clear();
-        salient.extend(sensed.iter().map(|&(p, _)| p as usize));
         let outcomes = schema::Outcomes::of(index, validity);
         let stats = schema::SceneStats {
             index: index as u32,
             valid_triplets: outcomes.valid_count,
-            salient_readings: salient.len() as u32,
+            salient_readings: sensed.len() as u32,
             objects_moved: moved(layout, index.checked_sub(1).map(|i| &self.plan[i])) as u32,
         };
         let layout_message = schema::Scene {
@@ -808,7 +802,7 @@ impl<const D: usize> Recorder<D> {
         let objects = &spec.objects;
         foxglove::encode_annotations(
             centres,
-            salient,
+            sensed.iter().map(|&(p, _)| p as usize),
             layout,
             objects,
             world,
