@@ -247,7 +247,6 @@ fn main() -> Result<(), Box<dyn Error>> {
             title: "Simulation 1: scene",
             x_label: "element",
             y_label: "value",
-            object_names: &["object (40 elements)"],
             points: &points,
             points_label: "salient sensor centres",
             ..Scene::new(values.view(), labels.view())

@@ -3,42 +3,8 @@
 //! Each map is a table of 17 colours sampled at `t = 0, 1/16, …, 1` from matplotlib's
 //! definition and linearly interpolated in sRGB in between.
 
-/// A colour in sRGB, 8 bits per channel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Rgb(pub u8, pub u8, pub u8);
-
-impl Rgb {
-    /// Pure white.
-    pub const WHITE: Rgb = Rgb(255, 255, 255);
-    /// Pure black.
-    pub const BLACK: Rgb = Rgb(0, 0, 0);
-
-    /// A neutral grey of the given level.
-    pub const fn grey(level: u8) -> Rgb {
-        Rgb(level, level, level)
-    }
-
-    const fn hex(c: u32) -> Rgb {
-        Rgb((c >> 16) as u8, (c >> 8) as u8, c as u8)
-    }
-
-    /// Linear interpolation in sRGB between `self` (at `t = 0`) and `other` (at `t = 1`);
-    /// `t` is clamped to `[0, 1]`.
-    pub fn lerp(self, other: Rgb, t: f64) -> Rgb {
-        let t = t.clamp(0.0, 1.0);
-        let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round() as u8;
-        Rgb(
-            mix(self.0, other.0),
-            mix(self.1, other.1),
-            mix(self.2, other.2),
-        )
-    }
-
-    /// The colour as plotters draws it.
-    pub(crate) fn rgb(self) -> plotters::style::RGBColor {
-        plotters::style::RGBColor(self.0, self.1, self.2)
-    }
-}
+/// A colour in sRGB, 8 bits per channel: plotters' own.
+pub use plotters::style::RGBColor as Rgb;
 
 /// How values are turned into colours in a heatmap; low values at `t = 0`, high at `t = 1`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -80,7 +46,7 @@ impl Colormap {
         let table = &TABLES[self as usize];
         let x = t.clamp(0.0, 1.0) * 16.0;
         let i = (x.floor() as usize).min(15);
-        Rgb::hex(table[i]).lerp(Rgb::hex(table[i + 1]), x - i as f64)
+        lerp(hex(table[i]), hex(table[i + 1]), x - i as f64)
     }
 
     /// The colour of `value` on the range `lo..=hi`: values below or above are clamped to the
@@ -95,11 +61,25 @@ impl Colormap {
 
     /// A colour for lines drawn over the map (cluster boundaries) that stands out from it.
     pub(crate) fn overlay(self) -> Rgb {
-        match self {
-            Colormap::Viridis | Colormap::Jet => Rgb::WHITE,
-            Colormap::BlueWhiteRed => Rgb::BLACK,
+        let light = self == Colormap::BlueWhiteRed;
+        if light {
+            Rgb(0, 0, 0)
+        } else {
+            Rgb(255, 255, 255)
         }
     }
+}
+
+/// Linear interpolation in sRGB between `a` (at `t = 0`) and `b` (at `t = 1`); `t` is clamped
+/// to `[0, 1]`.
+pub(crate) fn lerp(a: Rgb, b: Rgb, t: f64) -> Rgb {
+    let t = t.clamp(0.0, 1.0);
+    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round() as u8;
+    Rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+const fn hex(c: u32) -> Rgb {
+    Rgb((c >> 16) as u8, (c >> 8) as u8, c as u8)
 }
 
 /// The `k`-th of distinct hues for series and objects, cycling after seven: the Okabe–Ito
@@ -110,5 +90,5 @@ pub(crate) fn palette(k: usize) -> Rgb {
     const PALETTE: [u32; 7] = [
         0x0072b2, 0xe69f00, 0x009e73, 0xd55e00, 0xcc79a7, 0x56b4e9, 0xf0e442,
     ];
-    Rgb::hex(PALETTE[k % 7])
+    hex(PALETTE[k % 7])
 }

@@ -29,18 +29,21 @@ pub(crate) fn invalid(what: &str, detail: impl Into<String>) -> FigureError {
 
 /// Fails with [`FigureError::Empty`] when `len` is 0.
 pub(crate) fn non_empty(what: &str, len: usize) -> Result<(), FigureError> {
-    (len > 0)
-        .then_some(())
-        .ok_or_else(|| FigureError::Empty(what.into()))
+    if len == 0 {
+        Err(FigureError::Empty(what.into()))
+    } else {
+        Ok(())
+    }
 }
 
 /// Fails with [`FigureError::ShapeMismatch`] unless `got == expected`.
 pub(crate) fn same_shape(what: &str, expected: &[usize], got: &[usize]) -> Result<(), FigureError> {
-    if expected != got {
-        let shapes = (format!("{expected:?}"), format!("{got:?}"));
-        return Err(FigureError::ShapeMismatch(what.into(), shapes.0, shapes.1));
+    let (e, g) = (format!("{expected:?}"), format!("{got:?}"));
+    if e == g {
+        Ok(())
+    } else {
+        Err(FigureError::ShapeMismatch(what.into(), e, g))
     }
-    Ok(())
 }
 
 /// Fails with [`FigureError::NonFinite`] when any value is NaN or infinite.
@@ -48,10 +51,12 @@ pub(crate) fn finite<'a>(
     what: &str,
     values: impl IntoIterator<Item = &'a f64>,
 ) -> Result<(), FigureError> {
-    if values.into_iter().any(|v| !v.is_finite()) {
-        return Err(FigureError::NonFinite(what.into()));
+    let all = values.into_iter().all(|v| v.is_finite());
+    if all {
+        Ok(())
+    } else {
+        Err(FigureError::NonFinite(what.into()))
     }
-    Ok(())
 }
 
 /// The given range, checked (finite with `lo < hi`), or else the finite values' minimum and

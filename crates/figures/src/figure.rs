@@ -1,6 +1,6 @@
 //! What every figure shares: the canvas (plotters' bitmap backend, its text set in the bundled
-//! fonts), axes, keys (colour bars and legends) and the one layout: a title, plots in a grid,
-//! the axis labels, and a key right of the plots.
+//! fonts), axes, the key (a colour bar and legend entries) and the one layout: a title, plots
+//! in a grid, the axis labels, and the key right of the plots.
 
 use std::error::Error;
 use std::sync::LazyLock;
@@ -13,20 +13,20 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
 
-use crate::colormap::{Colormap, Rgb};
+use crate::colormap::{Colormap, Rgb, lerp};
 use crate::error::FigureError;
 
-/// Border around a figure; gap between a plot and its labels or key, and between plots.
+/// Border around a figure; gap between a plot and its labels or key; gap between plots.
 const MARGIN: i32 = 18;
 const GAP: i32 = 12;
 const PLOT_GAP: i32 = 28;
-/// Room for an axis label, tick labels under a plot, a title, a subtitle (plotters' caption:
-/// the text and 5 pixels above and below it).
+/// Room for an axis label, the tick labels under a plot, a title, and a subtitle (plotters'
+/// caption: the text and 5 pixels above and below it).
 const LABEL_ROOM: i32 = 36;
 const X_TICK_ROOM: i32 = 28;
 const TITLE_ROOM: i32 = 40;
 const CAPTION_ROOM: i32 = LABEL as i32 + 10;
-/// Text sizes in pixels (ascent to descent): titles, labels and subtitles, ticks and legends.
+/// Text sizes in pixels: titles; axis labels and subtitles; ticks and legends.
 const TITLE: f64 = 24.0;
 const LABEL: f64 = 19.0;
 pub(crate) const TICK: f64 = 16.0;
@@ -35,11 +35,14 @@ pub(crate) const AXIS: Rgb = Rgb(30, 30, 30);
 const GRID: Rgb = Rgb(228, 228, 228);
 /// Opacity of the interval bands of line plots and of their legend swatches.
 pub(crate) const BAND_ALPHA: f64 = 0.22;
+/// Thickness and least length of a colour bar, size of a swatch, height of a legend row.
+const BAR: (i32, i32) = (22, 160);
+const SWATCH: (i32, i32) = (30, 16);
+const ROW: i32 = 24;
 
-/// A figure's pixels, from its top-left corner; a plot in data coordinates.
+/// A figure's pixels from its top-left corner; a plot in data coordinates; what drawing gives.
 pub(crate) type Area<'a> = DrawingArea<Canvas<'a>, Shift>;
 pub(crate) type Chart<'a, 'b> = ChartContext<'a, Canvas<'b>, Cartesian2d<Axis, Axis>>;
-/// The outcome of drawing; plotters' errors become [`FigureError::Draw`].
 pub(crate) type Drawn = Result<(), Box<dyn Error>>;
 /// A rectangle of pixels: left, top, width, height.
 pub(crate) type Rect = (i32, i32, i32, i32);
@@ -58,7 +61,7 @@ static FACES: LazyLock<[FontRef<'static>; 2]> = LazyLock::new(|| {
 pub(crate) fn font(size: f64, bold: bool, (h, v): (HPos, VPos)) -> TextStyle<'static> {
     let style = [FontStyle::Normal, FontStyle::Bold][usize::from(bold)];
     let desc = FontDesc::new(FontFamily::SansSerif, size, style);
-    desc.color(&AXIS.rgb()).pos(Pos::new(h, v))
+    desc.color(&AXIS).pos(Pos::new(h, v))
 }
 
 /// The face of `style`, and the glyphs of `text` on one line from pen position 0 (kerned) with
@@ -71,8 +74,7 @@ fn glyphs(
     let size = style.size() as f32;
     let font = face.as_scaled(PxScale::from(size));
     let (mut x, mut previous, mut glyphs) = (0.0, None, Vec::new());
-    for c in text.chars() {
-        let id = font.glyph_id(c);
+    for id in text.chars().map(|c| font.glyph_id(c)) {
         x += previous.map_or(0.0, |p| font.kern(p, id));
         glyphs.push(id.with_scale_and_position(size, point(x, font.ascent())));
         x += font.h_advance(id);
@@ -83,17 +85,17 @@ fn glyphs(
 
 /// The width of `text` in type of `size` pixels, bold or not.
 pub(crate) fn text_width(text: &str, size: f64, bold: bool) -> i32 {
-    glyphs(text, &font(size, bold, (HPos::Left, VPos::Top)))
-        .2
-        .ceil() as i32
+    let style = font(size, bold, (HPos::Left, VPos::Top));
+    glyphs(text, &style).2.ceil() as i32
 }
 
 /// Plotters' bitmap backend with the text set here: plotters 0.3.7 places `ab_glyph` glyphs
-/// without their side bearings, which breaks words apart ("ob ject"). Shapes are drawn by
-/// plotters' rasteriser, pixel by pixel; bitmaps are copied whole.
+/// without their side bearings, which breaks words apart ("ob ject"). Shapes and bitmaps are
+/// drawn by plotters, pixel by pixel.
 pub(crate) struct Canvas<'a>(BitMapBackend<'a>);
 
-type Drawing<'a> = Result<(), DrawingErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
+type Drawing<'a, T = ()> =
+    Result<T, DrawingErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
 
 impl<'a> DrawingBackend for Canvas<'a> {
     type ErrorType = <BitMapBackend<'a> as DrawingBackend>::ErrorType;
@@ -109,14 +111,11 @@ impl<'a> DrawingBackend for Canvas<'a> {
     fn draw_pixel(&mut self, at: BackendCoord, color: BackendColor) -> Drawing<'a> {
         self.0.draw_pixel(at, color)
     }
-    fn blit_bitmap(&mut self, at: BackendCoord, size: (u32, u32), src: &[u8]) -> Drawing<'a> {
-        self.0.blit_bitmap(at, size, src)
-    }
     fn estimate_text_size<S: BackendTextStyle>(
         &self,
         text: &str,
         style: &S,
-    ) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
+    ) -> Drawing<'a, (u32, u32)> {
         Ok((
             glyphs(text, style).2.ceil() as u32,
             style.size().round() as u32,
@@ -145,10 +144,11 @@ impl<'a> DrawingBackend for Canvas<'a> {
         for outline in glyphs.into_iter().filter_map(|g| face.outline_glyph(g)) {
             let min = outline.px_bounds().min;
             outline.draw(|x, y, coverage| {
-                let u = (min.x + x as f32 + dx).round() as i32;
-                let (u, v) = style
-                    .transform()
-                    .transform(u, (min.y + y as f32 + dy).round() as i32);
+                let (u, v) = (
+                    (min.x + x as f32 + dx).round(),
+                    (min.y + y as f32 + dy).round(),
+                );
+                let (u, v) = style.transform().transform(u as i32, v as i32);
                 let color = BackendColor {
                     alpha: f64::from(coverage.min(1.0)),
                     ..style.color()
@@ -162,65 +162,51 @@ impl<'a> DrawingBackend for Canvas<'a> {
     }
 }
 
-/// A linear axis over `range` (backwards when `range.0 > range.1`) with at most `ticks`
-/// labelled ticks at round values, or at whole entries when it counts `cells` (entry `i`
-/// spanning `[i - 0.5, i + 0.5]`).
+/// A linear axis over a range (backwards when `.0 > .1`), ticked and labelled at `.1`.
 #[derive(Clone)]
-pub(crate) struct Axis {
-    pub range: (f64, f64),
-    pub cells: bool,
-    pub ticks: usize,
-}
+pub(crate) struct Axis(pub (f64, f64), Vec<f64>);
 
 impl Axis {
-    /// An axis of round values; of entries.
-    pub fn values(range: (f64, f64), ticks: usize) -> Self {
-        Axis {
-            range,
-            cells: false,
-            ticks,
-        }
-    }
-    pub fn cells(range: (f64, f64), ticks: usize) -> Self {
-        Axis {
-            range,
-            cells: true,
-            ticks,
-        }
+    /// At most `n` ticks at round values, as plotters picks them.
+    pub fn values(range: (f64, f64), n: usize) -> Self {
+        let (lo, hi) = (range.0.min(range.1), range.0.max(range.1));
+        Axis(range, RangedCoordf64::from(lo..hi).key_points(n))
     }
 
-    /// The tick values, as plotters picks them.
-    fn points(&self) -> Vec<f64> {
-        let (lo, hi) = (
-            self.range.0.min(self.range.1),
-            self.range.0.max(self.range.1),
-        );
-        match self.cells {
-            _ if self.ticks == 0 => Vec::new(),
-            true => {
-                let entries = RangedCoordi32::from(0..(hi - 0.5) as i32).key_points(self.ticks);
-                entries.into_iter().map(f64::from).collect()
-            }
-            false => RangedCoordf64::from(lo..hi).key_points(self.ticks),
-        }
+    /// `n` entries, entry `i` spanning `i ± 0.5` (downwards if `down`), at most `ticks` ticked.
+    pub fn cells(n: usize, down: bool, ticks: usize) -> Self {
+        let range = if down {
+            (n as f64 - 0.5, -0.5)
+        } else {
+            (-0.5, n as f64 - 0.5)
+        };
+        let entries = RangedCoordi32::from(0..n as i32 - 1);
+        let ticks = match ticks {
+            0 => Vec::new(),
+            _ => entries
+                .key_points(ticks)
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+        };
+        Axis(range, ticks)
+    }
+
+    /// The label of tick `v`, with as many decimals as the tick spacing needs.
+    fn label(&self, v: f64) -> String {
+        let step = self.1.get(1).map_or(1.0, |b| b - self.1[0]);
+        let decimals = (-(step.log10() + 1e-9).floor()).max(0.0) as usize;
+        let v = if v.abs() < step * 1e-6 { 0.0 } else { v };
+        format!("{v:.decimals$}").replace('-', "\u{2212}")
     }
 
     /// The width of the widest tick label.
     fn widest_label(&self) -> i32 {
         let widths = self
-            .points()
-            .into_iter()
-            .map(|v| text_width(&self.label(v), TICK, false));
+            .1
+            .iter()
+            .map(|&v| text_width(&self.label(v), TICK, false));
         widths.max().unwrap_or(0)
-    }
-
-    /// The label of tick `v`, with as many decimals as the tick spacing needs.
-    fn label(&self, v: f64) -> String {
-        let points = self.points();
-        let step = points.get(1).map_or(1.0, |b| b - points[0]);
-        let decimals = (-(step.log10() + 1e-9).floor()).max(0.0) as usize;
-        let v = if v.abs() < step * 1e-6 { 0.0 } else { v };
-        format!("{v:.decimals$}").replace('-', "\u{2212}")
     }
 }
 
@@ -228,16 +214,14 @@ impl Ranged for Axis {
     type FormatOption = DefaultFormatting;
     type ValueType = f64;
     fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
-        RangedCoordf64::from(self.range.0..self.range.1).map(value, limit)
+        RangedCoordf64::from(self.range()).map(value, limit)
     }
     fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
-        match hint.weight().allow_light_points() {
-            true => Vec::new(),
-            false => self.points(),
-        }
+        let light = hint.weight().allow_light_points();
+        if light { Vec::new() } else { self.1.clone() }
     }
     fn range(&self) -> std::ops::Range<f64> {
-        self.range.0..self.range.1
+        self.0.0..self.0.1
     }
 }
 
@@ -255,32 +239,30 @@ impl Plot<'_> {
     /// A chart with grid lines at its ticks, at most one per 90 pixels across and 50 up.
     pub fn chart(size: (i32, i32), x: (f64, f64), y: (f64, f64)) -> Self {
         let axis = |range, n: i32| Axis::values(range, n.clamp(2, 10) as usize);
-        let (x, y, subtitle) = (axis(x, size.0 / 90), axis(y, size.1 / 50), "");
+        let (x, y) = (axis(x, size.0 / 90), axis(y, size.1 / 50));
         Plot {
             size,
             x,
             y,
             grid: true,
-            subtitle,
+            subtitle: "",
         }
     }
 }
 
-/// Draws the axes of `chart`, with labels `desc` along x and y, and grid lines if `grid`.
-fn axes(chart: &mut Chart, grid: bool, desc: (&str, &str)) -> Drawn {
+/// Draws the axes of `chart`: ticks, their labels, `y_label` along y, and grid lines if `grid`.
+fn axes(chart: &mut Chart, grid: bool, y_label: &str) -> Drawn {
     let spec = chart.as_coord_spec();
     let (x, y) = (spec.x_spec().clone(), spec.y_spec().clone());
-    let (x_label, y_label) = (|v: &f64| x.label(*v), |v: &f64| y.label(*v));
+    let (x_label, y_tick) = (|v: &f64| x.label(*v), |v: &f64| y.label(*v));
     let mut mesh = chart.configure_mesh();
-    mesh.x_label_formatter(&x_label)
-        .y_label_formatter(&y_label)
-        .x_desc(desc.0)
-        .y_desc(desc.1);
-    mesh.label_style(font(TICK, false, (HPos::Left, VPos::Top)))
-        .set_all_tick_mark_size(6);
-    mesh.axis_desc_style(font(LABEL, false, (HPos::Left, VPos::Top)))
-        .axis_style(AXIS.rgb());
-    mesh.bold_line_style(GRID.rgb()).max_light_lines(0);
+    mesh.x_label_formatter(&x_label).y_label_formatter(&y_tick);
+    mesh.label_style(font(TICK, false, (HPos::Left, VPos::Top)));
+    mesh.axis_desc_style(font(LABEL, false, (HPos::Left, VPos::Top)));
+    mesh.y_desc(y_label)
+        .set_all_tick_mark_size(6)
+        .axis_style(AXIS);
+    mesh.bold_line_style(GRID).max_light_lines(0);
     if !grid {
         mesh.disable_mesh();
     }
@@ -297,7 +279,7 @@ pub(crate) fn pixels(chart: &Chart) -> Rect {
 pub(crate) fn fill(area: &Area, (x, y, w, h): Rect, color: impl Fn(i32, i32) -> Rgb) -> Drawn {
     let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
     for (r, c) in (0..h).flat_map(|r| (0..w).map(move |c| (r, c))) {
-        let Rgb(red, green, blue) = color(c, r);
+        let RGBColor(red, green, blue) = color(c, r);
         rgb.extend([red, green, blue]);
     }
     let bitmap = BitMapElement::with_owned_buffer((x, y), (w as u32, h as u32), rgb);
@@ -306,19 +288,16 @@ pub(crate) fn fill(area: &Area, (x, y, w, h): Rect, color: impl Fn(i32, i32) -> 
 
 /// Fills `rect` in `color` at opacity `alpha` (plotters fills both corners' rows and columns).
 pub(crate) fn rect(area: &Area, (x, y, w, h): Rect, color: Rgb, alpha: f64) -> Drawn {
-    let style = color.rgb().mix(alpha).filled();
     if w > 0 && h > 0 {
-        area.draw(&Rectangle::new([(x, y), (x + w - 1, y + h - 1)], style))?;
+        let corners = [(x, y), (x + w - 1, y + h - 1)];
+        area.draw(&Rectangle::new(corners, color.mix(alpha).filled()))?;
     }
     Ok(())
 }
 
 /// A one-pixel frame just outside `rect`.
-pub(crate) fn frame(area: &Area, (x, y, w, h): Rect, color: Rgb) -> Drawn {
-    Ok(area.draw(&Rectangle::new(
-        [(x - 1, y - 1), (x + w, y + h)],
-        color.rgb(),
-    ))?)
+fn frame(area: &Area, (x, y, w, h): Rect, color: Rgb) -> Drawn {
+    Ok(area.draw(&Rectangle::new([(x - 1, y - 1), (x + w, y + h)], color))?)
 }
 
 /// The point marker of overlays: a white disc with a dark ring.
@@ -327,12 +306,11 @@ pub(crate) fn marker(area: &Area, at: (i32, i32), radius: i32) -> Drawn {
     Ok(area.draw(&Circle::new(at, radius, WHITE.filled()))?)
 }
 
-/// What a legend entry's swatch shows: a filled box, a box shading from one colour (left) to
-/// another, a line with a point over a light band of its colour, a [`marker`], or nothing.
+/// What a legend entry shows: a framed box shading from one colour (left) to another, a line
+/// with a point over a light band of its colour, a [`marker`], or nothing.
 #[derive(Clone, Copy)]
 pub(crate) enum Swatch {
-    Solid(Rgb),
-    Ramp(Rgb, Rgb),
+    Fill(Rgb, Rgb),
     LineBand(Rgb),
     Marker,
     Empty,
@@ -344,11 +322,6 @@ pub(crate) struct Key(
     pub Option<(Colormap, (f64, f64), String)>,
     pub Vec<(Swatch, String)>,
 );
-
-/// Thickness and least length of a colour bar, size of a swatch, height of a legend row.
-const BAR: (i32, i32) = (22, 160);
-const SWATCH: (i32, i32) = (30, 16);
-const ROW: i32 = 24;
 
 impl Key {
     /// The colour bar's length beside plots `height` pixels tall, its value axis and its width.
@@ -362,20 +335,17 @@ impl Key {
 
     /// Width and height of the key beside plots `height` pixels tall.
     fn size(&self, height: i32) -> (i32, i32) {
-        let widths = self
+        let (width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
+        let labels = self
             .1
             .iter()
-            .map(|(_, label)| SWATCH.0 + 8 + text_width(label, TICK, false));
-        let (bar_width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
-        (
-            widths.fold(bar_width, i32::max),
-            top + ROW * self.1.len() as i32,
-        )
+            .map(|(_, label)| text_width(label, TICK, false));
+        let width = labels.map(|w| SWATCH.0 + 8 + w).fold(width, i32::max);
+        (width, top + ROW * self.1.len() as i32)
     }
 
     /// Draws the key with its top-left corner at `(x, y)` beside plots `height` pixels tall.
-    fn draw(&self, root: &Area, (x, y): (i32, i32), height: i32) -> Drawn {
-        let mut top = y;
+    fn draw(&self, root: &Area, (x, mut y): (i32, i32), height: i32) -> Drawn {
         if let (Some((length, value, width)), Some((colormap, _, label))) =
             (self.bar(height), &self.0)
         {
@@ -383,52 +353,44 @@ impl Key {
             let mut chart = ChartBuilder::on(&area);
             chart.right_y_label_area_size(width - BAR.0);
             let mut chart = chart.build_cartesian_2d(Axis::values((0.0, 1.0), 0), value)?;
-            axes(&mut chart, false, ("", label))?;
+            axes(&mut chart, false, label)?;
             let t = |r: i32| 1.0 - (f64::from(r) + 0.5) / f64::from(length);
             fill(root, pixels(&chart), |_, r| colormap.at(t(r)))?;
             frame(root, pixels(&chart), AXIS)?;
-            top += length + GAP;
+            y += length + GAP;
         }
         for (k, (swatch, label)) in self.1.iter().enumerate() {
-            entry(root, *swatch, label, (x, top + ROW * k as i32))?;
+            let (w, h, y) = (SWATCH.0, SWATCH.1, y + ROW * k as i32);
+            let middle = (x + w / 2, y + h / 2);
+            match *swatch {
+                Swatch::Fill(a, b) => {
+                    fill(root, (x, y, w, h), |c, _| {
+                        lerp(a, b, (f64::from(c) + 0.5) / f64::from(w))
+                    })?;
+                    frame(root, (x + 1, y + 1, w - 2, h - 2), RGBColor(90, 90, 90))?;
+                }
+                Swatch::LineBand(c) => {
+                    rect(root, (x, y, w, h), c, BAND_ALPHA)?;
+                    let line = [(x, middle.1), (x + w, middle.1)];
+                    root.draw(&PathElement::new(line, c.stroke_width(3)))?;
+                    root.draw(&Circle::new(middle, 4, c.filled()))?;
+                }
+                Swatch::Marker => marker(root, middle, 4)?,
+                Swatch::Empty => {}
+            }
+            let style = font(TICK, false, (HPos::Left, VPos::Center));
+            root.draw_text(label, &style, (x + w + 8, middle.1))?;
         }
         Ok(())
     }
 }
 
-/// Draws a legend entry with its swatch's top-left corner at `(x, y)`.
-fn entry(area: &Area, swatch: Swatch, label: &str, (x, y): (i32, i32)) -> Drawn {
-    let (w, h) = SWATCH;
-    let middle = (x + w / 2, y + h / 2);
-    match swatch {
-        Swatch::Solid(c) => rect(area, (x, y, w, h), c, 1.0)?,
-        Swatch::Ramp(a, b) => fill(area, (x, y, w, h), |c, _| {
-            a.lerp(b, (f64::from(c) + 0.5) / f64::from(w))
-        })?,
-        Swatch::LineBand(c) => {
-            rect(area, (x, y, w, h), c, BAND_ALPHA)?;
-            let line = ShapeStyle::from(c.rgb()).stroke_width(3);
-            area.draw(&PathElement::new([(x, middle.1), (x + w, middle.1)], line))?;
-            area.draw(&Circle::new(middle, 4, c.rgb().filled()))?;
-        }
-        Swatch::Marker => marker(area, middle, 4)?,
-        Swatch::Empty => {}
-    }
-    if let Swatch::Solid(_) | Swatch::Ramp(..) = swatch {
-        frame(area, (x + 1, y + 1, w - 2, h - 2), Rgb::grey(90))?;
-    }
-    let style = font(TICK, false, (HPos::Left, VPos::Center));
-    Ok(area.draw_text(label, &style, (x + w + 8, middle.1))?)
-}
-
-/// What a figure shows around its plots: a title, the x and y labels, and a key.
-pub(crate) struct Labels<'a>(pub (&'a str, &'a str, &'a str), pub Option<Key>);
-
-/// Lays out `plots` in a grid of `columns` with `fig`'s labels and key (the canvas fits them; a
-/// title too wide for it is set smaller), and draws each plot's axes, its data (`data` gets
-/// the plot's index, its chart and the figure), then its frame.
+/// Lays out `plots` in a grid of `columns` with a title, the x and y labels of `labels` and
+/// `key` (the canvas fits them; a title too wide for it is set smaller), and draws each plot's
+/// axes, its data (`data` gets the plot's index, its chart and the figure), then its frame.
 pub(crate) fn render(
-    Labels((title, x_label, y_label), key): &Labels,
+    (title, x_label, y_label): (&str, &str, &str),
+    key: Option<Key>,
     plots: &[Plot],
     columns: usize,
     data: impl Fn(usize, &Chart, &Area) -> Drawn,
@@ -436,13 +398,13 @@ pub(crate) fn render(
     let max = |f: &dyn Fn(&Plot) -> i32| plots.iter().map(f).max().unwrap_or(1);
     let tick_w = max(&|p| p.y.widest_label() + 14);
     let (cell_w, cell_h) = (max(&|p| p.size.0), max(&|p| p.size.1));
+    let room = |s: &str, r: i32| if s.is_empty() { 0 } else { r };
     let caption = if plots.iter().any(|p| !p.subtitle.is_empty()) {
         CAPTION_ROOM
     } else {
         0
     };
-    let room = |s: &str, r: i32| if s.is_empty() { 0 } else { r };
-    let (step_x, step_y) = (
+    let step = (
         tick_w + cell_w + PLOT_GAP,
         caption + cell_h + X_TICK_ROOM + 2 * GAP,
     );
@@ -451,21 +413,17 @@ pub(crate) fn render(
         MARGIN + room(title, TITLE_ROOM),
     );
     let columns = columns.clamp(1, plots.len());
-    let right = x0 + columns as i32 * step_x - PLOT_GAP;
-    let bottom = y0 + plots.len().div_ceil(columns) as i32 * step_y - 2 * GAP;
+    let right = x0 + columns as i32 * step.0 - PLOT_GAP;
+    let bottom = y0 + plots.len().div_ceil(columns) as i32 * step.1 - 2 * GAP;
     let key_at = (right + 2 * GAP, y0 + caption);
-    let (width, height) = match key {
-        Some(key) => (key_at.0 + key.size(cell_h).0, key_at.1 + key.size(cell_h).1),
-        None => (right, 0),
-    };
-    let size = (
-        width + MARGIN,
-        height.max(bottom + room(x_label, LABEL_ROOM)) + MARGIN,
-    );
-    png(size, |root| {
+    let key_size = key.as_ref().map(|key| key.size(cell_h));
+    let width = key_size.map_or(right, |(w, _)| key_at.0 + w);
+    let height = key_size.map_or(0, |(_, h)| key_at.1 + h);
+    let height = height.max(bottom + room(x_label, LABEL_ROOM));
+    png((width + MARGIN, height + MARGIN), |root| {
         for (i, p) in plots.iter().enumerate() {
             let (c, r) = ((i % columns) as i32, (i / columns) as i32);
-            let at = (x0 + c * step_x + (cell_w - p.size.0) / 2, y0 + r * step_y);
+            let at = (x0 + c * step.0 + (cell_w - p.size.0) / 2, y0 + r * step.1);
             let size = (tick_w + p.size.0, caption + p.size.1 + X_TICK_ROOM);
             let area = root.clone().shrink(at, (size.0 as u32, size.1 as u32));
             let mut builder = ChartBuilder::on(&area);
@@ -476,7 +434,7 @@ pub(crate) fn render(
                 builder.caption(p.subtitle, font(LABEL, false, (HPos::Center, VPos::Top)));
             }
             let mut chart = builder.build_cartesian_2d(p.x.clone(), p.y.clone())?;
-            axes(&mut chart, p.grid, ("", ""))?;
+            axes(&mut chart, p.grid, "")?;
             data(i, &chart, root)?;
             frame(root, pixels(&chart), AXIS)?;
         }
@@ -488,14 +446,14 @@ pub(crate) fn render(
         root.draw_text(title, &title_style, ((width + MARGIN) / 2, MARGIN))?;
         let x_style = font(LABEL, false, (HPos::Center, VPos::Top));
         root.draw_text(x_label, &x_style, ((x0 + tick_w + right) / 2, bottom + 4))?;
-        let y_style = font(LABEL, false, (HPos::Center, VPos::Center));
+        let y_style =
+            font(LABEL, false, (HPos::Center, VPos::Center)).transform(FontTransform::Rotate270);
         let y_at = (
             MARGIN + LABEL_ROOM / 2,
             (y0 + caption + bottom - X_TICK_ROOM) / 2,
         );
-        root.draw_text(y_label, &y_style.transform(FontTransform::Rotate270), y_at)?;
-        key.as_ref()
-            .map_or(Ok(()), |key| key.draw(root, key_at, cell_h))
+        root.draw_text(y_label, &y_style, y_at)?;
+        key.map_or(Ok(()), |key| key.draw(root, key_at, cell_h))
     })
 }
 

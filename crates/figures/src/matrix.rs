@@ -3,7 +3,7 @@
 //!
 //! Cell `(i, j)` is drawn at row `i` from the top and column `j` from the left. Values are
 //! mapped through the colour map over the value range, clamped to its ends; NaN and infinite
-//! cells are [`MISSING`](crate::MISSING) grey, and the colour bar then shows a "missing" entry.
+//! cells are [`MISSING`] grey, and the colour bar then shows a "missing" entry.
 //!
 //! A [`Matrix`] is a view, or rows filled one at a time (floats, or integers over a divisor),
 //! so that a large matrix is never held: it is reduced to at most [`MAX_BLOCKS`]
@@ -15,31 +15,18 @@
 //! Cells are squares, all of one integer size when a cell gets at least two pixels and rounding
 //! down loses under 15 % of the panel; a single row or column is a strip [`MIN_STRIP`] pixels
 //! thick.
-//!
-//! ```
-//! use ndarray::array;
-//! use umwelt_figures::{Matrix, block_means};
-//!
-//! // 3 × 3 entries into 2 × 2 blocks: rows and columns split at 3 / 2 = 1 (0..1 and 1..3).
-//! let counts = array![[4i64, 2, 1], [0, 3, 3], [1, 1, 4]];
-//! let fill = |i: usize, row: &mut [i64]| row.copy_from_slice(counts.row(i).as_slice().unwrap());
-//! let integers = Matrix::Integers { rows: 3, cols: 3, divisor: 4.0, fill: &fill };
-//! assert_eq!(block_means(integers, 2), array![[1.0, 0.375], [0.125, 0.6875]]);
-//! let m = array![[1.0, 2.0, 4.0], [3.0, f64::NAN, 5.0], [0.0, 1.0, 2.0]];
-//! assert_eq!(block_means(m.view().into(), 2), array![[1.0, 3.0], [1.5, 2.6666666666666665]]);
-//! ```
 
 use ndarray::{Array2, ArrayView2};
 use rayon::prelude::*;
 
 use crate::colormap::{Colormap, MISSING, Rgb};
 use crate::error::{self, FigureError};
-use crate::figure::{self, Area, Axis, Drawn, Key, Labels, Plot, Rect, Swatch};
+use crate::figure::{self, Area, Axis, Drawn, Key, Plot, Rect, Swatch};
 
 /// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
 pub const MAX_BLOCKS: usize = 640;
 /// Minimum thickness of a one-row or one-column panel.
-pub(crate) const MIN_STRIP: f64 = 56.0;
+const MIN_STRIP: f64 = 56.0;
 /// Thickness of cluster boundaries and outlines.
 const LINE: i32 = 2;
 
@@ -124,23 +111,18 @@ impl Entry for i64 {
     }
 }
 
-/// Where the `blocks` blocks of `n` entries start, and `n`: block `k` holds entries
-/// `k * n / blocks .. (k + 1) * n / blocks`.
-fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
-    (0..=blocks).map(|k| k * n / blocks).collect()
-}
-
 /// The `(rows, cols)` matrix whose row `i` `fill(i, row)` writes reduced to `blocks` means
-/// (NaN for a block without entries), and whether any entry was left out. Rows of blocks run
-/// in parallel, each block summed by one thread in reading order: the same for any thread
-/// count.
+/// (NaN for a block without entries), and whether any entry was left out. Block `k` of an axis
+/// of `n` entries holds entries `k * n / blocks .. (k + 1) * n / blocks`. Rows of blocks run in
+/// parallel, each block summed by one thread in reading order: the same for any thread count.
 fn block_sums<T: Entry>(
     (rows, cols): (usize, usize),
     blocks: (usize, usize),
     divisor: f64,
     fill: &(dyn Fn(usize, &mut [T]) + Sync),
 ) -> (Array2<f64>, bool) {
-    let (row_starts, col_starts) = (block_starts(rows, blocks.0), block_starts(cols, blocks.1));
+    let starts = |n: usize, b: usize| (0..=b).map(|k| k * n / b).collect::<Vec<_>>();
+    let (row_starts, col_starts) = (starts(rows, blocks.0), starts(cols, blocks.1));
     let mut sums = vec![(T::default(), 0u64); blocks.0 * blocks.1];
     sums.par_chunks_mut(blocks.1)
         .enumerate()
@@ -209,31 +191,30 @@ pub(crate) fn panel_size(rows: usize, cols: usize, max_side: f64) -> (i32, i32) 
     (side(cols), side(rows))
 }
 
-/// Which of `n` cells the pixel at offset `p` of `len` pixels shows (the one under its centre).
-fn cell_at(p: i32, len: i32, n: usize) -> usize {
-    (((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize).min(n - 1)
-}
-
 /// A line [`LINE`] pixels thick over a panel of cells: its colour and its spans of columns and
 /// rows, from cell edge `a` to `b`, or centred on edge `a` when `a == b`.
 pub(crate) type Line = (Rgb, (usize, usize), (usize, usize));
 
 /// A panel of cells: `entries` (rows, columns) on its axes, painted as a `drawn` grid of cells
-/// (fewer when a matrix was reduced to block means), with lines along cell edges and markers.
+/// (fewer when a matrix was reduced to block means), with lines along cell edges and markers
+/// at `(row, col)` in drawn cells (integers at cell centres).
 pub(crate) struct Cells<'a> {
     pub entries: (usize, usize),
     pub drawn: (usize, usize),
-    /// The colour of drawn cell `(row, col)`.
     pub color: Box<dyn Fn(usize, usize) -> Rgb + 'a>,
     pub lines: Vec<Line>,
-    /// Markers at `(row, col)` in drawn cells, integers at cell centres.
     pub points: &'a [(f64, f64)],
 }
 
 impl<'a> Cells<'a> {
-    /// A panel of `dim` cells, one per entry, coloured by `color`, with no lines or markers.
-    pub fn new(dim: (usize, usize), color: impl Fn(usize, usize) -> Rgb + 'a) -> Self {
-        let (color, lines, points) = (Box::new(color), Vec::new(), &[][..]);
+    /// A panel of `dim` cells, one per entry, coloured by `color(row, col)`, with the markers
+    /// `points` and no lines.
+    pub fn new(
+        dim: (usize, usize),
+        color: impl Fn(usize, usize) -> Rgb + 'a,
+        points: &'a [(f64, f64)],
+    ) -> Self {
+        let (color, lines) = (Box::new(color), Vec::new());
         Cells {
             entries: dim,
             drawn: dim,
@@ -248,21 +229,15 @@ impl<'a> Cells<'a> {
     fn plot<'s>(&self, max_side: f64, subtitle: &'s str) -> Plot<'s> {
         let size = panel_size(self.drawn.0, self.drawn.1, max_side);
         let (rows, cols) = self.entries;
-        let ticks = |len: i32, shown: bool| {
-            if shown {
-                (len / 60).clamp(1, 10) as usize
-            } else {
+        let ticks = |len: i32, strip: bool| {
+            if strip {
                 0
+            } else {
+                (len / 60).clamp(1, 10) as usize
             }
         };
-        let x = Axis::cells(
-            (-0.5, cols as f64 - 0.5),
-            ticks(size.0, !(cols == 1 && rows > 1)),
-        );
-        let y = Axis::cells(
-            (rows as f64 - 0.5, -0.5),
-            ticks(size.1, !(rows == 1 && cols > 1)),
-        );
+        let x = Axis::cells(cols, false, ticks(size.0, cols == 1 && rows > 1));
+        let y = Axis::cells(rows, true, ticks(size.1, rows == 1 && cols > 1));
         Plot {
             size,
             x,
@@ -272,10 +247,15 @@ impl<'a> Cells<'a> {
         }
     }
 
+    /// Paints the cells over `rect`, each pixel the cell under its centre, then the lines and
+    /// the markers.
     fn draw(&self, area: &Area, (x, y, w, h): Rect) -> Drawn {
         let (rows, cols) = self.drawn;
+        let cell = |p: i32, len: i32, n: usize| {
+            (((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize).min(n - 1)
+        };
         figure::fill(area, (x, y, w, h), |c, r| {
-            (self.color)(cell_at(r, h, rows), cell_at(c, w, cols))
+            (self.color)(cell(r, h, rows), cell(c, w, cols))
         })?;
         let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
             let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
@@ -289,8 +269,8 @@ impl<'a> Cells<'a> {
             let ((x, w), (y, h)) = (span(x, w, cols, columns), span(y, h, rows, rows_span));
             figure::rect(area, (x, y, w, h), color, 1.0)?;
         }
-        let cell = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
-        let radius = (cell * 0.3).clamp(2.5, 6.0).round() as i32;
+        let radius = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
+        let radius = (radius * 0.3).clamp(2.5, 6.0).round() as i32;
         let at = |v: f64, len: i32, n: usize| ((v + 0.5) * f64::from(len) / n as f64) as i32;
         for &(r, c) in self.points {
             figure::marker(area, (x + at(c, w, cols), y + at(r, h, rows)), radius)?;
@@ -299,9 +279,11 @@ impl<'a> Cells<'a> {
     }
 }
 
-/// Draws `panels` (with their subtitles), `columns` to a row, each at most `max_side` pixels.
+/// Draws `panels` (with their subtitles), `columns` to a row, each at most `max_side` pixels,
+/// with a title, x and y labels and a key.
 pub(crate) fn panels(
-    labels: &Labels,
+    labels: (&str, &str, &str),
+    key: Key,
     panels: &[(Cells, &str)],
     columns: usize,
     max_side: f64,
@@ -310,7 +292,7 @@ pub(crate) fn panels(
         .iter()
         .map(|(cells, subtitle)| cells.plot(max_side, subtitle))
         .collect();
-    figure::render(labels, &plots, columns, |i, chart, area| {
+    figure::render(labels, Some(key), &plots, columns, |i, chart, area| {
         panels[i].0.draw(area, figure::pixels(chart))
     })
 }
@@ -330,10 +312,11 @@ pub struct HeatmapPanel<'a> {
 impl<'a> HeatmapPanel<'a> {
     /// A panel of `data` with no subtitle and no boundaries.
     pub fn new(data: impl Into<Matrix<'a>>) -> Self {
+        let (subtitle, boundaries) = ("", &[][..]);
         HeatmapPanel {
             data: data.into(),
-            subtitle: "",
-            boundaries: &[],
+            subtitle,
+            boundaries,
         }
     }
 }
@@ -392,16 +375,17 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
         .map(|p| reduce(&p.data, MAX_BLOCKS))
         .collect();
     let range = error::range("value range", fig.range, reduced.iter().flat_map(|r| &r.0))?;
-    let colormap = fig.colormap;
+    let (colormap, overlay) = (fig.colormap, fig.colormap.overlay());
     let cells: Vec<_> = fig
         .panels
         .iter()
         .zip(&reduced)
         .map(|(p, (m, _))| {
             let (rows, cols) = p.data.dim();
+            let color = move |i, j| colormap.map(m[[i, j]], range);
             let mut cells = Cells {
                 entries: (rows, cols),
-                ..Cells::new(m.dim(), move |i, j| colormap.map(m[[i, j]], range))
+                ..Cells::new(m.dim(), color, &[])
             };
             // A boundary is drawn at the start of the block holding its entry: the last block `k`
             // with `k * n / blocks <= b`.
@@ -409,14 +393,10 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
                 let block = |n: usize, blocks: usize| ((b + 1) * blocks - 1) / n;
                 let (r, c) = (block(rows, m.nrows()), block(cols, m.ncols()));
                 if b <= rows && r > 0 && r < m.nrows() {
-                    cells
-                        .lines
-                        .push((colormap.overlay(), (0, m.ncols()), (r, r)));
+                    cells.lines.push((overlay, (0, m.ncols()), (r, r)));
                 }
                 if b <= cols && c > 0 && c < m.ncols() {
-                    cells
-                        .lines
-                        .push((colormap.overlay(), (c, c), (0, m.nrows())));
+                    cells.lines.push((overlay, (c, c), (0, m.nrows())));
                 }
             }
             (cells, p.subtitle)
@@ -431,12 +411,19 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
         1 => 640.0,
         n => (1000.0 / columns.min(n) as f64).clamp(220.0, 480.0),
     };
-    let missing = reduced.iter().any(|r| r.1);
-    let missing = missing.then(|| (Swatch::Solid(MISSING), "missing (NaN)".to_owned()));
+    let missing = reduced
+        .iter()
+        .any(|r| r.1)
+        .then(|| (Swatch::Fill(MISSING, MISSING), "missing (NaN)".into()));
     let key = Key(
-        Some((colormap, range, fig.value_label.to_owned())),
+        Some((colormap, range, fig.value_label.into())),
         missing.into_iter().collect(),
     );
-    let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
-    panels(&labels, &cells, columns, side)
+    panels(
+        (fig.title, fig.x_label, fig.y_label),
+        key,
+        &cells,
+        columns,
+        side,
+    )
 }

@@ -6,7 +6,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::colormap::palette;
 use crate::error::{self, FigureError};
-use crate::figure::{self, BAND_ALPHA, Key, Labels, Plot, Swatch};
+use crate::figure::{self, BAND_ALPHA, Key, Plot, Swatch};
 
 /// Size of the plot area of a chart.
 const PLOT_SIZE: (i32, i32) = (640, 420);
@@ -87,9 +87,9 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     let entries = fig.series.iter().enumerate();
     let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
     let key = labelled.then(|| Key(None, entries.collect()));
-    let labels = Labels((fig.title, fig.x_label, fig.y_label), key);
     let plot = Plot::chart(PLOT_SIZE, x_range, (y_lo, y_hi));
-    figure::render(&labels, &[plot], 1, |_, chart, area| {
+    let text = (fig.title, fig.x_label, fig.y_label);
+    figure::render(text, key, &[plot], 1, |_, chart, area| {
         // Plotters presses points outside the plot onto its edge, so bands are filled a pixel
         // column at a time between their interpolated ends, clamped to the y range, and lines
         // are clipped to it.
@@ -113,7 +113,7 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
         }
         for (k, s) in fig.series.iter().enumerate() {
             let points: Vec<(f64, f64)> = s.x.iter().copied().zip(s.mean.iter().copied()).collect();
-            let style = palette(k).rgb();
+            let style = palette(k);
             for segment in points
                 .windows(2)
                 .filter_map(|w| clip(w[0], w[1], (y_lo, y_hi)))
@@ -235,13 +235,13 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
     let top = (counts.iter().copied().max().unwrap_or(0) as f64 * 1.12).max(5.0);
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let labels = Labels((fig.title, fig.x_label, fig.y_label), None);
     let plot = Plot::chart(PLOT_SIZE, (lo - pad, hi + pad), (0.0, top));
-    figure::render(&labels, &[plot], 1, |_, chart, root| {
+    let text = (fig.title, fig.x_label, fig.y_label);
+    figure::render(text, None, &[plot], 1, |_, chart, root| {
         let area = chart.plotting_area();
         for (i, &c) in counts.iter().enumerate() {
             let corners = [(edges[i], c as f64), (edges[i + 1], 0.0)];
-            let mut bar = Rectangle::new(corners, palette(0).rgb().filled());
+            let mut bar = Rectangle::new(corners, palette(0).filled());
             area.draw(bar.set_margin(0, 0, 0, 2))?;
         }
         let note = format!("n = {}", fig.values.len());

@@ -11,39 +11,34 @@
 use ndarray::ArrayView2;
 use plotters::prelude::*;
 
-use crate::colormap::{Rgb, palette};
+use crate::colormap::{Rgb, lerp, palette};
 use crate::error::{self, FigureError};
-use crate::figure::{self, AXIS, Axis, Key, Labels, Plot, Swatch};
+use crate::figure::{self, AXIS, Axis, Key, Plot, Swatch};
 use crate::matrix::{self, Cells};
 
 /// Base colour of background cells in 2D, of background bars in 1D.
-const BACKGROUND: Rgb = Rgb::grey(128);
-const BACKGROUND_BAR: Rgb = Rgb::grey(165);
+const BACKGROUND: Rgb = Rgb(128, 128, 128);
+const BACKGROUND_BAR: Rgb = Rgb(165, 165, 165);
 /// Objects listed in a legend; more are summed up in one line.
 const MAX_LEGEND_OBJECTS: usize = 12;
 /// Largest side of a 2D scene or a binary map, in pixels; the width of a 1D scene's plot.
 const SIDE: f64 = 640.0;
 
-/// A scene: element values and which object, if any, each element belongs to.
+/// A scene: element values in `[0, 1]` and which object, if any, each element belongs to.
 #[derive(Clone, Debug)]
 pub struct Scene<'a> {
-    /// Element values, shape `(1, W)` for a 1D world, `(H, W)` for a 2D world.
+    /// Element values, shape `(1, W)` for a 1D world, `(H, W)` for a 2D world; 0 is drawn
+    /// darkest (or as an empty bar), 1 lightest (a full bar), values outside are clamped.
     pub values: ArrayView2<'a, f64>,
     /// Object of each element, same shape as `values`: -1 for background, `k ≥ 0` for object
-    /// `k` (the object on top where objects overlap).
+    /// `k` (the object on top where objects overlap), named "object k" in the legend.
     pub labels: ArrayView2<'a, i32>,
-    /// The range of element values, drawn darkest (or as an empty bar) to lightest (a full
-    /// bar); values outside are clamped. Usually `(0, 1)`.
-    pub value_range: (f64, f64),
     /// Title above the figure.
     pub title: &'a str,
     /// Label under the columns, e.g. `"element"`.
     pub x_label: &'a str,
     /// Label left of the rows in 2D, of the value axis in 1D.
     pub y_label: &'a str,
-    /// Legend names of objects `0, 1, …` (a name for every object present); empty gives
-    /// "object 0", "object 1", ….
-    pub object_names: &'a [&'a str],
     /// Markers at `(row, column)` in element units (integers at element centres); in 1D the
     /// row is ignored.
     pub points: &'a [(f64, f64)],
@@ -52,19 +47,15 @@ pub struct Scene<'a> {
 }
 
 impl<'a> Scene<'a> {
-    /// A scene with values in `(0, 1)` and no titles, names or markers; set the other fields
-    /// with struct update syntax.
+    /// A scene with no titles or markers; set the other fields with struct update syntax.
     pub fn new(values: ArrayView2<'a, f64>, labels: ArrayView2<'a, i32>) -> Scene<'a> {
-        let (title, x_label, y_label, points_label) = ("", "", "", "");
-        let (object_names, points, value_range) = (&[][..], &[][..], (0.0, 1.0));
+        let (title, x_label, y_label, points, points_label) = ("", "", "", &[][..], "");
         Scene {
             values,
             labels,
-            value_range,
             title,
             x_label,
             y_label,
-            object_names,
             points,
             points_label,
         }
@@ -74,10 +65,11 @@ impl<'a> Scene<'a> {
 /// The colour of an element of hue `base` at position `t` in `[0, 1]` of the value range: from
 /// a dark shade of `base` through `base` itself (at 0.5) to a light tint.
 pub fn shade(base: Rgb, t: f64) -> Rgb {
-    let (dark, light) = (Rgb::BLACK.lerp(base, 0.35), base.lerp(Rgb::WHITE, 0.75));
-    match t < 0.5 {
-        true => dark.lerp(base, 2.0 * t),
-        false => base.lerp(light, 2.0 * t - 1.0),
+    let (dark, light) = (lerp(BLACK, base, 0.35), lerp(base, WHITE, 0.75));
+    if t < 0.5 {
+        lerp(dark, base, 2.0 * t)
+    } else {
+        lerp(base, light, 2.0 * t - 1.0)
     }
 }
 
@@ -86,8 +78,7 @@ pub fn shade(base: Rgb, t: f64) -> Rgb {
 /// # Errors
 /// [`FigureError::Empty`] for a scene without elements, [`FigureError::ShapeMismatch`] when
 /// `labels` and `values` differ in shape, [`FigureError::NonFinite`] for NaN or infinite values
-/// or marker coordinates, [`FigureError::Invalid`] for a label below -1, an object without a
-/// name or a bad value range.
+/// or marker coordinates, [`FigureError::Invalid`] for a label below -1.
 pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     let shape = fig.values.shape();
     error::non_empty(&format!("scene (shape {shape:?})"), fig.values.len())?;
@@ -97,7 +88,6 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
         "marker coordinates",
         fig.points.iter().flat_map(|(r, c)| [r, c]),
     )?;
-    let (lo, hi) = error::range("value range", Some(fig.value_range), [])?;
     if let Some(&bad) = fig.labels.iter().find(|&&l| l < -1) {
         let detail = format!("{bad} (labels are -1 or an object index)");
         return Err(error::invalid("object label", detail));
@@ -107,31 +97,22 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
         .iter()
         .max()
         .map_or(0, |&m| (m + 1).max(0) as usize);
-    if !fig.object_names.is_empty() && objects > fig.object_names.len() {
-        let detail = format!("{} names for objects 0..{objects}", fig.object_names.len());
-        return Err(error::invalid("object names", detail));
-    }
-    let position = |value: f64| ((value - lo) / (hi - lo)).clamp(0.0, 1.0);
-    let hue = |label: i32, background| match label {
-        ..0 => background,
-        k => palette(k as usize),
+    let hue = |label: i32, background| {
+        if label < 0 {
+            background
+        } else {
+            palette(label as usize)
+        }
     };
-    let ramp = |base| Swatch::Ramp(shade(base, 0.0), shade(base, 1.0));
-    let labels = |background, swatch: &dyn Fn(Rgb) -> Swatch| {
-        let key = legend(fig, objects, background, swatch);
-        Labels((fig.title, fig.x_label, fig.y_label), Some(key))
-    };
+    let text = (fig.title, fig.x_label, fig.y_label);
     if fig.values.nrows() > 1 {
         let color = |i, j| {
             shade(
                 hue(fig.labels[[i, j]], BACKGROUND),
-                position(fig.values[[i, j]]),
+                fig.values[[i, j]].clamp(0.0, 1.0),
             )
         };
-        let mut cells = Cells {
-            points: fig.points,
-            ..Cells::new(fig.values.dim(), color)
-        };
+        let mut cells = Cells::new(fig.values.dim(), color, fig.points);
         // Outlines between neighbours of different objects, or an object and the background.
         let outlined = |a: i32, b: i32| a != b && (a >= 0 || b >= 0);
         for ((r, c), &id) in fig.labels.indexed_iter() {
@@ -142,60 +123,58 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
                 cells.lines.push((AXIS, (c, c + 1), (r + 1, r + 1)));
             }
         }
-        return matrix::panels(&labels(ramp(BACKGROUND), &ramp), &[(cells, "")], 1, SIDE);
+        let key = legend(fig, objects, |base| {
+            Swatch::Fill(shade(base, 0.0), shade(base, 1.0))
+        });
+        return matrix::panels(text, key, &[(cells, "")], 1, SIDE);
     }
     let n = fig.values.ncols();
-    let headroom = if fig.points.is_empty() { 0.04 } else { 0.15 } * (hi - lo);
-    // A little room below the lowest value, so that elements at `lo` show as stubs in their
-    // colour; element j spans [j - 0.5, j + 0.5], so ticks sit at element centres.
-    let floor = lo - 0.03 * (hi - lo);
+    // Room above the bars for the markers; a little below 0, so that elements at 0 show as
+    // stubs in their colour. Element j spans [j - 0.5, j + 0.5], ticks sit at element centres.
+    let (floor, top) = (-0.03, if fig.points.is_empty() { 1.04 } else { 1.15 });
     let size = (matrix::panel_size(1, n, SIDE).0, 300);
-    let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, hi + headroom));
-    plot.x = Axis::cells(plot.x.range, SIDE as usize / 60);
-    let labels = labels(Swatch::Solid(BACKGROUND_BAR), &Swatch::Solid);
-    figure::render(&labels, &[plot], 1, |_, chart, area| {
+    let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, top));
+    plot.x = Axis::cells(n, false, SIDE as usize / 60);
+    let key = legend(fig, objects, |base| Swatch::Fill(base, base));
+    figure::render(text, Some(key), &[plot], 1, |_, chart, area| {
         for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
-            let top = lo + position(value) * (hi - lo);
-            let corners = [(j as f64 - 0.5, floor), (j as f64 + 0.5, top)];
-            let style = hue(label, BACKGROUND_BAR).rgb().filled();
+            let corners = [
+                (j as f64 - 0.5, floor),
+                (j as f64 + 0.5, value.clamp(0.0, 1.0)),
+            ];
+            let style = hue(label, BACKGROUND_BAR).filled();
             chart
                 .plotting_area()
                 .draw(&Rectangle::new(corners, style))?;
         }
         for &(_, c) in fig.points {
-            figure::marker(area, chart.backend_coord(&(c, hi + headroom / 2.0)), 4)?;
+            figure::marker(area, chart.backend_coord(&(c, (1.0 + top) / 2.0)), 4)?;
         }
         Ok(())
     })
 }
 
-/// The legend: background, the objects (up to [`MAX_LEGEND_OBJECTS`]), and the markers if any.
-fn legend(fig: &Scene, objects: usize, background: Swatch, swatch: &dyn Fn(Rgb) -> Swatch) -> Key {
+/// The legend: the background and the objects (up to [`MAX_LEGEND_OBJECTS`]) with `swatch` of
+/// their hue, and the markers if any.
+fn legend(fig: &Scene, objects: usize, swatch: impl Fn(Rgb) -> Swatch) -> Key {
+    let background = if fig.values.nrows() > 1 {
+        BACKGROUND
+    } else {
+        BACKGROUND_BAR
+    };
     let listed = if objects > MAX_LEGEND_OBJECTS {
         MAX_LEGEND_OBJECTS - 1
     } else {
         objects
     };
-    let name = |k: usize| {
-        fig.object_names
-            .get(k)
-            .map_or_else(|| format!("object {k}"), |n| n.to_string())
-    };
-    let mut entries = vec![(background, "background".to_owned())];
-    entries.extend((0..listed).map(|k| (swatch(palette(k)), name(k))));
+    let mut entries = vec![(swatch(background), "background".to_owned())];
+    entries.extend((0..listed).map(|k| (swatch(palette(k)), format!("object {k}"))));
     if listed < objects {
-        entries.push((
-            Swatch::Empty,
-            format!("{} more objects (hues repeat)", objects - listed),
-        ));
+        let more = format!("{} more objects (hues repeat)", objects - listed);
+        entries.push((Swatch::Empty, more));
     }
     if !fig.points.is_empty() {
-        let label = if fig.points_label.is_empty() {
-            "markers"
-        } else {
-            fig.points_label
-        };
-        entries.push((Swatch::Marker, label.into()));
+        entries.push((Swatch::Marker, fig.points_label.into()));
     }
     Key(None, entries)
 }
@@ -231,6 +210,19 @@ pub struct BinaryMap<'a> {
 pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
     let (total, set) = (fig.data.len(), fig.data.iter().filter(|&&b| b).count());
     error::non_empty(&format!("map (shape {:?})", fig.data.shape()), total)?;
+    let entry = |color, label, n| {
+        (
+            Swatch::Fill(color, color),
+            format!("{label}: {n} of {total}"),
+        )
+    };
+    let key = Key(
+        None,
+        vec![
+            entry(TRUE_COLOR, fig.true_label, set),
+            entry(FALSE_COLOR, fig.false_label, total - set),
+        ],
+    );
     let color = |i, j| {
         if fig.data[[i, j]] {
             TRUE_COLOR
@@ -238,20 +230,12 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
             FALSE_COLOR
         }
     };
-    let key = Key(
-        None,
-        vec![
-            (
-                Swatch::Solid(TRUE_COLOR),
-                format!("{}: {set} of {total}", fig.true_label),
-            ),
-            (
-                Swatch::Solid(FALSE_COLOR),
-                format!("{}: {} of {total}", fig.false_label, total - set),
-            ),
-        ],
-    );
-    let cells = Cells::new(fig.data.dim(), color);
-    let labels = Labels((fig.title, fig.x_label, fig.y_label), Some(key));
-    matrix::panels(&labels, &[(cells, "")], 1, SIDE)
+    let cells = Cells::new(fig.data.dim(), color, &[]);
+    matrix::panels(
+        (fig.title, fig.x_label, fig.y_label),
+        key,
+        &[(cells, "")],
+        1,
+        SIDE,
+    )
 }

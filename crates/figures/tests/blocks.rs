@@ -180,7 +180,7 @@ fn a_downsampled_panel_shows_the_block_means_and_boundaries_at_their_blocks() {
     let line = |k: usize| k == 319 || k == 320;
     for ((i, j), &mean) in means.indexed_iter() {
         let expected = if line(i) || line(j) {
-            Rgb::WHITE
+            Rgb(255, 255, 255)
         } else {
             Colormap::Viridis.map(mean, (0.0, 1.0))
         };

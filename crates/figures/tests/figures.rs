@@ -95,8 +95,8 @@ fn heatmap_draws_cluster_boundaries_between_blocks() {
     let raster = img.raster(Colormap::Viridis.at(0.0));
     let (x0, y0, w, h) = raster;
     // Vertical line before column 2 and horizontal line before row 2, in white over viridis.
-    assert_eq!(img.at(x0 + w / 2, y0 + h / 8), Rgb::WHITE);
-    assert_eq!(img.at(x0 + w / 8, y0 + h / 2), Rgb::WHITE);
+    assert_eq!(img.at(x0 + w / 2, y0 + h / 8), Rgb(255, 255, 255));
+    assert_eq!(img.at(x0 + w / 8, y0 + h / 2), Rgb(255, 255, 255));
     assert_eq!(
         img.at(x0 + w / 2 - 2, y0 + h / 8),
         Colormap::Viridis.at(0.0)
@@ -211,7 +211,7 @@ fn scene_1d_is_a_bar_chart_with_coloured_object() {
     let img = Image::decode(scene(&fig));
     assert!(img.width > img.height);
     let object = img.count(Rgb(0, 114, 178));
-    let background = img.count(Rgb::grey(165));
+    let background = img.count(Rgb(165, 165, 165));
     assert!(
         object > 1000 && background > object,
         "object {object} px, background {background} px"
@@ -228,7 +228,7 @@ fn scene_2d_tints_objects_while_keeping_values() {
         ..Scene::new(values.view(), labels.view())
     }));
     let orange = Rgb(230, 159, 0);
-    let grey = Rgb::grey(128);
+    let grey = Rgb(128, 128, 128);
     assert_ne!(
         shade(orange, 0.5),
         shade(grey, 0.5),
@@ -359,12 +359,6 @@ fn bad_input_gives_one_line_errors() {
         scene(&Scene::new(values.view(), bad_labels.view())),
         Err(FigureError::Invalid(..))
     ));
-    let object_1 = Array2::from_elem((4, 4), 1);
-    let named = Scene {
-        object_names: &["only one"],
-        ..Scene::new(values.view(), object_1.view())
-    };
-    assert!(matches!(scene(&named), Err(FigureError::Invalid(..))));
 
     let x = [0.0, 1.0];
     let short = [0.5];
