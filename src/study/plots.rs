@@ -6,7 +6,7 @@ use std::path::Path;
 
 use anyhow::Result;
 use rayon::prelude::*;
-use umwelt_figures::{Bins, Histogram, LineBand, Series, histogram, line_band};
+use umwelt_figures::{Histogram, LineBand, Series, histogram, line_band};
 
 use crate::panels::save;
 
@@ -35,7 +35,6 @@ pub fn plots(
                         &path,
                         histogram(&Histogram {
                             values: &values,
-                            bins: Bins::Auto,
                             title: &format!("{name} over {} agents", values.len()),
                             x_label: name,
                             y_label: "agents",
@@ -116,7 +115,6 @@ pub fn plots(
                     ),
                     x_label: &first.key,
                     y_label: name,
-                    y_range: None,
                 }),
             )?;
             Ok(())

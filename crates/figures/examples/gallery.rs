@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use ndarray::{Array2, s};
 use umwelt_figures::{
-    BinaryMap, Bins, Colormap, FigureError, Heatmap, HeatmapPanel, Histogram, LineBand, Scene,
-    Series, binary_map, heatmap, histogram, line_band, scene,
+    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Histogram, LineBand, Scene, Series,
+    binary_map, heatmap, histogram, line_band, scene,
 };
 
 /// Writes a drawn figure to `path`.
@@ -354,7 +354,6 @@ fn main() -> Result<(), Box<dyn Error>> {
             title: "Object recovery vs. environment change",
             x_label: "p_env (probability the environment is redrawn)",
             y_label: "adjusted Rand index",
-            y_range: Some((0.0, 1.0)),
         }),
     )?;
 
@@ -364,7 +363,6 @@ fn main() -> Result<(), Box<dyn Error>> {
         &out.join("histogram.png"),
         histogram(&Histogram {
             values: &counts,
-            bins: Bins::Auto,
             title: "Salient inputs in the first scene",
             x_label: "salient inputs",
             y_label: "agents",
@@ -374,7 +372,6 @@ fn main() -> Result<(), Box<dyn Error>> {
         &out.join("histogram_constant.png"),
         histogram(&Histogram {
             values: &[27.0; 50],
-            bins: Bins::Auto,
             title: "All values equal",
             x_label: "value",
             y_label: "count",

@@ -2,9 +2,9 @@
 
 use ndarray::{Array2, array};
 use umwelt_figures::{
-    BinaryMap, Bins, Colormap, FALSE_COLOR, FigureError, Heatmap, HeatmapPanel, Histogram,
-    LineBand, MISSING, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram, line_band,
-    scene, shade,
+    BinaryMap, Colormap, FALSE_COLOR, FigureError, Heatmap, HeatmapPanel, Histogram, LineBand,
+    MISSING, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram, line_band, scene,
+    shade,
 };
 
 mod common;
@@ -291,7 +291,6 @@ fn line_band_and_histogram_draw_their_data() {
         title: "t",
         x_label: "p_env",
         y_label: "ARI",
-        y_range: None,
     };
     let img = Image::decode(line_band(&fig));
     assert!(
@@ -302,7 +301,6 @@ fn line_band_and_histogram_draw_their_data() {
     let values: Vec<f64> = (0..500).map(|i| f64::from(i % 37)).collect();
     let fig = Histogram {
         values: &values,
-        bins: Bins::Auto,
         title: "h",
         x_label: "v",
         y_label: "count",
@@ -313,11 +311,40 @@ fn line_band_and_histogram_draw_their_data() {
         ..fig.clone()
     };
     Image::decode(histogram(&constant));
-    let given = Histogram {
-        bins: Bins::Count(2),
-        ..fig
+}
+
+/// The bins of a histogram: the runs of bar colour along its lowest row.
+fn bars(fig: &Histogram) -> usize {
+    let img = Image::decode(histogram(fig));
+    let bar = Rgb(0, 114, 178);
+    let bottom = (0..img.height)
+        .rev()
+        .find(|&y| img.count_row(y, bar) > 0)
+        .unwrap();
+    let row: Vec<bool> = (0..img.width).map(|x| img.at(x, bottom) == bar).collect();
+    row.windows(2).filter(|w| w[1] && !w[0]).count() + usize::from(row[0])
+}
+
+#[test]
+fn histogram_bins_follow_freedman_diaconis_sturges_or_whole_numbers() {
+    let fig = |values| Histogram {
+        values,
+        title: "",
+        x_label: "",
+        y_label: "",
     };
-    Image::decode(histogram(&given));
+    // IQR = 0.4995 over 1000 values, width = 2 IQR / 10 ≈ 0.0999: 10 bins, all filled.
+    let uniform: Vec<f64> = (0..1000).map(|i| f64::from(i) / 1000.0).collect();
+    assert_eq!(bars(&fig(&uniform)), 10);
+    // Zero IQR: Sturges' 5 bins over [1.5, 2.5] (an empty bin still draws its baseline).
+    let mut tied = vec![1.5; 15];
+    tied.push(2.5);
+    assert_eq!(bars(&fig(&tied)), 5);
+    // Equal values: one bin. Whole numbers 15..=38: Freedman–Diaconis' 2.4 rounded to bins
+    // of width 2 from 14.5, 12 of them.
+    assert_eq!(bars(&fig(&[2.5; 10])), 1);
+    let whole: Vec<f64> = (0..1000).map(|i| f64::from(15 + i % 24)).collect();
+    assert_eq!(bars(&fig(&whole)), 12);
 }
 
 fn assert_one_line(err: &FigureError) {
@@ -375,7 +402,6 @@ fn bad_input_gives_one_line_errors() {
         title: "",
         x_label: "",
         y_label: "",
-        y_range: None,
     };
     assert!(matches!(
         line_band(&fig),
@@ -418,7 +444,6 @@ fn bad_input_gives_one_line_errors() {
 
     let hist = Histogram {
         values: &[],
-        bins: Bins::Auto,
         title: "",
         x_label: "",
         y_label: "",
@@ -443,8 +468,7 @@ fn bad_input_gives_one_line_errors() {
 }
 
 #[test]
-fn line_band_clips_lines_and_bands_to_a_given_y_range() {
-    // Data from -1 to 2, drawn over (0, 1): the line leaves the plot at both ends.
+fn line_band_axes_fit_the_lines_and_bands() {
     let x = [0.0, 1.0, 2.0, 3.0];
     let mean = [-1.0, 0.5, 2.0, 0.5];
     let lower = mean.map(|m| m - 0.3);
@@ -461,53 +485,31 @@ fn line_band_clips_lines_and_bands_to_a_given_y_range() {
         title: "",
         x_label: "",
         y_label: "",
-        y_range: Some((0.0, 1.0)),
     };
     let img = Image::decode(line_band(&fig));
     // The plot frame: the rows holding a long run of the frame colour.
+    let frame = Rgb(30, 30, 30);
     let frame_rows: Vec<usize> = (0..img.height)
-        .filter(|&y| {
-            (0..img.width)
-                .filter(|&x| img.at(x, y) == Rgb(30, 30, 30))
-                .count()
-                > 500
-        })
+        .filter(|&y| img.count_row(y, frame) > 500)
         .collect();
     let (top, bottom) = (frame_rows[0], frame_rows[frame_rows.len() - 1]);
     let line = Rgb(0, 114, 178);
     let rows: Vec<usize> = (0..img.height)
-        .filter(|&y| (0..img.width).any(|x| img.at(x, y) == line))
+        .filter(|&y| img.count_row(y, line) > 0)
         .collect();
     assert!(rows.len() > 100, "the line is drawn");
     assert!(
-        rows[0] + 1 >= top && rows[rows.len() - 1] <= bottom + 1,
-        "line rows {:?} inside the frame {top}..{bottom} (its 3 px stroke may lap it by one)",
+        rows[0] > top + 5 && rows[rows.len() - 1] + 5 < bottom,
+        "line rows {:?} inside the frame {top}..{bottom}, off its edges",
         (rows[0], rows[rows.len() - 1])
     );
-    // The band is clipped, not pressed onto the plot's edge: around x = 2 it lies wholly
-    // above the range (1.7 to 2.3), so the plot's column at x = 2 shows none of it.
-    let frame_cols: Vec<usize> = (0..img.width)
-        .filter(|&x| {
-            (0..img.height)
-                .filter(|&y| img.at(x, y) == Rgb(30, 30, 30))
-                .count()
-                > 300
-        })
-        .collect();
-    let (left, right) = (frame_cols[0], frame_cols[frame_cols.len() - 1]);
-    let at_2 = left + ((2.0 + 0.12) / 3.24 * (right - left) as f64).round() as usize;
+    // No band or line is legend: nothing is tinted right of the plot.
     let tinted = |c: Rgb| i32::from(c.2) > i32::from(c.0) + 20;
-    let band_at_2: Vec<usize> = (top + 1..bottom)
-        .filter(|&y| tinted(img.at(at_2, y)))
-        .collect();
-    assert!(
-        band_at_2.is_empty(),
-        "band at x = 2 (column {at_2} of {left}..{right}): {band_at_2:?}"
-    );
-    assert!(
-        (0..top).all(|y| (0..img.width).all(|x| !tinted(img.at(x, y)))),
-        "nor above the plot"
-    );
+    let right = (0..img.width)
+        .rev()
+        .find(|&x| (0..img.height).filter(|&y| img.at(x, y) == frame).count() > 300)
+        .unwrap();
+    assert!((right + 1..img.width).all(|x| (0..img.height).all(|y| !tinted(img.at(x, y)))));
 }
 
 #[test]

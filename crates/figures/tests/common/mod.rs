@@ -38,6 +38,10 @@ impl Image {
             .filter(|p| Rgb(p[0], p[1], p[2]) == color)
             .count()
     }
+    /// The number of pixels of `color` in row `y`.
+    pub fn count_row(&self, y: usize, color: Rgb) -> usize {
+        (0..self.width).filter(|&x| self.at(x, y) == color).count()
+    }
     /// The first pixel of `color` in reading order.
     pub fn find(&self, color: Rgb) -> Option<(usize, usize)> {
         let i = self
