@@ -1,6 +1,6 @@
-//! What every figure shares: the canvas (plotters' bitmap backend, its text set in the bundled
-//! fonts), axes, the key (a colour bar and legend entries) and the one layout: a title, plots
-//! in a grid, the axis labels, and the key right of the plots.
+//! What every figure shares: text set in the bundled fonts on plotters' bitmap backend, axes,
+//! the key (a colour bar and legend entries), and the one layout: a title, plots in a grid, the
+//! axis labels, and the key right of the plots.
 
 use std::error::Error;
 use std::sync::LazyLock;
@@ -16,12 +16,11 @@ use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErro
 use crate::colormap::{Colormap, Rgb, lerp};
 use crate::error::FigureError;
 
-/// Border around a figure; gap between a plot and its labels or key; gap between plots.
+/// Border of a figure; gap between a plot and its labels or key; gap between plots.
 const MARGIN: i32 = 18;
 const GAP: i32 = 12;
 const PLOT_GAP: i32 = 28;
-/// Room for an axis label, the tick labels under a plot, a title, and a subtitle (plotters'
-/// caption: the text and 5 pixels above and below it).
+/// Room for an axis label, the tick labels under a plot, a title, a subtitle.
 const LABEL_ROOM: i32 = 36;
 const X_TICK_ROOM: i32 = 28;
 const TITLE_ROOM: i32 = 40;
@@ -46,15 +45,13 @@ pub(crate) type Chart<'a, 'b> = ChartContext<'a, Canvas<'b>, Cartesian2d<Axis, A
 pub(crate) type Drawn = Result<(), Box<dyn Error>>;
 /// A rectangle of pixels: left, top, width, height.
 pub(crate) type Rect = (i32, i32, i32, i32);
+type Face = FontRef<'static>;
 
 /// The bundled DejaVu Sans, regular and bold.
-static FACES: LazyLock<[FontRef<'static>; 2]> = LazyLock::new(|| {
+static FACES: LazyLock<[Face; 2]> = LazyLock::new(|| {
     let face = |bytes| FontRef::try_from_slice(bytes).expect("the bundled fonts are valid");
-    let regular = face(include_bytes!("../fonts/DejaVuSans.ttf"));
-    [
-        regular,
-        face(include_bytes!("../fonts/DejaVuSans-Bold.ttf")),
-    ]
+    let bold = face(include_bytes!("../fonts/DejaVuSans-Bold.ttf"));
+    [face(include_bytes!("../fonts/DejaVuSans.ttf")), bold]
 });
 
 /// A text style of `size` pixels, bold or not, anchored at `(h, v)` of its box.
@@ -64,12 +61,9 @@ pub(crate) fn font(size: f64, bold: bool, (h, v): (HPos, VPos)) -> TextStyle<'st
     desc.color(&AXIS).pos(Pos::new(h, v))
 }
 
-/// The face of `style`, and the glyphs of `text` on one line from pen position 0 (kerned) with
+/// The face of `style`, the glyphs of `text` on one line from pen position 0 (kerned), and
 /// their width.
-fn glyphs(
-    text: &str,
-    style: &impl BackendTextStyle,
-) -> (&'static FontRef<'static>, Vec<Glyph>, f32) {
+fn glyphs(text: &str, style: &impl BackendTextStyle) -> (&'static Face, Vec<Glyph>, f32) {
     let face = &FACES[usize::from(matches!(style.style(), FontStyle::Bold))];
     let size = style.size() as f32;
     let font = face.as_scaled(PxScale::from(size));
@@ -90,15 +84,14 @@ pub(crate) fn text_width(text: &str, size: f64, bold: bool) -> i32 {
 }
 
 /// Plotters' bitmap backend with the text set here: plotters 0.3.7 places `ab_glyph` glyphs
-/// without their side bearings, which breaks words apart ("ob ject"). Shapes and bitmaps are
-/// drawn by plotters, pixel by pixel.
+/// without their side bearings, which breaks words apart ("ob ject").
 pub(crate) struct Canvas<'a>(BitMapBackend<'a>);
 
-type Drawing<'a, T = ()> =
-    Result<T, DrawingErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
+type Backend<'a> = BitMapBackend<'a>;
+type Drawing<'a, T = ()> = Result<T, DrawingErrorKind<<Backend<'a> as DrawingBackend>::ErrorType>>;
 
 impl<'a> DrawingBackend for Canvas<'a> {
-    type ErrorType = <BitMapBackend<'a> as DrawingBackend>::ErrorType;
+    type ErrorType = <Backend<'a> as DrawingBackend>::ErrorType;
     fn get_size(&self) -> (u32, u32) {
         self.0.get_size()
     }
@@ -114,28 +107,25 @@ impl<'a> DrawingBackend for Canvas<'a> {
     fn estimate_text_size<S: BackendTextStyle>(
         &self,
         text: &str,
-        style: &S,
+        s: &S,
     ) -> Drawing<'a, (u32, u32)> {
-        Ok((
-            glyphs(text, style).2.ceil() as u32,
-            style.size().round() as u32,
-        ))
+        Ok((glyphs(text, s).2.ceil() as u32, s.size().round() as u32))
     }
     /// Rasterises `text` with `ab_glyph`, anchored and turned as plotters' own text is.
     fn draw_text<S: BackendTextStyle>(
         &mut self,
         text: &str,
-        style: &S,
+        s: &S,
         at: BackendCoord,
     ) -> Drawing<'a> {
-        let (face, glyphs, width) = glyphs(text, style);
-        let (anchor, size) = (style.anchor(), style.size() as f32);
-        let dx = match anchor.h_pos {
+        let (face, glyphs, width) = glyphs(text, s);
+        let size = s.size() as f32;
+        let dx = match s.anchor().h_pos {
             HPos::Left => 0.0,
             HPos::Center => -width / 2.0,
             HPos::Right => -width,
         };
-        let dy = match anchor.v_pos {
+        let dy = match s.anchor().v_pos {
             VPos::Top => 0.0,
             VPos::Center => -size / 2.0,
             VPos::Bottom => -size,
@@ -144,16 +134,11 @@ impl<'a> DrawingBackend for Canvas<'a> {
         for outline in glyphs.into_iter().filter_map(|g| face.outline_glyph(g)) {
             let min = outline.px_bounds().min;
             outline.draw(|x, y, coverage| {
-                let (u, v) = (
-                    (min.x + x as f32 + dx).round(),
-                    (min.y + y as f32 + dy).round(),
-                );
-                let (u, v) = style.transform().transform(u as i32, v as i32);
-                let color = BackendColor {
-                    alpha: f64::from(coverage.min(1.0)),
-                    ..style.color()
-                };
+                let (u, v) = (min.x + x as f32 + dx, min.y + y as f32 + dy);
+                let (u, v) = s.transform().transform(u.round() as i32, v.round() as i32);
+                let alpha = f64::from(coverage.min(1.0));
                 if drawn.is_ok() {
+                    let color = BackendColor { alpha, ..s.color() };
                     drawn = self.0.draw_pixel((at.0 + u, at.1 + v), color);
                 }
             });
@@ -173,23 +158,15 @@ impl Axis {
         Axis(range, RangedCoordf64::from(lo..hi).key_points(n))
     }
 
-    /// `n` entries, entry `i` spanning `i ± 0.5` (downwards if `down`), at most `ticks` ticked.
+    /// `n` entries, entry `i` spanning `i ± 0.5`, downwards if `down`, at most `ticks` ticked.
     pub fn cells(n: usize, down: bool, ticks: usize) -> Self {
-        let range = if down {
-            (n as f64 - 0.5, -0.5)
-        } else {
-            (-0.5, n as f64 - 0.5)
-        };
-        let entries = RangedCoordi32::from(0..n as i32 - 1);
-        let ticks = match ticks {
+        let (lo, hi) = (-0.5, n as f64 - 0.5);
+        let entries = match ticks {
             0 => Vec::new(),
-            _ => entries
-                .key_points(ticks)
-                .into_iter()
-                .map(f64::from)
-                .collect(),
+            _ => RangedCoordi32::from(0..n as i32 - 1).key_points(ticks),
         };
-        Axis(range, ticks)
+        let entries = entries.into_iter().map(f64::from).collect();
+        Axis(if down { (hi, lo) } else { (lo, hi) }, entries)
     }
 
     /// The label of tick `v`, with as many decimals as the tick spacing needs.
@@ -235,18 +212,17 @@ pub(crate) struct Plot<'a> {
     pub subtitle: &'a str,
 }
 
-impl Plot<'_> {
-    /// A chart with grid lines at its ticks, at most one per 90 pixels across and 50 up.
-    pub fn chart(size: (i32, i32), x: (f64, f64), y: (f64, f64)) -> Self {
-        let axis = |range, n: i32| Axis::values(range, n.clamp(2, 10) as usize);
-        let (x, y) = (axis(x, size.0 / 90), axis(y, size.1 / 50));
-        Plot {
-            size,
-            x,
-            y,
-            grid: true,
-            subtitle: "",
-        }
+/// A chart with grid lines at its ticks, at most one per 90 pixels across and 50 up.
+pub(crate) fn chart(size: (i32, i32), x: (f64, f64), y: (f64, f64)) -> Plot<'static> {
+    let axis = |range, n: i32| Axis::values(range, n.clamp(2, 10) as usize);
+    let (x, y) = (axis(x, size.0 / 90), axis(y, size.1 / 50));
+    let (grid, subtitle) = (true, "");
+    Plot {
+        size,
+        x,
+        y,
+        grid,
+        subtitle,
     }
 }
 
@@ -254,15 +230,15 @@ impl Plot<'_> {
 fn axes(chart: &mut Chart, grid: bool, y_label: &str) -> Drawn {
     let spec = chart.as_coord_spec();
     let (x, y) = (spec.x_spec().clone(), spec.y_spec().clone());
-    let (x_label, y_tick) = (|v: &f64| x.label(*v), |v: &f64| y.label(*v));
+    let (x_tick, y_tick) = (|v: &f64| x.label(*v), |v: &f64| y.label(*v));
     let mut mesh = chart.configure_mesh();
-    mesh.x_label_formatter(&x_label).y_label_formatter(&y_tick);
+    mesh.x_label_formatter(&x_tick).y_label_formatter(&y_tick);
     mesh.label_style(font(TICK, false, (HPos::Left, VPos::Top)));
     mesh.axis_desc_style(font(LABEL, false, (HPos::Left, VPos::Top)));
-    mesh.y_desc(y_label)
-        .set_all_tick_mark_size(6)
-        .axis_style(AXIS);
-    mesh.bold_line_style(GRID).max_light_lines(0);
+    mesh.y_desc(y_label).set_all_tick_mark_size(6);
+    mesh.axis_style(AXIS)
+        .bold_line_style(GRID)
+        .max_light_lines(0);
     if !grid {
         mesh.disable_mesh();
     }
@@ -284,15 +260,6 @@ pub(crate) fn fill(area: &Area, (x, y, w, h): Rect, color: impl Fn(i32, i32) -> 
     }
     let bitmap = BitMapElement::with_owned_buffer((x, y), (w as u32, h as u32), rgb);
     Ok(area.draw(&bitmap.expect("w × h pixels"))?)
-}
-
-/// Fills `rect` in `color` at opacity `alpha` (plotters fills both corners' rows and columns).
-pub(crate) fn rect(area: &Area, (x, y, w, h): Rect, color: Rgb, alpha: f64) -> Drawn {
-    if w > 0 && h > 0 {
-        let corners = [(x, y), (x + w - 1, y + h - 1)];
-        area.draw(&Rectangle::new(corners, color.mix(alpha).filled()))?;
-    }
-    Ok(())
 }
 
 /// A one-pixel frame just outside `rect`.
@@ -336,41 +303,41 @@ impl Key {
     /// Width and height of the key beside plots `height` pixels tall.
     fn size(&self, height: i32) -> (i32, i32) {
         let (width, top) = self.bar(height).map_or((0, 0), |(l, _, w)| (w, l + GAP));
-        let labels = self
+        let widths = self
             .1
             .iter()
             .map(|(_, label)| text_width(label, TICK, false));
-        let width = labels.map(|w| SWATCH.0 + 8 + w).fold(width, i32::max);
+        let width = widths.map(|w| SWATCH.0 + 8 + w).fold(width, i32::max);
         (width, top + ROW * self.1.len() as i32)
     }
 
     /// Draws the key with its top-left corner at `(x, y)` beside plots `height` pixels tall.
     fn draw(&self, root: &Area, (x, mut y): (i32, i32), height: i32) -> Drawn {
-        if let (Some((length, value, width)), Some((colormap, _, label))) =
-            (self.bar(height), &self.0)
+        if let (Some((colormap, _, label)), Some((length, axis, width))) =
+            (&self.0, self.bar(height))
         {
             let area = root.clone().shrink((x, y), (width as u32, length as u32));
             let mut chart = ChartBuilder::on(&area);
             chart.right_y_label_area_size(width - BAR.0);
-            let mut chart = chart.build_cartesian_2d(Axis::values((0.0, 1.0), 0), value)?;
+            let mut chart = chart.build_cartesian_2d(Axis::values((0.0, 1.0), 0), axis)?;
             axes(&mut chart, false, label)?;
             let t = |r: i32| 1.0 - (f64::from(r) + 0.5) / f64::from(length);
             fill(root, pixels(&chart), |_, r| colormap.at(t(r)))?;
             frame(root, pixels(&chart), AXIS)?;
             y += length + GAP;
         }
+        let (w, h) = SWATCH;
         for (k, (swatch, label)) in self.1.iter().enumerate() {
-            let (w, h, y) = (SWATCH.0, SWATCH.1, y + ROW * k as i32);
-            let middle = (x + w / 2, y + h / 2);
+            let (y, middle) = (y + ROW * k as i32, (x + w / 2, y + ROW * k as i32 + h / 2));
             match *swatch {
                 Swatch::Fill(a, b) => {
-                    fill(root, (x, y, w, h), |c, _| {
-                        lerp(a, b, (f64::from(c) + 0.5) / f64::from(w))
-                    })?;
+                    let t = |c: i32| (f64::from(c) + 0.5) / f64::from(w);
+                    fill(root, (x, y, w, h), |c, _| lerp(a, b, t(c)))?;
                     frame(root, (x + 1, y + 1, w - 2, h - 2), RGBColor(90, 90, 90))?;
                 }
                 Swatch::LineBand(c) => {
-                    rect(root, (x, y, w, h), c, BAND_ALPHA)?;
+                    let band = [(x, y), (x + w - 1, y + h - 1)];
+                    root.draw(&Rectangle::new(band, c.mix(BAND_ALPHA).filled()))?;
                     let line = [(x, middle.1), (x + w, middle.1)];
                     root.draw(&PathElement::new(line, c.stroke_width(3)))?;
                     root.draw(&Circle::new(middle, 4, c.filled()))?;
@@ -385,9 +352,9 @@ impl Key {
     }
 }
 
-/// Lays out `plots` in a grid of `columns` with a title, the x and y labels of `labels` and
-/// `key` (the canvas fits them; a title too wide for it is set smaller), and draws each plot's
-/// axes, its data (`data` gets the plot's index, its chart and the figure), then its frame.
+/// Lays out `plots` in a grid of `columns` with a title, x and y labels, and `key` (the canvas
+/// fits them; a title too wide for it is set smaller), and draws each plot's axes, its data
+/// (`data` gets the plot's index, its chart and the figure), then its frame.
 pub(crate) fn render(
     (title, x_label, y_label): (&str, &str, &str),
     key: Option<Key>,
@@ -399,11 +366,7 @@ pub(crate) fn render(
     let tick_w = max(&|p| p.y.widest_label() + 14);
     let (cell_w, cell_h) = (max(&|p| p.size.0), max(&|p| p.size.1));
     let room = |s: &str, r: i32| if s.is_empty() { 0 } else { r };
-    let caption = if plots.iter().any(|p| !p.subtitle.is_empty()) {
-        CAPTION_ROOM
-    } else {
-        0
-    };
+    let caption = max(&|p| room(p.subtitle, CAPTION_ROOM));
     let step = (
         tick_w + cell_w + PLOT_GAP,
         caption + cell_h + X_TICK_ROOM + 2 * GAP,
@@ -446,8 +409,8 @@ pub(crate) fn render(
         root.draw_text(title, &title_style, ((width + MARGIN) / 2, MARGIN))?;
         let x_style = font(LABEL, false, (HPos::Center, VPos::Top));
         root.draw_text(x_label, &x_style, ((x0 + tick_w + right) / 2, bottom + 4))?;
-        let y_style =
-            font(LABEL, false, (HPos::Center, VPos::Center)).transform(FontTransform::Rotate270);
+        let y_style = font(LABEL, false, (HPos::Center, VPos::Center));
+        let y_style = y_style.transform(FontTransform::Rotate270);
         let y_at = (
             MARGIN + LABEL_ROOM / 2,
             (y0 + caption + bottom - X_TICK_ROOM) / 2,

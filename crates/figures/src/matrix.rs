@@ -1,20 +1,11 @@
 //! Heatmaps of matrices, one or several sharing a colour bar ([`heatmap`]), and the panels of
-//! cells that heatmaps, 2D scenes and binary maps are drawn as.
+//! cells that heatmaps, 2D scenes and binary maps are drawn as: row 0 on top, each pixel the
+//! cell under its centre, cells square and of one integer size when a cell gets at least two
+//! pixels and rounding down loses under 15 % of the panel; a single row or column is a strip.
 //!
-//! Cell `(i, j)` is drawn at row `i` from the top and column `j` from the left. Values are
-//! mapped through the colour map over the value range, clamped to its ends; NaN and infinite
-//! cells are [`MISSING`] grey, and the colour bar then shows a "missing" entry.
-//!
-//! A [`Matrix`] is a view, or rows filled one at a time (floats, or integers over a divisor),
-//! so that a large matrix is never held: it is reduced to at most [`MAX_BLOCKS`]
-//! [`block_means`] a side in one pass over its rows, in O(entries) time and O(one row per
-//! thread) memory. Integer blocks are summed exactly (vectorised), so their means are rounded
-//! once. Each pixel shows the block under its centre; a cluster boundary is drawn at the start
-//! of the block that holds it.
-//!
-//! Cells are squares, all of one integer size when a cell gets at least two pixels and rounding
-//! down loses under 15 % of the panel; a single row or column is a strip [`MIN_STRIP`] pixels
-//! thick.
+//! A [`Matrix`] larger than [`MAX_BLOCKS`] a side is drawn from its [`block_means`], computed
+//! in one pass over its rows in O(one row per thread) memory; a cluster boundary is drawn at
+//! the start of the block that holds it.
 
 use ndarray::{Array2, ArrayView2};
 use rayon::prelude::*;
@@ -25,9 +16,8 @@ use crate::figure::{self, Area, Axis, Drawn, Key, Plot, Rect, Swatch};
 
 /// Most blocks along each side of a drawn matrix (the side of a lone heatmap, in pixels).
 pub const MAX_BLOCKS: usize = 640;
-/// Minimum thickness of a one-row or one-column panel.
+/// Thickness of a one-row or one-column panel; of cluster boundaries and outlines.
 const MIN_STRIP: f64 = 56.0;
-/// Thickness of cluster boundaries and outlines.
 const LINE: i32 = 2;
 
 /// The entries of a matrix to draw.
@@ -111,57 +101,54 @@ impl Entry for i64 {
     }
 }
 
-/// The `(rows, cols)` matrix whose row `i` `fill(i, row)` writes reduced to `blocks` means
-/// (NaN for a block without entries), and whether any entry was left out. Block `k` of an axis
-/// of `n` entries holds entries `k * n / blocks .. (k + 1) * n / blocks`. Rows of blocks run in
-/// parallel, each block summed by one thread in reading order: the same for any thread count.
+/// The `dim` matrix whose row `i` `fill(i, row)` writes, reduced to `blocks` means (NaN for a
+/// block without entries), and whether any entry was left out. Rows of blocks run in parallel,
+/// each block summed by one thread in reading order: the same for any thread count.
 fn block_sums<T: Entry>(
-    (rows, cols): (usize, usize),
+    dim: (usize, usize),
     blocks: (usize, usize),
     divisor: f64,
     fill: &(dyn Fn(usize, &mut [T]) + Sync),
 ) -> (Array2<f64>, bool) {
     let starts = |n: usize, b: usize| (0..=b).map(|k| k * n / b).collect::<Vec<_>>();
-    let (row_starts, col_starts) = (starts(rows, blocks.0), starts(cols, blocks.1));
+    let (row_starts, col_starts) = (starts(dim.0, blocks.0), starts(dim.1, blocks.1));
     let mut sums = vec![(T::default(), 0u64); blocks.0 * blocks.1];
-    sums.par_chunks_mut(blocks.1)
-        .enumerate()
-        .for_each(|(r, sums)| {
-            let mut row = vec![T::default(); cols];
-            for i in row_starts[r]..row_starts[r + 1] {
-                fill(i, &mut row);
-                for ((sum, count), block) in sums.iter_mut().zip(col_starts.windows(2)) {
-                    T::accumulate(sum, count, &row[block[0]..block[1]]);
-                }
+    let sum_rows = |(r, sums): (usize, &mut [(T, u64)])| {
+        let mut row = vec![T::default(); dim.1];
+        for i in row_starts[r]..row_starts[r + 1] {
+            fill(i, &mut row);
+            for ((sum, count), block) in sums.iter_mut().zip(col_starts.windows(2)) {
+                T::accumulate(sum, count, &row[block[0]..block[1]]);
             }
-        });
+        }
+    };
+    sums.par_chunks_mut(blocks.1).enumerate().for_each(sum_rows);
     let counted: u64 = sums.iter().map(|s| s.1).sum();
     let mean = |&(s, n): &(T, u64)| {
-        if n == 0 {
-            f64::NAN
-        } else {
+        if n > 0 {
             T::mean(s, n, divisor)
+        } else {
+            f64::NAN
         }
     };
     let means = Array2::from_shape_vec(blocks, sums.iter().map(mean).collect());
     (
-        means.expect("one mean per block"),
-        counted < (rows * cols) as u64,
+        means.expect("a mean per block"),
+        counted < (dim.0 * dim.1) as u64,
     )
 }
 
 /// `data` reduced to its [`block_means`], and whether any entry is missing.
 fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
-    let (rows, cols) = data.dim();
-    let blocks = (rows.min(max_blocks.max(1)), cols.min(max_blocks.max(1)));
+    let dim = data.dim();
+    let blocks = (dim.0.min(max_blocks.max(1)), dim.1.min(max_blocks.max(1)));
     match *data {
         Matrix::View(v) => {
-            let fill =
-                |i: usize, row: &mut [f64]| row.iter_mut().zip(v.row(i)).for_each(|(o, &x)| *o = x);
-            block_sums((rows, cols), blocks, 1.0, &fill)
+            let fill = |i, row: &mut [f64]| row.iter_mut().zip(v.row(i)).for_each(|(o, x)| *o = *x);
+            block_sums(dim, blocks, 1.0, &fill)
         }
-        Matrix::Rows { fill, .. } => block_sums((rows, cols), blocks, 1.0, fill),
-        Matrix::Integers { divisor, fill, .. } => block_sums((rows, cols), blocks, divisor, fill),
+        Matrix::Rows { fill, .. } => block_sums(dim, blocks, 1.0, fill),
+        Matrix::Integers { divisor, fill, .. } => block_sums(dim, blocks, divisor, fill),
     }
 }
 
@@ -177,17 +164,9 @@ pub fn block_means(data: Matrix, max_blocks: usize) -> Array2<f64> {
 /// Pixel size of a panel of `rows × cols` cells at most `max_side` pixels a side.
 pub(crate) fn panel_size(rows: usize, cols: usize, max_side: f64) -> (i32, i32) {
     let fit = (max_side / cols as f64).min(max_side / rows as f64);
-    let cell = if fit >= 2.0 && fit.floor() / fit >= 0.85 {
-        fit.floor()
-    } else {
-        fit
-    };
-    let side = |n: usize| {
-        (n as f64 * cell)
-            .round()
-            .max(MIN_STRIP.min(max_side))
-            .max(1.0) as i32
-    };
+    let exact = fit >= 2.0 && fit.floor() / fit >= 0.85;
+    let cell = if exact { fit.floor() } else { fit };
+    let side = |n: usize| (n as f64 * cell).round().max(MIN_STRIP.min(max_side)) as i32;
     (side(cols), side(rows))
 }
 
@@ -196,8 +175,8 @@ pub(crate) fn panel_size(rows: usize, cols: usize, max_side: f64) -> (i32, i32) 
 pub(crate) type Line = (Rgb, (usize, usize), (usize, usize));
 
 /// A panel of cells: `entries` (rows, columns) on its axes, painted as a `drawn` grid of cells
-/// (fewer when a matrix was reduced to block means), with lines along cell edges and markers
-/// at `(row, col)` in drawn cells (integers at cell centres).
+/// coloured `color(row, col)` (fewer when a matrix was reduced to block means), with lines
+/// along cell edges and markers at `(row, col)` in drawn cells (integers at cell centres).
 pub(crate) struct Cells<'a> {
     pub entries: (usize, usize),
     pub drawn: (usize, usize),
@@ -207,70 +186,47 @@ pub(crate) struct Cells<'a> {
 }
 
 impl<'a> Cells<'a> {
-    /// A panel of `dim` cells, one per entry, coloured by `color(row, col)`, with the markers
-    /// `points` and no lines.
-    pub fn new(
-        dim: (usize, usize),
-        color: impl Fn(usize, usize) -> Rgb + 'a,
-        points: &'a [(f64, f64)],
-    ) -> Self {
-        let (color, lines) = (Box::new(color), Vec::new());
-        Cells {
-            entries: dim,
-            drawn: dim,
-            color,
-            lines,
-            points,
-        }
-    }
-
     /// The panel as a plot at most `max_side` pixels a side, ticked at entries (at most one
     /// tick per 60 pixels, row 0 on top), with no ticks along a strip's length.
     fn plot<'s>(&self, max_side: f64, subtitle: &'s str) -> Plot<'s> {
         let size = panel_size(self.drawn.0, self.drawn.1, max_side);
         let (rows, cols) = self.entries;
-        let ticks = |len: i32, strip: bool| {
-            if strip {
-                0
-            } else {
-                (len / 60).clamp(1, 10) as usize
-            }
-        };
+        let ticks = |len: i32, strip: bool| usize::from(!strip) * (len / 60).clamp(1, 10) as usize;
         let x = Axis::cells(cols, false, ticks(size.0, cols == 1 && rows > 1));
         let y = Axis::cells(rows, true, ticks(size.1, rows == 1 && cols > 1));
+        let grid = false;
         Plot {
             size,
             x,
             y,
-            grid: false,
+            grid,
             subtitle,
         }
     }
 
-    /// Paints the cells over `rect`, each pixel the cell under its centre, then the lines and
-    /// the markers.
+    /// Paints the cells over `rect`, then the lines and the markers.
     fn draw(&self, area: &Area, (x, y, w, h): Rect) -> Drawn {
         let (rows, cols) = self.drawn;
         let cell = |p: i32, len: i32, n: usize| {
             (((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize).min(n - 1)
         };
-        figure::fill(area, (x, y, w, h), |c, r| {
-            (self.color)(cell(r, h, rows), cell(c, w, cols))
-        })?;
+        let color = |c, r| (self.color)(cell(r, h, rows), cell(c, w, cols));
+        figure::fill(area, (x, y, w, h), color)?;
         let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
             let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
+            let (start, end) = (edge(a), edge(b));
             if a == b {
-                (edge(a) - LINE / 2, LINE)
+                (start - LINE / 2, LINE)
             } else {
-                (edge(a), edge(b) - edge(a))
+                (start, end - start)
             }
         };
         for &(color, columns, rows_span) in &self.lines {
             let ((x, w), (y, h)) = (span(x, w, cols, columns), span(y, h, rows, rows_span));
-            figure::rect(area, (x, y, w, h), color, 1.0)?;
+            figure::fill(area, (x, y, w, h), |_, _| color)?;
         }
-        let radius = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
-        let radius = (radius * 0.3).clamp(2.5, 6.0).round() as i32;
+        let cell = (f64::from(w) / cols as f64).min(f64::from(h) / rows as f64);
+        let radius = (cell * 0.3).clamp(2.5, 6.0).round() as i32;
         let at = |v: f64, len: i32, n: usize| ((v + 0.5) * f64::from(len) / n as f64) as i32;
         for &(r, c) in self.points {
             figure::marker(area, (x + at(c, w, cols), y + at(r, h, rows)), radius)?;
@@ -279,20 +235,37 @@ impl<'a> Cells<'a> {
     }
 }
 
+/// A panel of `dim` cells, one per entry, coloured `color(row, col)`, with markers `points`
+/// and no lines.
+pub(crate) fn cells<'a>(
+    dim: (usize, usize),
+    color: impl Fn(usize, usize) -> Rgb + 'a,
+    points: &'a [(f64, f64)],
+) -> Cells<'a> {
+    let (entries, drawn, color, lines) = (dim, dim, Box::new(color), Vec::new());
+    Cells {
+        entries,
+        drawn,
+        color,
+        lines,
+        points,
+    }
+}
+
 /// Draws `panels` (with their subtitles), `columns` to a row, each at most `max_side` pixels,
-/// with a title, x and y labels and a key.
+/// with a title, x and y labels, and `key`.
 pub(crate) fn panels(
-    labels: (&str, &str, &str),
+    text: (&str, &str, &str),
     key: Key,
     panels: &[(Cells, &str)],
     columns: usize,
     max_side: f64,
 ) -> Result<Vec<u8>, FigureError> {
-    let plots: Vec<Plot> = panels
+    let plots: Vec<_> = panels
         .iter()
-        .map(|(cells, subtitle)| cells.plot(max_side, subtitle))
+        .map(|(c, subtitle)| c.plot(max_side, subtitle))
         .collect();
-    figure::render(labels, Some(key), &plots, columns, |i, chart, area| {
+    figure::render(text, Some(key), &plots, columns, |i, chart, area| {
         panels[i].0.draw(area, figure::pixels(chart))
     })
 }
@@ -312,9 +285,9 @@ pub struct HeatmapPanel<'a> {
 impl<'a> HeatmapPanel<'a> {
     /// A panel of `data` with no subtitle and no boundaries.
     pub fn new(data: impl Into<Matrix<'a>>) -> Self {
-        let (subtitle, boundaries) = ("", &[][..]);
+        let (data, subtitle, boundaries) = (data.into(), "", &[][..]);
         HeatmapPanel {
-            data: data.into(),
+            data,
             subtitle,
             boundaries,
         }
@@ -322,7 +295,8 @@ impl<'a> HeatmapPanel<'a> {
 }
 
 /// Matrices drawn as coloured cells in a grid, sharing one value range and one colour bar,
-/// e.g. C, or C after scenes 1, 5, 50 and 351.
+/// e.g. C, or C after scenes 1, 5, 50 and 351. NaN and infinite cells are [`MISSING`] grey,
+/// and the colour bar then shows a "missing" entry.
 #[derive(Clone, Copy, Default)]
 pub struct Heatmap<'a> {
     /// The panels, left to right and top to bottom; at least one.
@@ -337,8 +311,8 @@ pub struct Heatmap<'a> {
     pub y_label: &'a str,
     /// Label along the colour bar, e.g. `"P(transition)"` (may be empty).
     pub value_label: &'a str,
-    /// Values at the ends of the colour map, finite with low < high; `None` takes the least and
-    /// greatest finite cell drawn (after reduction to block means).
+    /// Values at the ends of the colour map (values beyond are clamped), finite with low <
+    /// high; `None` takes the least and greatest finite block mean drawn.
     pub range: Option<(f64, f64)>,
     /// The colour map.
     pub colormap: Colormap,
@@ -375,54 +349,46 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
         .map(|p| reduce(&p.data, MAX_BLOCKS))
         .collect();
     let range = error::range("value range", fig.range, reduced.iter().flat_map(|r| &r.0))?;
-    let (colormap, overlay) = (fig.colormap, fig.colormap.overlay());
-    let cells: Vec<_> = fig
-        .panels
-        .iter()
-        .zip(&reduced)
-        .map(|(p, (m, _))| {
-            let (rows, cols) = p.data.dim();
-            let color = move |i, j| colormap.map(m[[i, j]], range);
-            let mut cells = Cells {
-                entries: (rows, cols),
-                ..Cells::new(m.dim(), color, &[])
-            };
-            // A boundary is drawn at the start of the block holding its entry: the last block `k`
-            // with `k * n / blocks <= b`.
-            for &b in p.boundaries {
-                let block = |n: usize, blocks: usize| ((b + 1) * blocks - 1) / n;
-                let (r, c) = (block(rows, m.nrows()), block(cols, m.ncols()));
-                if b <= rows && r > 0 && r < m.nrows() {
-                    cells.lines.push((overlay, (0, m.ncols()), (r, r)));
-                }
-                if b <= cols && c > 0 && c < m.ncols() {
-                    cells.lines.push((overlay, (c, c), (0, m.nrows())));
-                }
+    let mut panels_cells = Vec::new();
+    for (p, (m, _)) in fig.panels.iter().zip(&reduced) {
+        let (rows, cols) = p.data.dim();
+        let color = move |i, j| fig.colormap.map(m[[i, j]], range);
+        let mut cells = Cells {
+            entries: (rows, cols),
+            ..cells(m.dim(), color, &[])
+        };
+        // A boundary is drawn at the start of the block holding its entry: the last block `k`
+        // with `k * n / blocks <= b`.
+        let (overlay, (br, bc)) = (fig.colormap.overlay(), m.dim());
+        for &b in p.boundaries {
+            let block = |n: usize, blocks: usize| ((b + 1) * blocks - 1) / n;
+            let (r, c) = (block(rows, br), block(cols, bc));
+            if b <= rows && r > 0 && r < br {
+                cells.lines.push((overlay, (0, bc), (r, r)));
             }
-            (cells, p.subtitle)
-        })
-        .collect();
-    let columns = if fig.columns == 0 {
-        fig.panels.len()
-    } else {
+            if b <= cols && c > 0 && c < bc {
+                cells.lines.push((overlay, (c, c), (0, br)));
+            }
+        }
+        panels_cells.push((cells, p.subtitle));
+    }
+    let columns = if fig.columns > 0 {
         fig.columns
+    } else {
+        fig.panels.len()
     };
     let side = match fig.panels.len() {
         1 => 640.0,
         n => (1000.0 / columns.min(n) as f64).clamp(220.0, 480.0),
     };
-    let missing = reduced
-        .iter()
-        .any(|r| r.1)
-        .then(|| (Swatch::Fill(MISSING, MISSING), "missing (NaN)".into()));
-    let key = Key(
-        Some((colormap, range, fig.value_label.into())),
-        missing.into_iter().collect(),
-    );
+    let missing = (Swatch::Fill(MISSING, MISSING), "missing (NaN)".into());
+    let missing = reduced.iter().any(|r| r.1).then_some(missing);
+    let bar = Some((fig.colormap, range, fig.value_label.into()));
+    let key = Key(bar, missing.into_iter().collect());
     panels(
         (fig.title, fig.x_label, fig.y_label),
         key,
-        &cells,
+        &panels_cells,
         columns,
         side,
     )

@@ -5,7 +5,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::colormap::palette;
 use crate::error::{self, FigureError};
-use crate::figure::{self, BAND_ALPHA, Key, Plot, Swatch, TICK};
+use crate::figure::{self, BAND_ALPHA, Key, Swatch, TICK};
 
 /// Size of the plot area of a chart.
 const PLOT_SIZE: (i32, i32) = (640, 420);
@@ -77,7 +77,7 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     let entries = fig.series.iter().enumerate();
     let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
     let key = labelled.then(|| Key(None, entries.collect()));
-    let plot = Plot::chart(PLOT_SIZE, pad(x, 0.04), pad(y, 0.06));
+    let plot = figure::chart(PLOT_SIZE, pad(x, 0.04), pad(y, 0.06));
     let text = (fig.title, fig.x_label, fig.y_label);
     figure::render(text, key, &[plot], 1, |_, chart, _| {
         let area = chart.plotting_area();
@@ -160,7 +160,7 @@ pub fn histogram(fig: &Histogram) -> Result<Vec<u8>, FigureError> {
     let top = (counts.iter().copied().max().unwrap_or(0) as f64 * 1.12).max(5.0);
     let (lo, hi) = (edges[0], edges[edges.len() - 1]);
     let pad = 0.02 * (hi - lo);
-    let plot = Plot::chart(PLOT_SIZE, (lo - pad, hi + pad), (0.0, top));
+    let plot = figure::chart(PLOT_SIZE, (lo - pad, hi + pad), (0.0, top));
     let text = (fig.title, fig.x_label, fig.y_label);
     figure::render(text, None, &[plot], 1, |_, chart, root| {
         for (i, &c) in counts.iter().enumerate() {

@@ -13,8 +13,8 @@ use plotters::prelude::*;
 
 use crate::colormap::{Rgb, lerp, palette};
 use crate::error::{self, FigureError};
-use crate::figure::{self, AXIS, Axis, Key, Plot, Swatch};
-use crate::matrix::{self, Cells};
+use crate::figure::{self, AXIS, Axis, Key, Swatch};
+use crate::matrix;
 
 /// Base colour of background cells in 2D, of background bars in 1D.
 const BACKGROUND: Rgb = Rgb(128, 128, 128);
@@ -84,10 +84,8 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     error::non_empty(&format!("scene (shape {shape:?})"), fig.values.len())?;
     error::same_shape("object labels", shape, fig.labels.shape())?;
     error::finite("scene values", fig.values.iter())?;
-    error::finite(
-        "marker coordinates",
-        fig.points.iter().flat_map(|(r, c)| [r, c]),
-    )?;
+    let coordinates = fig.points.iter().flat_map(|(r, c)| [r, c]);
+    error::finite("marker coordinates", coordinates)?;
     if let Some(&bad) = fig.labels.iter().find(|&&l| l < -1) {
         let detail = format!("{bad} (labels are -1 or an object index)");
         return Err(error::invalid("object label", detail));
@@ -97,22 +95,12 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
         .iter()
         .max()
         .map_or(0, |&m| (m + 1).max(0) as usize);
-    let hue = |label: i32, background| {
-        if label < 0 {
-            background
-        } else {
-            palette(label as usize)
-        }
-    };
+    let hue = |label: i32, background| usize::try_from(label).map_or(background, palette);
     let text = (fig.title, fig.x_label, fig.y_label);
     if fig.values.nrows() > 1 {
-        let color = |i, j| {
-            shade(
-                hue(fig.labels[[i, j]], BACKGROUND),
-                fig.values[[i, j]].clamp(0.0, 1.0),
-            )
-        };
-        let mut cells = Cells::new(fig.values.dim(), color, fig.points);
+        let value = |i, j| fig.values[[i, j]].clamp(0.0, 1.0);
+        let color = |i, j| shade(hue(fig.labels[[i, j]], BACKGROUND), value(i, j));
+        let mut cells = matrix::cells(fig.values.dim(), color, fig.points);
         // Outlines between neighbours of different objects, or an object and the background.
         let outlined = |a: i32, b: i32| a != b && (a >= 0 || b >= 0);
         for ((r, c), &id) in fig.labels.indexed_iter() {
@@ -123,9 +111,8 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
                 cells.lines.push((AXIS, (c, c + 1), (r + 1, r + 1)));
             }
         }
-        let key = legend(fig, objects, |base| {
-            Swatch::Fill(shade(base, 0.0), shade(base, 1.0))
-        });
+        let ramp = |base| Swatch::Fill(shade(base, 0.0), shade(base, 1.0));
+        let key = legend(fig, objects, BACKGROUND, ramp);
         return matrix::panels(text, key, &[(cells, "")], 1, SIDE);
     }
     let n = fig.values.ncols();
@@ -133,19 +120,19 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     // stubs in their colour. Element j spans [j - 0.5, j + 0.5], ticks sit at element centres.
     let (floor, top) = (-0.03, if fig.points.is_empty() { 1.04 } else { 1.15 });
     let size = (matrix::panel_size(1, n, SIDE).0, 300);
-    let mut plot = Plot::chart(size, (-0.5, n as f64 - 0.5), (floor, top));
+    let mut plot = figure::chart(size, (-0.5, n as f64 - 0.5), (floor, top));
     plot.x = Axis::cells(n, false, SIDE as usize / 60);
-    let key = legend(fig, objects, |base| Swatch::Fill(base, base));
+    let key = legend(fig, objects, BACKGROUND_BAR, |base| {
+        Swatch::Fill(base, base)
+    });
     figure::render(text, Some(key), &[plot], 1, |_, chart, area| {
         for (j, (&value, &label)) in fig.values.row(0).iter().zip(fig.labels.row(0)).enumerate() {
-            let corners = [
-                (j as f64 - 0.5, floor),
-                (j as f64 + 0.5, value.clamp(0.0, 1.0)),
-            ];
-            let style = hue(label, BACKGROUND_BAR).filled();
-            chart
-                .plotting_area()
-                .draw(&Rectangle::new(corners, style))?;
+            let (x, top) = (j as f64, value.clamp(0.0, 1.0));
+            let bar = Rectangle::new(
+                [(x - 0.5, floor), (x + 0.5, top)],
+                hue(label, BACKGROUND_BAR).filled(),
+            );
+            chart.plotting_area().draw(&bar)?;
         }
         for &(_, c) in fig.points {
             figure::marker(area, chart.backend_coord(&(c, (1.0 + top) / 2.0)), 4)?;
@@ -154,14 +141,9 @@ pub fn scene(fig: &Scene) -> Result<Vec<u8>, FigureError> {
     })
 }
 
-/// The legend: the background and the objects (up to [`MAX_LEGEND_OBJECTS`]) with `swatch` of
-/// their hue, and the markers if any.
-fn legend(fig: &Scene, objects: usize, swatch: impl Fn(Rgb) -> Swatch) -> Key {
-    let background = if fig.values.nrows() > 1 {
-        BACKGROUND
-    } else {
-        BACKGROUND_BAR
-    };
+/// The legend: the background and the objects (up to [`MAX_LEGEND_OBJECTS`]), each with the
+/// `swatch` of its hue, and the markers if any.
+fn legend(fig: &Scene, objects: usize, background: Rgb, swatch: impl Fn(Rgb) -> Swatch) -> Key {
     let listed = if objects > MAX_LEGEND_OBJECTS {
         MAX_LEGEND_OBJECTS - 1
     } else {
@@ -230,7 +212,7 @@ pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
             FALSE_COLOR
         }
     };
-    let cells = Cells::new(fig.data.dim(), color, &[]);
+    let cells = matrix::cells(fig.data.dim(), color, &[]);
     matrix::panels(
         (fig.title, fig.x_label, fig.y_label),
         key,
