@@ -5,6 +5,7 @@
 
 /// A colour in sRGB, 8 bits per channel: plotters' own.
 pub use plotters::style::RGBColor as Rgb;
+use plotters::style::{BLACK, WHITE};
 
 /// How values are turned into colours in a heatmap; low values at `t = 0`, high at `t = 1`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -52,8 +53,9 @@ impl Colormap {
     /// The colour of `value` on the range `lo..=hi`: values below or above are clamped to the
     /// ends, NaN and infinities give [`MISSING`]. Requires `lo < hi`.
     pub fn map(self, value: f64, (lo, hi): (f64, f64)) -> Rgb {
+        let t = (value - lo) / (hi - lo);
         if value.is_finite() {
-            self.at((value - lo) / (hi - lo))
+            self.at(t)
         } else {
             MISSING
         }
@@ -62,11 +64,7 @@ impl Colormap {
     /// A colour for lines drawn over the map (cluster boundaries) that stands out from it.
     pub(crate) fn overlay(self) -> Rgb {
         let light = self == Colormap::BlueWhiteRed;
-        if light {
-            Rgb(0, 0, 0)
-        } else {
-            Rgb(255, 255, 255)
-        }
+        if light { BLACK } else { WHITE }
     }
 }
 

@@ -22,40 +22,36 @@ pub enum FigureError {
     Draw(String),
 }
 
+/// The outcome of a check.
+type Check = Result<(), FigureError>;
+
 /// A [`FigureError::Invalid`] for argument `what`.
 pub(crate) fn invalid(what: &str, detail: impl Into<String>) -> FigureError {
     FigureError::Invalid(what.into(), detail.into())
 }
 
 /// Fails with [`FigureError::Empty`] when `len` is 0.
-pub(crate) fn non_empty(what: &str, len: usize) -> Result<(), FigureError> {
-    if len == 0 {
-        Err(FigureError::Empty(what.into()))
-    } else {
-        Ok(())
+pub(crate) fn non_empty(what: &str, len: usize) -> Check {
+    match len {
+        0 => Err(FigureError::Empty(what.into())),
+        _ => Ok(()),
     }
 }
 
 /// Fails with [`FigureError::ShapeMismatch`] unless `got == expected`.
-pub(crate) fn same_shape(what: &str, expected: &[usize], got: &[usize]) -> Result<(), FigureError> {
+pub(crate) fn same_shape(what: &str, expected: &[usize], got: &[usize]) -> Check {
     let (e, g) = (format!("{expected:?}"), format!("{got:?}"));
-    if e == g {
-        Ok(())
-    } else {
-        Err(FigureError::ShapeMismatch(what.into(), e, g))
+    match expected == got {
+        true => Ok(()),
+        false => Err(FigureError::ShapeMismatch(what.into(), e, g)),
     }
 }
 
 /// Fails with [`FigureError::NonFinite`] when any value is NaN or infinite.
-pub(crate) fn finite<'a>(
-    what: &str,
-    values: impl IntoIterator<Item = &'a f64>,
-) -> Result<(), FigureError> {
-    let all = values.into_iter().all(|v| v.is_finite());
-    if all {
-        Ok(())
-    } else {
-        Err(FigureError::NonFinite(what.into()))
+pub(crate) fn finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f64>) -> Check {
+    match values.into_iter().all(|v| v.is_finite()) {
+        true => Ok(()),
+        false => Err(FigureError::NonFinite(what.into())),
     }
 }
 
@@ -67,17 +63,15 @@ pub(crate) fn range<'a>(
     values: impl IntoIterator<Item = &'a f64>,
 ) -> Result<(f64, f64), FigureError> {
     let (lo, hi) = given.unwrap_or_else(|| {
-        let finite = values.into_iter().filter(|v| v.is_finite());
-        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &v in values.into_iter().filter(|v| v.is_finite()) {
+            (lo, hi) = (lo.min(v), hi.max(v));
+        }
         if lo > hi { (0.0, 1.0) } else { widen(lo, hi) }
     });
     if !(lo < hi && (hi - lo).is_finite()) {
-        return Err(invalid(
-            what,
-            format!("({lo}, {hi}) must be finite with low < high"),
-        ));
+        let detail = format!("({lo}, {hi}) must be finite with low < high");
+        return Err(invalid(what, detail));
     }
     Ok((lo, hi))
 }
@@ -85,10 +79,6 @@ pub(crate) fn range<'a>(
 /// `(lo, hi)` itself when `lo < hi`; otherwise a range centred on `lo`, half as wide as `|lo|`
 /// on each side (or ±0.5 around zero), so a constant still gets an axis.
 pub(crate) fn widen(lo: f64, hi: f64) -> (f64, f64) {
-    let half = if lo == 0.0 { 0.5 } else { lo.abs() * 0.5 };
-    if hi > lo {
-        (lo, hi)
-    } else {
-        (lo - half, lo + half)
-    }
+    let h = if lo == 0.0 { 0.5 } else { lo.abs() * 0.5 };
+    if lo < hi { (lo, hi) } else { (lo - h, lo + h) }
 }

@@ -367,17 +367,13 @@ pub(crate) fn render(
     let (cell_w, cell_h) = (max(&|p| p.size.0), max(&|p| p.size.1));
     let room = |s: &str, r: i32| if s.is_empty() { 0 } else { r };
     let caption = max(&|p| room(p.subtitle, CAPTION_ROOM));
-    let step = (
-        tick_w + cell_w + PLOT_GAP,
-        caption + cell_h + X_TICK_ROOM + 2 * GAP,
-    );
-    let (x0, y0) = (
-        MARGIN + room(y_label, LABEL_ROOM),
-        MARGIN + room(title, TITLE_ROOM),
-    );
+    let step_x = tick_w + cell_w + PLOT_GAP;
+    let step_y = caption + cell_h + X_TICK_ROOM + 2 * GAP;
+    let x0 = MARGIN + room(y_label, LABEL_ROOM);
+    let y0 = MARGIN + room(title, TITLE_ROOM);
     let columns = columns.clamp(1, plots.len());
-    let right = x0 + columns as i32 * step.0 - PLOT_GAP;
-    let bottom = y0 + plots.len().div_ceil(columns) as i32 * step.1 - 2 * GAP;
+    let right = x0 + columns as i32 * step_x - PLOT_GAP;
+    let bottom = y0 + plots.len().div_ceil(columns) as i32 * step_y - 2 * GAP;
     let key_at = (right + 2 * GAP, y0 + caption);
     let key_size = key.as_ref().map(|key| key.size(cell_h));
     let width = key_size.map_or(right, |(w, _)| key_at.0 + w);
@@ -386,7 +382,7 @@ pub(crate) fn render(
     png((width + MARGIN, height + MARGIN), |root| {
         for (i, p) in plots.iter().enumerate() {
             let (c, r) = ((i % columns) as i32, (i / columns) as i32);
-            let at = (x0 + c * step.0 + (cell_w - p.size.0) / 2, y0 + r * step.1);
+            let at = (x0 + c * step_x + (cell_w - p.size.0) / 2, y0 + r * step_y);
             let size = (tick_w + p.size.0, caption + p.size.1 + X_TICK_ROOM);
             let area = root.clone().shrink(at, (size.0 as u32, size.1 as u32));
             let mut builder = ChartBuilder::on(&area);
@@ -411,11 +407,8 @@ pub(crate) fn render(
         root.draw_text(x_label, &x_style, ((x0 + tick_w + right) / 2, bottom + 4))?;
         let y_style = font(LABEL, false, (HPos::Center, VPos::Center));
         let y_style = y_style.transform(FontTransform::Rotate270);
-        let y_at = (
-            MARGIN + LABEL_ROOM / 2,
-            (y0 + caption + bottom - X_TICK_ROOM) / 2,
-        );
-        root.draw_text(y_label, &y_style, y_at)?;
+        let middle = (y0 + caption + bottom - X_TICK_ROOM) / 2;
+        root.draw_text(y_label, &y_style, (MARGIN + LABEL_ROOM / 2, middle))?;
         key.map_or(Ok(()), |key| key.draw(root, key_at, cell_h))
     })
 }

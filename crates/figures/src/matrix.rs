@@ -132,10 +132,8 @@ fn block_sums<T: Entry>(
         }
     };
     let means = Array2::from_shape_vec(blocks, sums.iter().map(mean).collect());
-    (
-        means.expect("a mean per block"),
-        counted < (dim.0 * dim.1) as u64,
-    )
+    let missing = counted < (dim.0 * dim.1) as u64;
+    (means.expect("a mean per block"), missing)
 }
 
 /// `data` reduced to its [`block_means`], and whether any entry is missing.
@@ -215,11 +213,8 @@ impl<'a> Cells<'a> {
         let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
             let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
             let (start, end) = (edge(a), edge(b));
-            if a == b {
-                (start - LINE / 2, LINE)
-            } else {
-                (start, end - start)
-            }
+            let line = (start - LINE / 2, LINE);
+            if a == b { line } else { (start, end - start) }
         };
         for &(color, columns, rows_span) in &self.lines {
             let ((x, w), (y, h)) = (span(x, w, cols, columns), span(y, h, rows, rows_span));

@@ -192,32 +192,15 @@ pub struct BinaryMap<'a> {
 pub fn binary_map(fig: &BinaryMap) -> Result<Vec<u8>, FigureError> {
     let (total, set) = (fig.data.len(), fig.data.iter().filter(|&&b| b).count());
     error::non_empty(&format!("map (shape {:?})", fig.data.shape()), total)?;
-    let entry = |color, label, n| {
-        (
-            Swatch::Fill(color, color),
-            format!("{label}: {n} of {total}"),
-        )
-    };
-    let key = Key(
-        None,
-        vec![
-            entry(TRUE_COLOR, fig.true_label, set),
-            entry(FALSE_COLOR, fig.false_label, total - set),
-        ],
+    let entry = |c, label, n| (Swatch::Fill(c, c), format!("{label}: {n} of {total}"));
+    let yes = entry(TRUE_COLOR, fig.true_label, set);
+    let no = entry(FALSE_COLOR, fig.false_label, total - set);
+    let on = |i, j| fig.data[[i, j]];
+    let cells = matrix::cells(
+        fig.data.dim(),
+        |i, j| if on(i, j) { TRUE_COLOR } else { FALSE_COLOR },
+        &[],
     );
-    let color = |i, j| {
-        if fig.data[[i, j]] {
-            TRUE_COLOR
-        } else {
-            FALSE_COLOR
-        }
-    };
-    let cells = matrix::cells(fig.data.dim(), color, &[]);
-    matrix::panels(
-        (fig.title, fig.x_label, fig.y_label),
-        key,
-        &[(cells, "")],
-        1,
-        SIDE,
-    )
+    let text = (fig.title, fig.x_label, fig.y_label);
+    matrix::panels(text, Key(None, vec![yes, no]), &[(cells, "")], 1, SIDE)
 }
