@@ -13,15 +13,13 @@
 //!   optional markers (e.g. salient sensor positions).
 //! - [`binary_map`]: a boolean grid such as the saliency map, counted in its legend.
 //! - [`line_band`]: mean lines with 95 % interval bands, for Monte Carlo studies.
-//! - [`histogram`]: values binned by Freedman–Diaconis or in a given number of bins.
+//! - [`histogram`]: values binned by Freedman–Diaconis.
 //!
 //! Every figure has one layout (a title, plots in a grid, axis labels, a colour bar or legend
-//! on the right) and is drawn by plotters: its chart builder lays out and draws axes, ticks,
-//! their labels and subtitles, into an RGB buffer encoded as PNG. Plotters' text goes through
-//! the crate's backend, which sets it in the bundled DejaVu Sans (licence in
-//! `fonts/LICENSE-DejaVu.txt`) with `ab_glyph`: no system font is needed. A title too wide for
-//! its figure is set smaller. Bad input is a one-line [`FigureError`], never a panic; NaN and
-//! infinite heatmap cells are drawn in [`MISSING`] grey.
+//! on the right), drawn by plotters' chart builder into an RGB buffer encoded as PNG. Text is
+//! set in the bundled DejaVu Sans (licence in `fonts/LICENSE-DejaVu.txt`) with `ab_glyph`: no
+//! system font is needed; a title too wide for its figure is set smaller. Bad input is a
+//! one-line [`FigureError`], never a panic.
 //!
 //! # Example
 //!

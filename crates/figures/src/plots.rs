@@ -51,13 +51,8 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     for (k, s) in fig.series.iter().enumerate() {
         let name = |what: &str| format!("{what} of series {k} ({})", s.label);
         error::non_empty(&name("x"), s.x.len())?;
-        let slices = [
-            ("x", s.x),
-            ("mean", s.mean),
-            ("lower", s.lower),
-            ("upper", s.upper),
-        ];
-        for (what, v) in slices {
+        let slices = [s.x, s.mean, s.lower, s.upper];
+        for (what, v) in ["x", "mean", "lower", "upper"].into_iter().zip(slices) {
             error::same_shape(&name(what), &[s.x.len()], &[v.len()])?;
             error::finite(&name(what), v)?;
         }
@@ -68,11 +63,8 @@ pub fn line_band(fig: &LineBand) -> Result<Vec<u8>, FigureError> {
     }
     let pad = |(lo, hi): (f64, f64), f: f64| (lo - f * (hi - lo), hi + f * (hi - lo));
     let x = error::range("x range", None, fig.series.iter().flat_map(|s| s.x))?;
-    let ys = fig
-        .series
-        .iter()
-        .flat_map(|s| s.lower.iter().chain(s.upper).chain(s.mean));
-    let y = error::range("y range", None, ys)?;
+    let ys = fig.series.iter().flat_map(|s| [s.lower, s.upper, s.mean]);
+    let y = error::range("y range", None, ys.flatten())?;
     let labelled = fig.series.iter().any(|s| !s.label.is_empty());
     let entries = fig.series.iter().enumerate();
     let entries = entries.map(|(k, s)| (Swatch::LineBand(palette(k)), s.label.into()));
