@@ -10,17 +10,13 @@ use plotters::style::{BLACK, WHITE};
 /// How values are turned into colours in a heatmap; low values at `t = 0`, high at `t = 1`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Colormap {
-    /// Perceptually uniform sequential map, dark purple → blue → green → yellow
-    /// (matplotlib's `viridis`). The default: readable in greyscale and by colour-blind readers.
+    /// Dark purple → blue → green → yellow (matplotlib's `viridis`), perceptually uniform.
     #[default]
     Viridis,
-    /// Diverging map for signed values, dark blue → white → dark red (ColorBrewer `RdBu`,
-    /// reversed as matplotlib's `RdBu_r`). Use a range symmetric about zero, e.g. `(-m, m)`,
-    /// so that white means zero.
+    /// Dark blue → white → dark red (matplotlib's `RdBu_r`), for signed values over a range
+    /// symmetric about zero.
     BlueWhiteRed,
-    /// The rainbow map of the paper's era, dark blue → cyan → yellow → dark red (matplotlib's
-    /// `jet`): high values red, low values blue, as in the paper's figures. Not perceptually
-    /// uniform; use it to compare with the paper side by side.
+    /// Dark blue → cyan → yellow → dark red (matplotlib's `jet`), as in the paper's figures.
     Jet,
 }
 

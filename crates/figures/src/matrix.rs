@@ -35,10 +35,8 @@ pub enum Matrix<'a> {
         /// Writes a row.
         fill: &'a (dyn Fn(usize, &mut [f64]) + Sync),
     },
-    /// Integers over a common divisor: entry `(i, j)` is `row[j] / divisor`, `fill(i, row)`
-    /// writing row `i` as for [`Matrix::Rows`]. Each block's mean is its exact integer sum over
-    /// its size times `divisor`, rounded once: a block of one entry is `row[j] as f64 /
-    /// divisor`, bit for bit.
+    /// Integers over a divisor, entry `(i, j)` being `row[j] / divisor` for the row `fill(i,
+    /// row)` writes: each block's mean is its exact sum over its size times `divisor`.
     Integers {
         /// Number of rows.
         rows: usize,
