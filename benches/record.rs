@@ -9,11 +9,12 @@
 //! the machine runs) of the exploration alone: the recorder's own cost, from
 //! creating the log to its fsync and rename, against the same exploration
 //! without a recorder; and the ratio of the exploration's stage times (the
-//! `record` stage plus the exploration's, thread time summed over the batches,
-//! as `umwelt run --profile` shows them), medians. It does so for each lever: zstd worker threads beside
-//! the writer thread, and smaller chunks. Then it compares the whole
-//! `umwelt run sim2` (world, exploration, clustering, figures and outputs)
-//! with and without `--record`.
+//! `record` stage plus the exploration's, thread time summed over the
+//! batches, as `umwelt run --profile` shows them), medians. It does so for
+//! each lever: the default LZ4, zstd (with 0, 1 or 2 worker threads beside
+//! the writer thread), no compression, and smaller chunks. Then it compares
+//! the whole `umwelt run sim2` (world, exploration, clustering, figures and
+//! outputs) with and without `--record`.
 //!
 //! `cargo bench --bench record`
 
@@ -25,7 +26,7 @@ use criterion::{BatchSize, Criterion, Throughput};
 use umwelt::config::Config;
 use umwelt::run::{self, RunOptions};
 use umwelt_explore::{Agent, Algorithm, Counts};
-use umwelt_record::{RecordOptions, RecordStats, Recorder};
+use umwelt_record::{Compression, RecordOptions, RecordStats, Recorder};
 use umwelt_world::WorldSpec;
 
 fn sim2() -> WorldSpec<2> {
@@ -122,10 +123,11 @@ fn report(agent: &Agent<2>, path: &Path, lever: &str, options: RecordOptions) {
         recorded_cpu.as_secs_f64() / plain_cpu.as_secs_f64().max(1e-9)
     );
     println!(
-        "record/sim2 [{lever}]: log {} bytes in {} chunks (zstd): {:.0} bytes per scene, {:.4} \
+        "record/sim2 [{lever}]: log {} bytes in {} chunks ({:?}): {:.0} bytes per scene, {:.4} \
          bytes per triplet",
         stats.bytes,
         stats.chunks,
+        options.compression,
         stats.bytes_per_scene(),
         stats.bytes_per_triplet()
     );
@@ -168,19 +170,31 @@ fn main() {
         .num_threads(2)
         .build()
         .unwrap();
+    let zstd = RecordOptions {
+        compression: Compression::Zstd,
+        ..RecordOptions::default()
+    };
     let levers = [
         ("default", RecordOptions::default()),
+        ("zstd", zstd),
         (
-            "1 zstd worker",
+            "zstd, 1 worker",
             RecordOptions {
                 compression_threads: 1,
-                ..RecordOptions::default()
+                ..zstd
             },
         ),
         (
-            "2 zstd workers",
+            "zstd, 2 workers",
             RecordOptions {
                 compression_threads: 2,
+                ..zstd
+            },
+        ),
+        (
+            "uncompressed",
+            RecordOptions {
+                compression: Compression::None,
                 ..RecordOptions::default()
             },
         ),

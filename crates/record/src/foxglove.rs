@@ -163,22 +163,65 @@ fn pixel(v: u8, values: u8) -> u8 {
     (u32::from(v.saturating_sub(1)) * 255 / span) as u8
 }
 
+/// The `mono8` pixel of every element value (of `1..=values`): one division
+/// per value rather than per element.
+pub fn pixels(values: u8) -> [u8; 256] {
+    std::array::from_fn(|v| pixel(v as u8, values))
+}
+
+/// The encoding of every image.
+const MONO8: &str = "mono8";
+
 /// Scene `scene` (values `1..=values`) at log time `time` as a `mono8` image.
 pub fn raw_image<const D: usize>(scene: &Grid<D>, values: u8, time: u64) -> RawImage {
     let (width, height) = image_size(&scene.shape());
+    let table = pixels(values);
     RawImage {
         timestamp: Some(timestamp(time)),
         width: width as u32,
         height: height as u32,
-        encoding: "mono8".into(),
+        encoding: MONO8.into(),
         step: width as u32,
-        data: {
-            // One division per value rather than per element.
-            let table: [u8; 256] = std::array::from_fn(|v| pixel(v as u8, values));
-            scene.values().iter().map(|&v| table[v as usize]).collect()
-        },
+        data: scene.values().iter().map(|&v| table[v as usize]).collect(),
         frame_id: FRAME.into(),
     }
+}
+
+/// Appends to `out` the encoded [`raw_image`] of `scene` (the same bytes),
+/// `table` being its values' [`pixels`]: the pixels are written straight
+/// into `out`, with no image built.
+pub fn encode_raw_image<const D: usize>(
+    scene: &Grid<D>,
+    table: &[u8; 256],
+    time: u64,
+    out: &mut Vec<u8>,
+) {
+    use prost::encoding::{WireType, encode_key, encode_varint, fixed32, message};
+    let (width, height) = image_size(&scene.shape());
+    let values = scene.values();
+    out.reserve(values.len() + 48);
+    message::encode(1, &timestamp(time), out);
+    // A length-delimited field's key and length (prost omits an empty field).
+    let head = |tag, len: usize, out: &mut Vec<u8>| {
+        if len != 0 {
+            encode_key(tag, WireType::LengthDelimited, out);
+            encode_varint(len as u64, out);
+        }
+    };
+    for (tag, value) in [(2, width as u32), (3, height as u32)] {
+        if value != 0 {
+            fixed32::encode(tag, &value, out);
+        }
+    }
+    head(4, MONO8.len(), out);
+    out.extend_from_slice(MONO8.as_bytes());
+    if width != 0 {
+        fixed32::encode(5, &(width as u32), out);
+    }
+    head(6, values.len(), out);
+    out.extend(values.iter().map(|&v| table[v as usize]));
+    head(7, FRAME.len(), out);
+    out.extend_from_slice(FRAME.as_bytes());
 }
 
 /// The element values of `mono8` pixels made by [`raw_image`], or `None` if a
@@ -504,6 +547,30 @@ mod tests {
             &mut out,
         );
         assert_eq!(out[1..], expected[..]);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_direct_image_encoding_is_the_images_encoding(
+            shape in proptest::array::uniform3(1usize..12),
+            values in 2u8..=255,
+            seed in proptest::num::u64::ANY,
+            time in proptest::prop_oneof![proptest::strategy::Just(0u64), 0u64..u64::MAX],
+        ) {
+            // Values in 1..=values, scattered by a multiplicative hash.
+            let value = |k: usize| {
+                let h = (k as u64 ^ seed).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40;
+                1 + (h % u64::from(values)) as u8
+            };
+            let (table, mut out) = (pixels(values), vec![7]);
+            let scene = Grid::from_values(shape, (0..shape.iter().product()).map(value).collect());
+            encode_raw_image(&scene, &table, time, &mut out);
+            proptest::prop_assert_eq!(&out[1..], &raw_image(&scene, values, time).encode_to_vec()[..]);
+            let row = Grid::from_values([shape[0]], (0..shape[0]).map(value).collect());
+            out.truncate(1);
+            encode_raw_image(&row, &table, time, &mut out);
+            proptest::prop_assert_eq!(&out[1..], &raw_image(&row, values, time).encode_to_vec()[..]);
+        }
     }
 
     proptest::proptest! {

@@ -17,7 +17,7 @@
 //!
 //! - [`Recorder`] writes a log while the explorer runs: each batch's observer
 //!   encodes its scenes on the batch's thread, one writer thread compresses
-//!   (zstd) and writes, to a temporary name renamed to the log's path when
+//!   ([`Compression`]: LZ4 by default) and writes, to a temporary name renamed to the log's path when
 //!   the recording is finished. Recording changes no result. Since validity
 //!   is symmetric, a scene's outcomes are stored as the upper triangle of its
 //!   bit matrix, diagonal included, and only its non-zero 64-bit words.
@@ -74,7 +74,7 @@ pub mod schema;
 
 pub use read::Damage;
 pub use recorder::{
-    DEFAULT_SCENE_PERIOD, RecordError, RecordOptions, RecordStats, Recorder, SCENES_PER_SEND,
-    partial_path,
+    Compression, DEFAULT_SCENE_PERIOD, RecordError, RecordOptions, RecordStats, Recorder,
+    SCENES_PER_SEND, partial_path,
 };
 pub use replay::{Replay, ReplayError, replay};

@@ -20,25 +20,12 @@ use umwelt_world::{Layout, Noise, NoiseKind, World};
 use crate::foxglove;
 use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
-/// The zstd level of the log's chunks: level 1 compresses the outcome bit
-/// matrices as well as the default level 3 (within 2 %), about 1.7× faster, and
-/// the single writer thread's compression is what recording costs.
-///
-/// Measured alternatives on a sim2 run, when the log still held the whole upper
-/// triangle of each scene's bits (instructions per scene on the writer thread,
-/// callgrind): LZ4 costs about 10 % less than zstd level 1 but writes
-/// twice the bytes (1 065 against 532 bytes per scene); zstd's negative levels
-/// (which `mcap` cannot express) save 3–8 % for 20–35 % more bytes; chunks of
-/// 256 KiB, 1 MiB or 4 MiB cost the same (594, 532, 507 bytes per scene), so
-/// the default 1 MiB stays, bounding what a killed run loses.
-///
-/// With the Foxglove topics (a sim2 scene is about 12.7 kB before compression:
-/// 7.0 kB of annotations, 2.5 kB of image, 1.6 kB of outcomes), whole-process
-/// instructions of a sim2 run on 2 threads (callgrind, 12-15): 60.7 M without
-/// a recorder, 214.8 M with it (the writer thread 101 M, of which zstd 92 M;
-/// the observers 48 M); LZ4 instead 165.5 M for 1.9× the bytes (3 583 against
-/// 1 873 bytes per scene); no compression 123.8 M for 6.9× the bytes. zstd
-/// stays: a log's size is what a recorded study pays for every agent.
+/// The zstd level of a log's chunks when [`Compression::Zstd`] is asked for:
+/// level 1 compresses the outcome bit matrices as well as the default level 3
+/// (within 2 %), about 1.7× faster; zstd's negative levels (which `mcap`
+/// cannot express) saved 3–8 % for 20–35 % more bytes. Chunks of 256 KiB,
+/// 1 MiB or 4 MiB cost the same, so the default 1 MiB stays, bounding what a
+/// killed run loses.
 const ZSTD_LEVEL: u32 = 1;
 
 /// Scenes an observer encodes before it hands them to the writer thread in one
@@ -150,13 +137,44 @@ pub struct RecordOptions {
     /// Log time between two scenes: scene `k` is logged at `k × scene_period`
     /// (the config's `record.scene_period`).
     pub scene_period: Duration,
-    /// zstd worker threads that compress chunks beside the writer thread
-    /// (0: the writer thread compresses them itself). Workers move the
+    /// zstd worker threads that compress chunks beside the writer thread,
+    /// with [`Compression::Zstd`] only (0: the writer thread compresses them
+    /// itself; `mcap` compresses LZ4 on the writer thread). Workers move the
     /// compression off the writer thread, not its cost: a sim2 run records
     /// in 214.8 M instructions with 0 workers, 207.8 M with 1 and 208.5 M
     /// with 2, and 0.3 % more bytes; on 2 cores the batch threads compete with
     /// them either way.
     pub compression_threads: u32,
+    /// How the chunks are compressed (see [`ZSTD_LEVEL`] for the choice).
+    pub compression: Compression,
+}
+
+/// How a log's chunks are compressed: every MCAP reader reads all three.
+///
+/// The default is LZ4: compressing on the single writer thread is most of
+/// what recording costs, and LZ4 halves it for 1.9× the bytes of zstd. A sim2
+/// scene is about 12.8 kB before compression (7.0 kB of annotations, 2.5 kB
+/// of image, 1.6 kB of outcomes); whole-process instructions of the sim2
+/// exploration on 2 threads, with the recorder (callgrind, 12-18), against
+/// 45.8 M without it:
+///
+/// | chunks | instructions | writer thread | bytes per scene | bytes per triplet |
+/// | --- | --- | --- | --- | --- |
+/// | LZ4 (default) | 126.7 M (2.77×) | 51.8 M | 3 599 | 0.034 |
+/// | zstd level 1 | 175.7 M (3.83×) | 100.6 M | 1 877 | 0.018 |
+/// | none | 85.0 M (1.86×) | 10.0 M | 12 846 | 0.120 |
+///
+/// (the observers' encoding, 23.5 M, on the batch threads in each). A recorded
+/// study pays the size for every agent: zstd stays available for logs kept
+/// long, no compression for a recording that must cost least.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compression {
+    /// zstd at [`ZSTD_LEVEL`].
+    Zstd,
+    /// LZ4 at its fastest level (the default).
+    Lz4,
+    /// Uncompressed chunks.
+    None,
 }
 
 /// The default log time between two scenes: 100 ms.
@@ -169,6 +187,7 @@ impl Default for RecordOptions {
             capacity: 8,
             scene_period: DEFAULT_SCENE_PERIOD,
             compression_threads: 0,
+            compression: Compression::Lz4,
         }
     }
 }
@@ -274,8 +293,10 @@ impl Sink for BufWriter<File> {
 ///
 /// Nothing is serialised behind a lock: the batch threads only encode and send
 /// (blocking only when the channel is full), and the writer thread writes,
-/// compressing each chunk with zstd itself, or handing it to
-/// [`RecordOptions::compression_threads`] zstd workers. Each observer hands
+/// compressing each chunk itself ([`Compression`]: LZ4 by default), or
+/// handing it to [`RecordOptions::compression_threads`] zstd workers. Each
+/// observer encodes its scenes' outcomes and images straight into their
+/// message bytes, with no message built, and hands
 /// over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes once per
 /// group. Memory stays bounded by the channel's capacity and one group per
 /// batch, plus one chunk.
@@ -342,6 +363,8 @@ pub struct Recorder<const D: usize> {
     world: World<D>,
     /// The image point of each sensor position ([`foxglove::centres`]).
     centres: Vec<foxglove::Point2>,
+    /// The image pixel of each element value ([`foxglove::pixels`]).
+    pixels: [u8; 256],
     entries: usize,
     /// Scene period in nanoseconds.
     period: u64,
@@ -586,9 +609,14 @@ impl<const D: usize> Recorder<D> {
                 period: options.scene_period,
                 scenes,
             })?;
+        let (compression, level) = match options.compression {
+            Compression::Zstd => (Some(mcap::Compression::Zstd), ZSTD_LEVEL),
+            Compression::Lz4 => (Some(mcap::Compression::Lz4), 0),
+            Compression::None => (None, 0),
+        };
         let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(ZSTD_LEVEL)
+            .compression(compression)
+            .compression_level(level)
             .compression_threads(options.compression_threads)
             .chunk_size(Some(options.chunk_size))
             .library(format!(
@@ -667,6 +695,7 @@ impl<const D: usize> Recorder<D> {
             plan: agent.plan.clone(),
             world: agent.world.clone(),
             centres: foxglove::centres(agent.world.sensor()),
+            pixels: foxglove::pixels(agent.world.spec().values),
             entries: agent.memory.len(),
             period,
             channels,
@@ -683,14 +712,15 @@ impl<const D: usize> Recorder<D> {
         range: &Range<usize>,
     ) -> impl FnMut(Observation<'_, D>) + use<'a, D> {
         let range = range.clone();
-        let mut group = Vec::new();
+        let (mut group, mut scratch) = (Vec::new(), Vec::new());
         let mut scenes = 0;
         move |seen| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
             let index = seen.index;
-            let recorded = self.encode(&range, seen, &mut group).and_then(|()| {
+            let encoded = self.encode(&range, seen, &mut scratch, &mut group);
+            let recorded = encoded.and_then(|()| {
                 scenes += 1;
                 if scenes < SCENES_PER_SEND && index + 1 < range.end {
                     return Ok(());
@@ -722,11 +752,13 @@ impl<const D: usize> Recorder<D> {
             .map_err(|_| RecordError::WriterStopped)
     }
 
-    /// Appends to `out` the messages of scene `index` of batch `range`.
+    /// Appends to `out` the messages of scene `index` of batch `range`
+    /// (`scratch` holds the outcomes' words on the way).
     fn encode(
         &self,
         range: &Range<usize>,
         seen: Observation<'_, D>,
+        scratch: &mut Vec<(u32, u64)>,
         out: &mut Vec<Encoded>,
     ) -> Result<(), RecordError> {
         let Observation {
@@ -771,10 +803,11 @@ impl<const D: usize> Recorder<D> {
             push(channels.environment, environment.encode_to_vec());
         }
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
-        let outcomes = schema::Outcomes::of(index, validity);
+        let mut outcomes = Vec::new();
+        let valid_triplets = schema::Outcomes::encode_of(index, validity, scratch, &mut outcomes);
         let stats = schema::SceneStats {
             index: index as u32,
-            valid_triplets: outcomes.valid_count,
+            valid_triplets,
             salient_readings: sensed.len() as u32,
             objects_moved: moved(layout, index.checked_sub(1).map(|i| &self.plan[i])) as u32,
         };
@@ -794,9 +827,10 @@ impl<const D: usize> Recorder<D> {
         };
         push(channels.scene, layout_message.encode_to_vec());
         push(channels.stats, stats.encode_to_vec());
-        push(channels.outcomes, outcomes.encode_to_vec());
-        let image = foxglove::raw_image(scene, spec.values, time);
-        push(channels.image, image.encode_to_vec());
+        push(channels.outcomes, outcomes);
+        let mut image = Vec::new();
+        foxglove::encode_raw_image(scene, &self.pixels, time, &mut image);
+        push(channels.image, image);
         let mut annotations = Vec::new();
         let (centres, world) = (&self.centres, foxglove::sensor_world(sensor));
         let objects = &spec.objects;

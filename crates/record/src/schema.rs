@@ -504,6 +504,59 @@ impl Outcomes {
         }
     }
 
+    /// Appends to `out` the encoded [`Outcomes::of`] (the same bytes) and
+    /// returns its `valid_count`, with no message built: the words are
+    /// gathered in `scratch` (cleared first, reused from scene to scene) and
+    /// written as prost writes them, in tag order.
+    pub fn encode_of(
+        index: usize,
+        validity: &umwelt_explore::Validity,
+        scratch: &mut Vec<(u32, u64)>,
+        out: &mut Vec<u8>,
+    ) -> u32 {
+        use prost::encoding::{WireType, encode_key, encode_varint, encoded_len_varint, uint32};
+        let (n, w) = (validity.len(), validity.words());
+        scratch.clear();
+        let (mut upper, mut diagonal) = (0, 0);
+        for i in validity.nonempty_rows_ascending() {
+            let (first, shift) = (i / 64, i % 64);
+            let (row, at) = (&validity.row(i)[first..], (i * w + first) as u32);
+            diagonal += (row[0] >> shift & 1) as u32;
+            for (k, &word) in (0..).zip(row) {
+                // Columns below i belong to the lower triangle.
+                let word = if k == 0 { word & !0 << shift } else { word };
+                if word != 0 {
+                    scratch.push((at + k, word));
+                    upper += word.count_ones();
+                }
+            }
+        }
+        let valid_count = 2 * upper - diagonal;
+        for (tag, value) in [(1, index as u32), (2, n as u32), (3, valid_count)] {
+            if value != 0 {
+                uint32::encode(tag, &value, out);
+            }
+        }
+        if !scratch.is_empty() {
+            let places: usize = scratch
+                .iter()
+                .map(|&(at, _)| encoded_len_varint(u64::from(at)))
+                .sum();
+            out.reserve(places + 8 * scratch.len() + 12);
+            encode_key(4, WireType::LengthDelimited, out);
+            encode_varint(places as u64, out);
+            for &(at, _) in scratch.iter() {
+                encode_varint(u64::from(at), out);
+            }
+            encode_key(5, WireType::LengthDelimited, out);
+            encode_varint(8 * scratch.len() as u64, out);
+            for &(_, word) in scratch.iter() {
+                out.extend_from_slice(&word.to_le_bytes());
+            }
+        }
+        valid_count
+    }
+
     /// The validity matrix these outcomes log, or `None` unless the words are
     /// non-zero, in ascending place, inside the upper triangle of an
     /// `entries × entries` matrix, and set `valid_count` triplets in all.
@@ -553,6 +606,26 @@ mod tests {
         }
         assert!(message("World").unwrap().fields[1].repeated);
         assert!(!message("World").unwrap().fields[0].repeated);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_direct_outcomes_encoding_is_the_messages_encoding(
+            n in 0usize..200,
+            pairs in proptest::collection::vec((0usize..200, 0usize..200), 0..400),
+            index in proptest::prop_oneof![proptest::strategy::Just(0usize), 0usize..1 << 20],
+        ) {
+            let mut v = Validity::new(n);
+            for &(i, j) in pairs.iter().filter(|&&(i, j)| i < n && j < n) {
+                v.set(i, j);
+                v.set(j, i);
+            }
+            let (mut scratch, mut out) = (vec![(7, 7)], vec![7]);
+            let valid = Outcomes::encode_of(index, &v, &mut scratch, &mut out);
+            let expected = Outcomes::of(index, &v);
+            proptest::prop_assert_eq!(valid, expected.valid_count);
+            proptest::prop_assert_eq!(&out[1..], &expected.encode_to_vec()[..]);
+        }
     }
 
     #[test]
