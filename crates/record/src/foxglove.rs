@@ -323,13 +323,32 @@ pub fn sensor_world<const D: usize>(sensor: &Sensor<D>) -> [usize; D] {
     std::array::from_fn(|k| motor_shape[k] + extent[k] - 1)
 }
 
+/// The bytes of one salient point in its annotation: `points` (field 3), a
+/// `Point2` of its two tagged doubles, which prost writes both since every
+/// centre has x > 0 and y > 0.
+pub type PointBytes = [u8; POINT];
+const POINT: usize = 2 + 9 + 9;
+
+/// The [`PointBytes`] of the centre of each sensor position of `sensor`, in position order.
+pub fn centre_bytes<const D: usize>(sensor: &Sensor<D>) -> Vec<PointBytes> {
+    let bytes = |Point2 { x, y }| {
+        let mut point = [0; POINT];
+        point[..3].copy_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
+        point[3..11].copy_from_slice(&x.to_le_bytes());
+        point[11] = 2 << 3 | 1;
+        point[12..].copy_from_slice(&y.to_le_bytes());
+        point
+    };
+    centres(sensor).into_iter().map(bytes).collect()
+}
+
 /// Appends to `out` the encoded [`annotations`] of one scene (the same
-/// bytes), `centres` being the sensor's [`centres`]: the salient points are
-/// written straight from `centres`, with no message built for them (a sim2
-/// scene has about 330, a third of the recorder's encoding work when they
-/// were built and encoded as messages).
+/// bytes), `centres` being the sensor's [`centre_bytes`]: the salient points
+/// are copied from `centres`, with no message built for them (a sim2 scene
+/// has about 330, a third of the recorder's encoding work when they were
+/// built and encoded as messages).
 pub fn encode_annotations<const D: usize>(
-    centres: &[Point2],
+    centres: &[PointBytes],
     salient: impl ExactSizeIterator<Item = usize>,
     layout: &Layout<D>,
     shapes: &[[usize; D]],
@@ -341,8 +360,6 @@ pub fn encode_annotations<const D: usize>(
     let stamp = timestamp(time);
     // The salient points' annotation: its fields as prost writes them, in tag order.
     let (stamp_len, color_len) = (stamp.encoded_len(), SALIENT_COLOR.encoded_len());
-    // Every centre has x > 0 and y > 0, so each point is its two tagged doubles.
-    const POINT: usize = 2 + 9 + 9;
     let body = 1
         + prost::encoding::encoded_len_varint(stamp_len as u64)
         + stamp_len
@@ -359,11 +376,7 @@ pub fn encode_annotations<const D: usize>(
     encode_key(2, WireType::Varint, out);
     encode_varint(points_type::POINTS as u64, out);
     for p in salient {
-        let Point2 { x, y } = centres[p];
-        out.extend_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
-        out.extend_from_slice(&x.to_le_bytes());
-        out.push(2 << 3 | 1);
-        out.extend_from_slice(&y.to_le_bytes());
+        out.extend_from_slice(&centres[p]);
     }
     message::encode(4, &SALIENT_COLOR, out);
     encode_key(7, WireType::SixtyFourBit, out);
@@ -536,7 +549,7 @@ mod tests {
         };
         let expected = annotations(&sensor, &salient, &layout, &shapes, time).encode_to_vec();
         let mut out = vec![7];
-        let (centres, extent) = (centres(&sensor), sensor_world(&sensor));
+        let (centres, extent) = (centre_bytes(&sensor), sensor_world(&sensor));
         encode_annotations(
             &centres,
             salient.iter().copied(),

@@ -160,11 +160,11 @@ pub struct RecordOptions {
 ///
 /// | chunks | instructions | writer thread | bytes per scene | bytes per triplet |
 /// | --- | --- | --- | --- | --- |
-/// | LZ4 (default) | 126.7 M (2.77×) | 51.8 M | 3 599 | 0.034 |
-/// | zstd level 1 | 175.7 M (3.83×) | 100.6 M | 1 877 | 0.018 |
-/// | none | 85.0 M (1.86×) | 10.0 M | 12 846 | 0.120 |
+/// | LZ4 (default) | 122.9 M (2.68×) | 51.6 M | 3 583 | 0.034 |
+/// | zstd level 1 | 171.6 M (3.75×) | 100.7 M | 1 881 | 0.018 |
+/// | none | 81.1 M (1.77×) | 10.0 M | 12 846 | 0.120 |
 ///
-/// (the observers' encoding, 23.5 M, on the batch threads in each). A recorded
+/// (the observers' encoding, 19.6 M, on the batch threads in each). A recorded
 /// study pays the size for every agent: zstd stays available for logs kept
 /// long, no compression for a recording that must cost least.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -361,8 +361,8 @@ pub struct Recorder<const D: usize> {
     recorded: AtomicUsize,
     plan: Vec<Layout<D>>,
     world: World<D>,
-    /// The image point of each sensor position ([`foxglove::centres`]).
-    centres: Vec<foxglove::Point2>,
+    /// The encoded image point of each sensor position ([`foxglove::centre_bytes`]).
+    centres: Vec<foxglove::PointBytes>,
     /// The image pixel of each element value ([`foxglove::pixels`]).
     pixels: [u8; 256],
     entries: usize,
@@ -694,7 +694,7 @@ impl<const D: usize> Recorder<D> {
             recorded: AtomicUsize::new(0),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
-            centres: foxglove::centres(agent.world.sensor()),
+            centres: foxglove::centre_bytes(agent.world.sensor()),
             pixels: foxglove::pixels(agent.world.spec().values),
             entries: agent.memory.len(),
             period,

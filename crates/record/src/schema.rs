@@ -537,22 +537,31 @@ impl Outcomes {
                 uint32::encode(tag, &value, out);
             }
         }
-        if !scratch.is_empty() {
-            let places: usize = scratch
-                .iter()
-                .map(|&(at, _)| encoded_len_varint(u64::from(at)))
-                .sum();
-            out.reserve(places + 8 * scratch.len() + 12);
-            encode_key(4, WireType::LengthDelimited, out);
-            encode_varint(places as u64, out);
-            for &(at, _) in scratch.iter() {
-                encode_varint(u64::from(at), out);
+        if scratch.is_empty() {
+            return valid_count;
+        }
+        // The packed fields, each written into bytes sized for it at once.
+        let places: usize = scratch
+            .iter()
+            .map(|&(at, _)| encoded_len_varint(u64::from(at)))
+            .sum();
+        encode_key(4, WireType::LengthDelimited, out);
+        encode_varint(places as u64, out);
+        let start = out.len();
+        out.resize(start + places, 0);
+        let (bytes, mut k) = (&mut out[start..], 0);
+        for &(mut at, _) in scratch.iter() {
+            while at >= 0x80 {
+                (bytes[k], at, k) = (at as u8 | 0x80, at >> 7, k + 1);
             }
-            encode_key(5, WireType::LengthDelimited, out);
-            encode_varint(8 * scratch.len() as u64, out);
-            for &(_, word) in scratch.iter() {
-                out.extend_from_slice(&word.to_le_bytes());
-            }
+            (bytes[k], k) = (at as u8, k + 1);
+        }
+        encode_key(5, WireType::LengthDelimited, out);
+        encode_varint(8 * scratch.len() as u64, out);
+        let start = out.len();
+        out.resize(start + 8 * scratch.len(), 0);
+        for (bytes, &(_, word)) in out[start..].chunks_exact_mut(8).zip(scratch.iter()) {
+            bytes.copy_from_slice(&word.to_le_bytes());
         }
         valid_count
     }
