@@ -140,12 +140,12 @@ pub struct RecordOptions {
     /// zstd worker threads that compress chunks beside the writer thread,
     /// with [`Compression::Zstd`] only (0: the writer thread compresses them
     /// itself; `mcap` compresses LZ4 on the writer thread). Workers move the
-    /// compression off the writer thread, not its cost: a sim2 run records
-    /// in 214.8 M instructions with 0 workers, 207.8 M with 1 and 208.5 M
-    /// with 2, and 0.3 % more bytes; on 2 cores the batch threads compete with
-    /// them either way.
+    /// compression off the writer thread, not its cost (12-15: a sim2 run
+    /// recorded in 214.8 M instructions with 0 workers, 207.8 M with 1 and
+    /// 208.5 M with 2, for 0.3 % more bytes); on 2 cores the batch threads
+    /// compete with them either way.
     pub compression_threads: u32,
-    /// How the chunks are compressed (see [`ZSTD_LEVEL`] for the choice).
+    /// How the chunks are compressed ([`Compression`] tells the choice).
     pub compression: Compression,
 }
 
@@ -169,7 +169,7 @@ pub struct RecordOptions {
 /// long, no compression for a recording that must cost least.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Compression {
-    /// zstd at [`ZSTD_LEVEL`].
+    /// zstd at level 1 (as well as the default level 3 on these logs, within 2 %, and 1.7× faster).
     Zstd,
     /// LZ4 at its fastest level (the default).
     Lz4,
