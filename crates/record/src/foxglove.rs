@@ -163,22 +163,65 @@ fn pixel(v: u8, values: u8) -> u8 {
     (u32::from(v.saturating_sub(1)) * 255 / span) as u8
 }
 
+/// The `mono8` pixel of every element value (of `1..=values`): one division
+/// per value rather than per element.
+pub fn pixels(values: u8) -> [u8; 256] {
+    std::array::from_fn(|v| pixel(v as u8, values))
+}
+
+/// The encoding of every image.
+const MONO8: &str = "mono8";
+
 /// Scene `scene` (values `1..=values`) at log time `time` as a `mono8` image.
 pub fn raw_image<const D: usize>(scene: &Grid<D>, values: u8, time: u64) -> RawImage {
     let (width, height) = image_size(&scene.shape());
+    let table = pixels(values);
     RawImage {
         timestamp: Some(timestamp(time)),
         width: width as u32,
         height: height as u32,
-        encoding: "mono8".into(),
+        encoding: MONO8.into(),
         step: width as u32,
-        data: {
-            // One division per value rather than per element.
-            let table: [u8; 256] = std::array::from_fn(|v| pixel(v as u8, values));
-            scene.values().iter().map(|&v| table[v as usize]).collect()
-        },
+        data: scene.values().iter().map(|&v| table[v as usize]).collect(),
         frame_id: FRAME.into(),
     }
+}
+
+/// Appends to `out` the encoded [`raw_image`] of `scene` (the same bytes),
+/// `table` being its values' [`pixels`]: the pixels are written straight
+/// into `out`, with no image built.
+pub fn encode_raw_image<const D: usize>(
+    scene: &Grid<D>,
+    table: &[u8; 256],
+    time: u64,
+    out: &mut Vec<u8>,
+) {
+    use prost::encoding::{WireType, encode_key, encode_varint, fixed32, message};
+    let (width, height) = image_size(&scene.shape());
+    let values = scene.values();
+    out.reserve(values.len() + 48);
+    message::encode(1, &timestamp(time), out);
+    // A length-delimited field's key and length (prost omits an empty field).
+    let head = |tag, len: usize, out: &mut Vec<u8>| {
+        if len != 0 {
+            encode_key(tag, WireType::LengthDelimited, out);
+            encode_varint(len as u64, out);
+        }
+    };
+    for (tag, value) in [(2, width as u32), (3, height as u32)] {
+        if value != 0 {
+            fixed32::encode(tag, &value, out);
+        }
+    }
+    head(4, MONO8.len(), out);
+    out.extend_from_slice(MONO8.as_bytes());
+    if width != 0 {
+        fixed32::encode(5, &(width as u32), out);
+    }
+    head(6, values.len(), out);
+    out.extend(values.iter().map(|&v| table[v as usize]));
+    head(7, FRAME.len(), out);
+    out.extend_from_slice(FRAME.as_bytes());
 }
 
 /// The element values of `mono8` pixels made by [`raw_image`], or `None` if a
@@ -280,13 +323,32 @@ pub fn sensor_world<const D: usize>(sensor: &Sensor<D>) -> [usize; D] {
     std::array::from_fn(|k| motor_shape[k] + extent[k] - 1)
 }
 
+/// The bytes of one salient point in its annotation: `points` (field 3), a
+/// `Point2` of its two tagged doubles, which prost writes both since every
+/// centre has x > 0 and y > 0.
+pub type PointBytes = [u8; POINT];
+const POINT: usize = 2 + 9 + 9;
+
+/// The [`PointBytes`] of the centre of each sensor position of `sensor`, in position order.
+pub fn centre_bytes<const D: usize>(sensor: &Sensor<D>) -> Vec<PointBytes> {
+    let bytes = |Point2 { x, y }| {
+        let mut point = [0; POINT];
+        point[..3].copy_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
+        point[3..11].copy_from_slice(&x.to_le_bytes());
+        point[11] = 2 << 3 | 1;
+        point[12..].copy_from_slice(&y.to_le_bytes());
+        point
+    };
+    centres(sensor).into_iter().map(bytes).collect()
+}
+
 /// Appends to `out` the encoded [`annotations`] of one scene (the same
-/// bytes), `centres` being the sensor's [`centres`]: the salient points are
-/// written straight from `centres`, with no message built for them (a sim2
-/// scene has about 330, a third of the recorder's encoding work when they
-/// were built and encoded as messages).
+/// bytes), `centres` being the sensor's [`centre_bytes`]: the salient points
+/// are copied from `centres`, with no message built for them (a sim2 scene
+/// has about 330, a third of the recorder's encoding work when they were
+/// built and encoded as messages).
 pub fn encode_annotations<const D: usize>(
-    centres: &[Point2],
+    centres: &[PointBytes],
     salient: impl ExactSizeIterator<Item = usize>,
     layout: &Layout<D>,
     shapes: &[[usize; D]],
@@ -298,8 +360,6 @@ pub fn encode_annotations<const D: usize>(
     let stamp = timestamp(time);
     // The salient points' annotation: its fields as prost writes them, in tag order.
     let (stamp_len, color_len) = (stamp.encoded_len(), SALIENT_COLOR.encoded_len());
-    // Every centre has x > 0 and y > 0, so each point is its two tagged doubles.
-    const POINT: usize = 2 + 9 + 9;
     let body = 1
         + prost::encoding::encoded_len_varint(stamp_len as u64)
         + stamp_len
@@ -316,11 +376,7 @@ pub fn encode_annotations<const D: usize>(
     encode_key(2, WireType::Varint, out);
     encode_varint(points_type::POINTS as u64, out);
     for p in salient {
-        let Point2 { x, y } = centres[p];
-        out.extend_from_slice(&[3 << 3 | 2, 18, 1 << 3 | 1]);
-        out.extend_from_slice(&x.to_le_bytes());
-        out.push(2 << 3 | 1);
-        out.extend_from_slice(&y.to_le_bytes());
+        out.extend_from_slice(&centres[p]);
     }
     message::encode(4, &SALIENT_COLOR, out);
     encode_key(7, WireType::SixtyFourBit, out);
@@ -493,7 +549,7 @@ mod tests {
         };
         let expected = annotations(&sensor, &salient, &layout, &shapes, time).encode_to_vec();
         let mut out = vec![7];
-        let (centres, extent) = (centres(&sensor), sensor_world(&sensor));
+        let (centres, extent) = (centre_bytes(&sensor), sensor_world(&sensor));
         encode_annotations(
             &centres,
             salient.iter().copied(),
@@ -504,6 +560,30 @@ mod tests {
             &mut out,
         );
         assert_eq!(out[1..], expected[..]);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_direct_image_encoding_is_the_images_encoding(
+            shape in proptest::array::uniform3(1usize..12),
+            values in 2u8..=255,
+            seed in proptest::num::u64::ANY,
+            time in proptest::prop_oneof![proptest::strategy::Just(0u64), 0u64..u64::MAX],
+        ) {
+            // Values in 1..=values, scattered by a multiplicative hash.
+            let value = |k: usize| {
+                let h = (k as u64 ^ seed).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40;
+                1 + (h % u64::from(values)) as u8
+            };
+            let (table, mut out) = (pixels(values), vec![7]);
+            let scene = Grid::from_values(shape, (0..shape.iter().product()).map(value).collect());
+            encode_raw_image(&scene, &table, time, &mut out);
+            proptest::prop_assert_eq!(&out[1..], &raw_image(&scene, values, time).encode_to_vec()[..]);
+            let row = Grid::from_values([shape[0]], (0..shape[0]).map(value).collect());
+            out.truncate(1);
+            encode_raw_image(&row, &table, time, &mut out);
+            proptest::prop_assert_eq!(&out[1..], &raw_image(&row, values, time).encode_to_vec()[..]);
+        }
     }
 
     proptest::proptest! {
