@@ -215,12 +215,16 @@ pub struct RecordConfig {
     /// Seconds of log time between two scenes: scene `k` is logged at `k × scene_period`.
     #[serde(default = "default_scene_period")]
     pub scene_period: f64,
+    /// How the log's chunks are compressed: `"lz4"` (the default), `"zstd"` or `"none"`.
+    #[serde(default)]
+    pub compression: umwelt_record::Compression,
 }
 
 impl Default for RecordConfig {
     fn default() -> Self {
         Self {
             scene_period: default_scene_period(),
+            compression: umwelt_record::Compression::default(),
         }
     }
 }
@@ -234,12 +238,13 @@ impl RecordConfig {
         *self == Self::default()
     }
 
-    /// The recorder's options: `scene_period` as a duration.
+    /// The recorder's options: `scene_period` as a duration, and the chunks' compression.
     pub fn options(&self) -> Result<umwelt_record::RecordOptions> {
         let scene_period = std::time::Duration::try_from_secs_f64(self.scene_period)
             .map_err(|e| key_error("record.scene_period", e))?;
         Ok(umwelt_record::RecordOptions {
             scene_period,
+            compression: self.compression,
             ..umwelt_record::RecordOptions::default()
         })
     }

@@ -226,3 +226,53 @@ fn a_recorded_run_replays_to_the_same_counts() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("recoverable"), "{stderr}");
 }
+
+#[test]
+fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
+    let plain = tmp("compression-plain");
+    let set = ["--set", "scenes.changes=15"];
+    assert!(run("sim1", &plain, &set).status.success());
+    for (key, chunks) in [("lz4", "lz4"), ("zstd", "zstd"), ("none", "")] {
+        let (recorded, replayed) = (tmp(&format!("rec-{key}")), tmp(&format!("rep-{key}")));
+        let log = recorded.with_extension("mcap");
+        let compression = format!("record.compression=\"{key}\"");
+        let out = run(
+            "sim1",
+            &recorded,
+            &[
+                &set[..],
+                &["--set", &compression, "--record", log.to_str().unwrap()],
+            ]
+            .concat(),
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&log).unwrap();
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
+        assert!(!summary.chunk_indexes.is_empty());
+        for chunk in &summary.chunk_indexes {
+            assert_eq!(chunk.compression, chunks, "{key}");
+        }
+        let out = umwelt(&[
+            "replay",
+            log.to_str().unwrap(),
+            "--out",
+            replayed.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            std::fs::read(plain.join("counts.npy")).unwrap(),
+            std::fs::read(replayed.join("counts.npy")).unwrap(),
+            "{key}"
+        );
+    }
+}

@@ -167,11 +167,13 @@ pub struct RecordOptions {
 /// (the observers' encoding, 19.6 M, on the batch threads in each). A recorded
 /// study pays the size for every agent: zstd stays available for logs kept
 /// long, no compression for a recording that must cost least.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Compression {
     /// zstd at level 1 (as well as the default level 3 on these logs, within 2 %, and 1.7× faster).
     Zstd,
     /// LZ4 at its fastest level (the default).
+    #[default]
     Lz4,
     /// Uncompressed chunks.
     None,
@@ -187,7 +189,7 @@ impl Default for RecordOptions {
             capacity: 8,
             scene_period: DEFAULT_SCENE_PERIOD,
             compression_threads: 0,
-            compression: Compression::Lz4,
+            compression: Compression::default(),
         }
     }
 }
