@@ -6,12 +6,14 @@
 //! state at a position is the values of its cells, packed into a [`State`] key
 //! so that two states compare equal iff all their cells are equal.
 //!
-//! [`Sensor::scan`] reads a whole scene: the filter response at every position,
-//! 16 positions at a time in SIMD registers (compiled for several instruction
-//! sets, chosen at run time), compacted without a branch per position, and the
+//! [`Sensor::scan`] reads a whole scene: the filter response at every world
+//! element as if the sensor's origin were on it, 64 elements at a time in SIMD
+//! registers (compiled for several instruction sets, chosen at run time), one
+//! bit per element kept where the element is a position's origin; then the
 //! state of each salient position from the scene's row words (one load per
-//! sensor row). Its results are those of [`Saliency::is_salient`] and
-//! [`Sensor::state`] at every position (property tests in `tests/scan.rs`).
+//! sensor row), one sensor row at a time over all of them. Its results are
+//! those of [`Saliency::is_salient`] and [`Sensor::state`] at every position
+//! (property tests in `tests/scan.rs`).
 //!
 //! ```
 //! use umwelt_world::{Grid, Sensor};
@@ -35,14 +37,19 @@ pub type Motor<const D: usize> = [i32; D];
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct State(pub u128);
 
-/// Scratch space of [`Sensor::scan`]: the salient positions of the scene and
-/// its row words.
+/// Scratch space of [`Sensor::scan`]: the scene padded for whole groups,
+/// the bits of its salient positions and its row words.
 #[derive(Clone, Debug, Default)]
 pub struct ScanBuffer {
-    /// Room for every position; the first `count` are the salient ones.
+    padded: Vec<u8>,
+    /// Bit `e % 64` of word `e / 64`: the position whose origin is element `e` is salient.
+    bits: Vec<u64>,
+    /// The origins of the salient positions, ascending.
     salient: Vec<u32>,
-    count: usize,
     words: Vec<u32>,
+    /// The salient positions' states, in 64 or 128 bits.
+    narrow: Vec<u64>,
+    wide: Vec<u128>,
     /// The clean scan's salient positions and states, for a noisy scan
     /// ([`SceneNoise::scan`](crate::SceneNoise::scan)).
     pub(crate) sensed: Vec<(u32, State)>,
@@ -76,111 +83,54 @@ impl Lane for i32 {
     }
 }
 
-/// Positions whose responses are summed together: one vector register of
-/// 16-bit lanes with AVX2, two with SSE2 or NEON.
-const LANES: usize = 16;
+/// World elements whose responses are summed together: four vector registers
+/// of 16-bit lanes with AVX2, eight with SSE2 or NEON, and one bit word of
+/// the result.
+const GROUP: usize = 64;
 
-/// Chunks of [`LANES`] positions whose responses are summed together, each
-/// weight applied to all of them in turn.
-const BLOCK: usize = 8;
-
-/// `PICK[b][..8]`: the indices of the bits set in byte `b`, lowest first
-/// (then 0s); `PICK[b][8]`: how many there are.
-const PICK: [[u8; 9]; 256] = {
-    let mut table = [[0; 9]; 256];
-    let mut b = 0;
-    while b < 256 {
-        let (mut k, mut bit) = (0, 0);
-        while bit < 8 {
-            if b >> bit & 1 == 1 {
-                table[b][k] = bit as u8;
-                k += 1;
-            }
-            bit += 1;
-        }
-        table[b][8] = k as u8;
-        b += 1;
-    }
-    table
-};
-
-/// Writes to the front of `salient` (grown to room for every position) the
-/// index of every position whose response `Σ_k w_k x_k` exceeds `bound`, in
-/// index order, and returns how many there are.
+/// Sets bit `e % GROUP` of `bits[e / GROUP]` for every position origin `e`
+/// (a bit of `origins`) whose response `Σ_k w_k x_{e + o_k}` exceeds `bound`,
+/// and clears the others; `values` are the world's, padded so that every read
+/// lies inside.
 ///
-/// Positions come in rows of `row` (the last axis), contiguous in the world;
-/// `rows` holds the flat world index of each row's first position. A row is
-/// read in blocks of up to [`BLOCK`] chunks of [`LANES`] positions, the sum of
-/// shifted, weighted slices of the world; each chunk is compared with the
-/// bound into a mask, and each byte's [`PICK`] entry writes the salient
-/// positions of its 8 at the end of the list (8 writes, the salient ones
-/// kept): no branch per position. The last `row % LANES` positions of a row
-/// are summed one at a time, each written at the end of the list, which grows
-/// by one if it is salient.
+/// Every element is summed as if the sensor's origin were on it, whether or
+/// not it is a position (`origins` then masks its bit out): one pass over
+/// the world in groups of [`GROUP`] elements, each weight applied to a whole
+/// group in turn, without a branch or a row boundary. In every lane the sum is
+/// the same as the position's response, term by term in weight order.
 ///
 /// Compiled for several instruction sets, the best one the CPU has chosen
 /// at run time.
 #[multiversion(targets = "simd")]
-fn salient_positions<L: Lane>(
+fn responses_above<L: Lane>(
     values: &[u8],
     weights: &[L],
     offsets: &[usize],
-    rows: &[usize],
-    row: usize,
+    origins: &[u64],
     bound: L,
-    salient: &mut Vec<u32>,
-) -> usize {
-    if salient.len() < rows.len() * row {
-        salient.resize(rows.len() * row, 0);
-    }
-    let mut count = 0;
-    let full = row - row % LANES;
-    for (r, &base) in rows.iter().enumerate() {
-        let first = r * row;
-        for start in (0..full).step_by(LANES * BLOCK) {
-            let chunks = ((full - start) / LANES).min(BLOCK);
-            let mut acc = [[L::default(); LANES]; BLOCK];
-            for (&w, &o) in weights.iter().zip(offsets) {
-                let x = &values[base + o + start..][..chunks * LANES];
-                for (acc, x) in acc.iter_mut().zip(x.chunks_exact(LANES)) {
-                    for (a, &x) in acc.iter_mut().zip(x) {
-                        *a += w * L::from(x);
-                    }
-                }
-            }
-            for (c, acc) in acc[..chunks].iter().enumerate() {
-                // Bit `j` says whether position `start + c·LANES + j` is salient.
-                let mask = acc.iter().enumerate().fold(0, |m, (j, &response)| {
-                    m | usize::from(response > bound) << j
-                });
-                for h in 0..LANES / 8 {
-                    let byte = mask >> (8 * h) & 0xff;
-                    let at = (first + start + c * LANES + 8 * h) as u32;
-                    // At most `at` positions were salient before these 8
-                    // (positions `at..at + 8`), so their 8 writes fit.
-                    let out: &mut [u32; 8] = (&mut salient[count..count + 8])
-                        .try_into()
-                        .expect("8 positions");
-                    let pick = &PICK[byte];
-                    for (out, &bit) in out.iter_mut().zip(&pick[..8]) {
-                        *out = at + u32::from(bit);
-                    }
-                    count += usize::from(pick[8]);
-                }
+    bits: &mut [u64],
+) {
+    for (g, (bits, &origins)) in bits.iter_mut().zip(origins).enumerate() {
+        let start = g * GROUP;
+        let mut acc = [L::default(); GROUP];
+        for (&w, &o) in weights.iter().zip(offsets) {
+            let x: &[u8; GROUP] = values[start + o..][..GROUP].try_into().expect("a group");
+            for (a, &x) in acc.iter_mut().zip(x) {
+                *a += w * L::from(x);
             }
         }
-        for p in full..row {
-            let response = weights
-                .iter()
-                .zip(offsets)
-                .fold(L::default(), |s, (&w, &o)| {
-                    s + w * L::from(values[base + o + p])
-                });
-            salient[count] = (first + p) as u32;
-            count += usize::from(response > bound);
+        let mut flags = [0u8; GROUP];
+        for (flag, &response) in flags.iter_mut().zip(&acc) {
+            *flag = u8::from(response > bound);
         }
+        // Eight flags at a time: bytes of 0 or 1 gathered into the top byte
+        // by one multiplication (byte `j` lands on bit `56 + j`, no carries).
+        let above = flags.chunks_exact(8).enumerate().fold(0, |m, (c, flags)| {
+            let flags = u64::from_le_bytes(flags.try_into().expect("8 flags"));
+            m | (flags.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * c)
+        });
+        *bits = above & origins;
     }
-    count
 }
 
 /// The row words of a world: `words[e] = Σ_{c < width} x_{e+c} << (c · bits)`
@@ -207,6 +157,32 @@ fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
     }
 }
 
+/// Writes to `states` the state at each of the origins `salient` from the
+/// world's row words: `Σ_k words[e + o_k] << (k · row_bits)` for the sensor
+/// rows' offsets `o_k` (`rows` = the offsets and `row_bits`), one sensor row
+/// at a time over every origin.
+fn join<T>(
+    words: &[u32],
+    (offsets, row_bits): (&[usize], u32),
+    salient: &[u32],
+    states: &mut Vec<T>,
+) where
+    T: Copy + From<u32> + std::ops::Shl<u32, Output = T> + std::ops::BitOr<Output = T>,
+{
+    states.clear();
+    states.extend(
+        salient
+            .iter()
+            .map(|&e| T::from(words[e as usize + offsets[0]])),
+    );
+    for (k, &o) in offsets.iter().enumerate().skip(1) {
+        let shift = k as u32 * row_bits;
+        for (state, &e) in states.iter_mut().zip(salient) {
+            *state = *state | T::from(words[e as usize + o]) << shift;
+        }
+    }
+}
+
 /// A box-shaped sensor in a world of a given shape.
 #[derive(Clone, Debug)]
 pub struct Sensor<const D: usize> {
@@ -216,8 +192,11 @@ pub struct Sensor<const D: usize> {
     offsets: Vec<usize>,
     /// Flat world index of the origin of each position.
     bases: Vec<usize>,
-    /// Flat world index of the first position of each row of positions (along the last axis).
-    rows: Vec<usize>,
+    /// Bit `e % 64` of word `e / 64`: element `e` is the origin of a position
+    /// (up to the last position's origin, in whole words).
+    origins: Vec<u64>,
+    /// The position whose origin is element `e` (for every origin `e`).
+    position_of: Vec<u32>,
     /// Bits per cell in a [`State`].
     bits: u32,
     /// Flat world offsets of the first cell of each sensor row (along the last axis).
@@ -260,12 +239,20 @@ impl<const D: usize> Sensor<D> {
                 .map(|(o, at)| (o, at % 64))
                 .collect()
         };
+        let span = bases[bases.len() - 1] + 1;
+        let mut origins = vec![0; span.div_ceil(GROUP)];
+        let mut position_of = vec![0; span];
+        for (p, &e) in bases.iter().enumerate() {
+            origins[e / GROUP] |= 1 << (e % GROUP);
+            position_of[e] = p as u32;
+        }
         Ok(Self {
             shape,
             motor_shape,
             low: fields(0),
             high: fields(1),
-            rows: bases.iter().step_by(motor_shape[D - 1]).copied().collect(),
+            origins,
+            position_of,
             row_offsets: offsets.iter().step_by(shape[D - 1]).copied().collect(),
             row_bits: Some(shape[D - 1] as u32 * bits).filter(|&b| b <= u32::BITS),
             bases,
@@ -374,52 +361,71 @@ impl<const D: usize> Sensor<D> {
         mut visit: impl FnMut(usize, State),
     ) {
         let values = grid.values();
-        let row = self.motor_shape[D - 1];
-        let (offsets, rows, bound) = (&self.offsets, &self.rows, saliency.bound());
+        let ScanBuffer {
+            padded,
+            bits,
+            salient,
+            words,
+            narrow,
+            wide,
+            ..
+        } = buffer;
+        let (offsets, bound) = (&self.offsets, saliency.bound());
+        // Group `g` reads elements `64 g ..= 64 g + 63 + o_max`: the groups
+        // whose reads lie inside the values read them, the last few a padded
+        // copy of the values from their first element.
+        let groups = self.origins.len();
+        let reads = GROUP + offsets[offsets.len() - 1];
+        let inside = (values.len() + GROUP).saturating_sub(reads) / GROUP;
+        let inside = inside.min(groups);
+        padded.clear();
+        padded.extend_from_slice(&values[inside * GROUP..]);
+        padded.resize((groups - inside) * GROUP + reads - GROUP, 0);
+        bits.resize(groups, 0);
+        let (head, tail) = bits.split_at_mut(inside);
+        let (origins, last) = self.origins.split_at(inside);
         // Responses fit the lanes (see `Saliency`), so clamping keeps `r > bound` exact.
-        buffer.count = match saliency.narrow_weights() {
-            Some(w) => salient_positions(
-                values,
-                w,
-                offsets,
-                rows,
-                row,
-                <i16 as Lane>::clamp(bound),
-                &mut buffer.salient,
-            ),
-            None => salient_positions(
-                values,
-                saliency.weights(),
-                offsets,
-                rows,
-                row,
-                <i32 as Lane>::clamp(bound),
-                &mut buffer.salient,
-            ),
-        };
-        let salient = &buffer.salient[..buffer.count];
+        match saliency.narrow_weights() {
+            Some(w) => {
+                let bound = <i16 as Lane>::clamp(bound);
+                responses_above(values, w, offsets, origins, bound, head);
+                responses_above(padded, w, offsets, last, bound, tail);
+            }
+            None => {
+                let (w, bound) = (saliency.weights(), <i32 as Lane>::clamp(bound));
+                responses_above(values, w, offsets, origins, bound, head);
+                responses_above(padded, w, offsets, last, bound, tail);
+            }
+        }
+        salient.clear();
+        for (k, &word) in bits.iter().enumerate() {
+            let mut rest = word;
+            while rest != 0 {
+                salient.push((k * GROUP) as u32 + rest.trailing_zeros());
+                rest &= rest - 1;
+            }
+        }
+        let position = |e: u32| self.position_of[e as usize] as usize;
         match self.row_bits {
             Some(row_bits) if !salient.is_empty() => {
-                row_words(values, self.shape[D - 1], self.bits, &mut buffer.words);
-                let words = &buffer.words;
-                // Side by side, in 64 bits when the whole state fits them.
-                let join = |base: usize| -> State {
-                    let rows = self.row_offsets.iter().map(|&o| words[base + o]);
-                    if self.cell_count() as u32 * self.bits <= u64::BITS {
-                        let word = rows.rev().fold(0, |s, w| s << row_bits | u64::from(w));
-                        State(u128::from(word))
-                    } else {
-                        State(rows.rev().fold(0, |s, w| s << row_bits | u128::from(w)))
+                row_words(values, self.shape[D - 1], self.bits, words);
+                let rows = (&self.row_offsets[..], row_bits);
+                // In 64 bits when the whole state fits them.
+                if self.cell_count() as u32 * self.bits <= u64::BITS {
+                    join(words, rows, salient, narrow);
+                    for (&e, &state) in salient.iter().zip(narrow.iter()) {
+                        visit(position(e), State(u128::from(state)));
                     }
-                };
-                for &index in salient {
-                    visit(index as usize, join(self.bases[index as usize]));
+                } else {
+                    join(words, rows, salient, wide);
+                    for (&e, &state) in salient.iter().zip(wide.iter()) {
+                        visit(position(e), State(state));
+                    }
                 }
             }
             _ => {
-                for &index in salient {
-                    let index = index as usize;
-                    visit(index, self.pack(values, self.bases[index]));
+                for &e in salient.iter() {
+                    visit(position(e), self.pack(values, e as usize));
                 }
             }
         }
