@@ -7,7 +7,7 @@
 //! so that two states compare equal iff all their cells are equal.
 //!
 //! [`Sensor::scan`] reads a whole scene: the filter response at every world
-//! element as if the sensor's origin were on it, 64 elements at a time in SIMD
+//! element as if the sensor's origin were on it, 128 elements at a time in SIMD
 //! registers (compiled for several instruction sets, chosen at run time), one
 //! bit per element kept where the element is a position's origin; then the
 //! state of each salient position from the scene's row words (one load per
@@ -83,15 +83,17 @@ impl Lane for i32 {
     }
 }
 
-/// World elements whose responses are summed together: four vector registers
-/// of 16-bit lanes with AVX2, eight with SSE2 or NEON, and one bit word of
-/// the result.
-const GROUP: usize = 64;
+/// World elements whose responses are summed together: eight vector
+/// registers of 16-bit lanes with AVX2, and [`WORDS`] bit words of the result.
+const GROUP: usize = 128;
 
-/// Sets bit `e % GROUP` of `bits[e / GROUP]` for every position origin `e`
+/// Bit words per group.
+const WORDS: usize = GROUP / 64;
+
+/// Sets bit `e % 64` of `bits[e / 64]` for every position origin `e`
 /// (a bit of `origins`) whose response `Σ_k w_k x_{e + o_k}` exceeds `bound`,
-/// and clears the others; `values` are the world's, padded so that every read
-/// lies inside.
+/// and clears the others; `values` holds every element the groups read (the
+/// world's, or a padded copy of its tail for the last groups).
 ///
 /// Every element is summed as if the sensor's origin were on it, whether or
 /// not it is a position (`origins` then masks its bit out): one pass over
@@ -110,7 +112,10 @@ fn responses_above<L: Lane>(
     bound: L,
     bits: &mut [u64],
 ) {
-    for (g, (bits, &origins)) in bits.iter_mut().zip(origins).enumerate() {
+    let groups = bits
+        .chunks_exact_mut(WORDS)
+        .zip(origins.chunks_exact(WORDS));
+    for (g, (bits, origins)) in groups.enumerate() {
         let start = g * GROUP;
         let mut acc = [L::default(); GROUP];
         for (&w, &o) in weights.iter().zip(offsets) {
@@ -125,11 +130,13 @@ fn responses_above<L: Lane>(
         }
         // Eight flags at a time: bytes of 0 or 1 gathered into the top byte
         // by one multiplication (byte `j` lands on bit `56 + j`, no carries).
-        let above = flags.chunks_exact(8).enumerate().fold(0, |m, (c, flags)| {
-            let flags = u64::from_le_bytes(flags.try_into().expect("8 flags"));
-            m | (flags.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * c)
-        });
-        *bits = above & origins;
+        for ((bits, &origins), flags) in bits.iter_mut().zip(origins).zip(flags.chunks_exact(64)) {
+            let above = flags.chunks_exact(8).enumerate().fold(0, |m, (c, flags)| {
+                let flags = u64::from_le_bytes(flags.try_into().expect("8 flags"));
+                m | (flags.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * c)
+            });
+            *bits = above & origins;
+        }
     }
 }
 
@@ -240,10 +247,10 @@ impl<const D: usize> Sensor<D> {
                 .collect()
         };
         let span = bases[bases.len() - 1] + 1;
-        let mut origins = vec![0; span.div_ceil(GROUP)];
+        let mut origins = vec![0; span.div_ceil(GROUP) * WORDS];
         let mut position_of = vec![0; span];
         for (p, &e) in bases.iter().enumerate() {
-            origins[e / GROUP] |= 1 << (e % GROUP);
+            origins[e / 64] |= 1 << (e % 64);
             position_of[e] = p as u32;
         }
         Ok(Self {
@@ -371,19 +378,19 @@ impl<const D: usize> Sensor<D> {
             ..
         } = buffer;
         let (offsets, bound) = (&self.offsets, saliency.bound());
-        // Group `g` reads elements `64 g ..= 64 g + 63 + o_max`: the groups
+        // Group `g` reads elements `128 g ..= 128 g + 127 + o_max`: the groups
         // whose reads lie inside the values read them, the last few a padded
         // copy of the values from their first element.
-        let groups = self.origins.len();
+        let groups = self.origins.len() / WORDS;
         let reads = GROUP + offsets[offsets.len() - 1];
         let inside = (values.len() + GROUP).saturating_sub(reads) / GROUP;
         let inside = inside.min(groups);
         padded.clear();
         padded.extend_from_slice(&values[inside * GROUP..]);
         padded.resize((groups - inside) * GROUP + reads - GROUP, 0);
-        bits.resize(groups, 0);
-        let (head, tail) = bits.split_at_mut(inside);
-        let (origins, last) = self.origins.split_at(inside);
+        bits.resize(self.origins.len(), 0);
+        let (head, tail) = bits.split_at_mut(inside * WORDS);
+        let (origins, last) = self.origins.split_at(inside * WORDS);
         // Responses fit the lanes (see `Saliency`), so clamping keeps `r > bound` exact.
         match saliency.narrow_weights() {
             Some(w) => {
@@ -401,7 +408,7 @@ impl<const D: usize> Sensor<D> {
         for (k, &word) in bits.iter().enumerate() {
             let mut rest = word;
             while rest != 0 {
-                salient.push((k * GROUP) as u32 + rest.trailing_zeros());
+                salient.push((k * 64) as u32 + rest.trailing_zeros());
                 rest &= rest - 1;
             }
         }

@@ -1,7 +1,7 @@
 //! The sensor's scan against the straightforward reading of every position:
 //! the filter response summed cell by cell against the bound, and the state
 //! read cell by cell, on random worlds, sensors and filters of dimension 1, 2
-//! and 3. Worlds span one or several groups of 64 elements, the last ones
+//! and 3. Worlds span one or several groups of 128 elements, the last ones
 //! read from a padded copy or (1D, small sensors) all from the world itself;
 //! filters are small enough for 16-bit responses or not;
 //! cells take 4 or 8 bits, so sensor rows fit a row word or do not.
