@@ -21,8 +21,8 @@ pub enum WorldError {
         /// World extent.
         world: Vec<usize>,
     },
-    /// More sensor positions than scans can index.
-    #[error("the world {0:?} has more than 2^31 sensor positions")]
+    /// More sensor positions, or world elements, than scans can index.
+    #[error("the world {0:?} has more than 2^31 sensor positions or 2^32 elements")]
     TooManyPositions(Vec<usize>),
     /// The packed state key would need more than 128 bits.
     #[error("{cells} sensor cells with values 1..={values} exceed the 128-bit sensory state key")]

@@ -226,13 +226,14 @@ impl<const D: usize> Sensor<D> {
         }
         let bits = (u8::BITS - values.leading_zeros()).next_power_of_two();
         let cells = volume(shape);
-        if cells as u32 * bits > u128::BITS {
+        if cells.saturating_mul(bits as usize) > u128::BITS as usize {
             return Err(WorldError::StateTooLarge { cells, values });
         }
         let world_strides = strides(world);
         let flat = |coords: [usize; D]| (0..D).map(|k| coords[k] * world_strides[k]).sum();
         let motor_shape: [usize; D] = std::array::from_fn(|k| world[k] - shape[k] + 1);
-        if volume(motor_shape) > i32::MAX as usize {
+        // Scans index positions as `u32` (below 2^31) and world elements as `u32`.
+        if volume(motor_shape) > i32::MAX as usize || volume(world) > u32::MAX as usize {
             return Err(WorldError::TooManyPositions(world.to_vec()));
         }
         let offsets: Vec<usize> = (0..cells).map(|c| flat(unravel(shape, c))).collect();
@@ -475,6 +476,20 @@ mod tests {
         assert!(matches!(
             Sensor::new([100, 100], [6, 6], 10),
             Err(WorldError::StateTooLarge { .. })
+        ));
+        // 2^32 cells would wrap to none in a 32-bit product.
+        assert!(matches!(
+            Sensor::new([1 << 16, 1 << 16], [1 << 16, 1 << 16], 1),
+            Err(WorldError::StateTooLarge { .. })
+        ));
+    }
+
+    #[test]
+    fn a_world_beyond_32_bit_element_indices_is_an_error_before_any_allocation() {
+        // 2^27 sensor positions (fewer than 2^31) but 2^33 world elements.
+        assert!(matches!(
+            Sensor::new([1 << 27, 64], [1, 64], 1),
+            Err(WorldError::TooManyPositions(_))
         ));
     }
 
