@@ -1,8 +1,9 @@
 //! Block means of C against the ground truth (the experimenter's view), and
 //! the means of any grouping of its entries.
 //!
-//! The means are taken over `C = counts / scenes`, computed row by row from
-//! the counts: no `n × n` matrix of C is built.
+//! The means are taken over `C = counts / scenes`, computed entry by entry
+//! from the counts over the group's pairs only: no row or matrix of C is
+//! built, and a group of `m` entries costs `m²` reads, not `m·n`.
 //!
 //! ```
 //! use ndarray::arr2;
@@ -35,15 +36,12 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
     let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
-        let mut row = vec![0.0; counts.len()];
-        let mut sum = 0.0;
-        for &i in &members {
-            counts.probability_row(i, &mut row);
-            sum = members
+        let sum = members.iter().fold(0.0, |sum, &i| {
+            members
                 .iter()
                 .filter(|&&j| j != i)
-                .fold(sum, |sum, &j| sum + row[j]);
-        }
+                .fold(sum, |sum, &j| sum + counts.probability_at(i, j))
+        });
         sum / pairs as f64
     })
 }

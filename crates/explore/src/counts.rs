@@ -157,11 +157,26 @@ impl CountMatrix {
         each!(self, a => a.mapv(Count::wide))
     }
 
-    /// The same counts in a matrix whose type holds `capacity`.
+    /// The same counts in a matrix whose type holds `capacity`: each count
+    /// written once into a fresh matrix, in parallel (a large memory's
+    /// snapshot is a copy of hundreds of megabytes).
     pub fn with_capacity(&self, capacity: u32) -> Self {
-        let mut out = Self::zeros(self.len(), capacity);
-        each!(&mut out, o => each!(self, a => add(o.view_mut(), a.view())));
-        out
+        fn copy<T: Count, S: Count>(a: &Array2<S>) -> Array2<T> {
+            let a = a.as_standard_layout();
+            let values = a.as_slice().expect("standard layout");
+            // At least 64 Ki counts per task: small matrices stay on one thread.
+            let copied = values
+                .par_iter()
+                .with_min_len(1 << 16)
+                .map(|&c| T::narrow(c.wide()))
+                .collect();
+            Array2::from_shape_vec(a.dim(), copied).expect("the same shape")
+        }
+        match Self::element_bytes_for(capacity) {
+            1 => Self::U8(each!(self, a => copy(a))),
+            2 => Self::U16(each!(self, a => copy(a))),
+            _ => Self::U32(each!(self, a => copy(a))),
+        }
     }
 
     /// An `n × n` matrix of `value(i, j) ≤ capacity`, in the type for `capacity`.
@@ -376,6 +391,13 @@ impl Counts {
             self.probability_row(i, row.as_slice_mut().expect("standard layout"));
         }
         c
+    }
+
+    /// `C[i][j]`: the same value as [`Counts::probability`]'s, bit for bit,
+    /// without the row or the matrix.
+    #[inline]
+    pub fn probability_at(&self, i: usize, j: usize) -> f64 {
+        f64::from(self.valid.get(i, j)) / f64::from(self.explored(i, j).max(1))
     }
 
     /// Row `i` of C into `out` (length `n`): the same values as
@@ -670,8 +692,55 @@ mod tests {
                     .zip(c.row(i))
                     .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "n = {n}, scenes = {scenes}, row {i}");
+                let entries =
+                    (0..n).all(|j| counts.probability_at(i, j).to_bits() == row[j].to_bits());
+                assert!(entries, "n = {n}, scenes = {scenes}, entries of row {i}");
             }
         }
+    }
+
+    #[test]
+    fn entries_of_c_of_a_learning_memory_are_its_dense_c_bit_for_bit() {
+        // Entries known over different scenes: C = counts / min(e_i, e_j).
+        let n = 40;
+        let valid = Array2::from_shape_fn((n, n), |(i, j)| {
+            (umwelt_world::mix((i * n + j) as u64) % 8) as u32
+        });
+        let counts = Counts {
+            exposed: (0..n as u32).map(|i| 7 + i % 5).collect(),
+            ..Counts::from_parts(11, valid)
+        };
+        assert!(!counts.uniform());
+        let c = counts.probability();
+        for ((i, j), &value) in c.indexed_iter() {
+            assert_eq!(
+                counts.probability_at(i, j).to_bits(),
+                value.to_bits(),
+                "({i}, {j})"
+            );
+        }
+        assert!(c.iter().any(|&v| v > 0.5) && c.iter().any(|&v| v > 0.0 && v < 0.2));
+    }
+
+    #[test]
+    fn a_copy_in_another_type_holds_the_same_counts() {
+        // Wide to narrow and back, and a matrix not in standard layout.
+        let n = 300;
+        let valid = Array2::from_shape_fn((n, n), |(i, j)| {
+            (umwelt_world::mix((i * n + j) as u64) % 200) as u32
+        });
+        let wide = CountMatrix::U32(valid.clone());
+        for capacity in [200, 1_000, 100_000] {
+            let copy = wide.with_capacity(capacity);
+            assert_eq!(
+                copy.element_bytes(),
+                CountMatrix::element_bytes_for(capacity)
+            );
+            assert_eq!(copy.to_u32(), valid);
+            assert_eq!(copy.with_capacity(u32::MAX).to_u32(), valid);
+        }
+        let transposed = CountMatrix::U32(valid.t().to_owned());
+        assert_eq!(transposed.with_capacity(255).to_u32(), valid.t());
     }
 
     #[test]
