@@ -248,43 +248,43 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
     );
     bar.finish_and_clear();
     let counts = &history.last().expect("at least one scene").1;
-    let findings = run.cluster(&config, counts)?;
-    let labels = &findings.labels;
-    let order = order_by_means(labels, &findings.metrics.cluster_means);
-
     let staged = StagedDir::new(&out, run_output)?;
     let dir = staged.path();
-    let AgentRun {
-        agent,
-        truth,
-        mut timing,
-    } = run;
-    timing.time(Stage::Output, || -> Result<()> {
-        let boundaries: Vec<usize> = (1..order.len())
-            .filter(|&i| labels[order[i]] != labels[order[i - 1]])
-            .collect();
-        std::fs::create_dir_all(dir.join("figures"))
-            .with_context(|| format!("cannot create {}", dir.join("figures").display()))
-            .at_run_time()?;
-        let first = agent.first_scene();
-        let world = &agent.world;
-        let memory = &agent.memory;
-        write_npy(
-            &dir.join("scene.npy"),
-            &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
-        )?;
-        write_npy(
-            &dir.join("salient.npy"),
-            &ArrayD::from_shape_vec(
-                IxDyn(&world.sensor().motor_shape()),
-                world.sensor().salient_map(&first, world.saliency()),
-            )?,
-        )?;
-        // The counts (n² values, the largest file by far) are written on their own
-        // thread while the figures are drawn on rayon's: the one is the kernel's
-        // copying, the other arithmetic.
-        let (written, drawn) = std::thread::scope(|scope| {
-            let writer = scope.spawn(|| write_counts(&dir.join("counts.npy"), counts.valid()));
+    // The counts (n² values, the largest file by far) are written on their own
+    // thread from the end of the exploration on, beside the clustering and the
+    // figures: the one is the kernel's copying and the disk's, the others
+    // arithmetic. The output stage times what is left once clustering is done.
+    let (findings, timing) = std::thread::scope(|scope| -> Result<_> {
+        let writer = scope.spawn(|| write_counts(&dir.join("counts.npy"), counts.valid()));
+        let findings = run.cluster(&config, counts)?;
+        let labels = &findings.labels;
+        let order = order_by_means(labels, &findings.metrics.cluster_means);
+        let AgentRun {
+            agent,
+            truth,
+            mut timing,
+        } = run;
+        timing.time(Stage::Output, || -> Result<()> {
+            let boundaries: Vec<usize> = (1..order.len())
+                .filter(|&i| labels[order[i]] != labels[order[i - 1]])
+                .collect();
+            std::fs::create_dir_all(dir.join("figures"))
+                .with_context(|| format!("cannot create {}", dir.join("figures").display()))
+                .at_run_time()?;
+            let first = agent.first_scene();
+            let world = &agent.world;
+            let memory = &agent.memory;
+            write_npy(
+                &dir.join("scene.npy"),
+                &ArrayD::from_shape_vec(IxDyn(&first.shape()), first.values().to_vec())?,
+            )?;
+            write_npy(
+                &dir.join("salient.npy"),
+                &ArrayD::from_shape_vec(
+                    IxDyn(&world.sensor().motor_shape()),
+                    world.sensor().salient_map(&first, world.saliency()),
+                )?,
+            )?;
             let drawn = draw(
                 &dir.join("figures"),
                 &agent,
@@ -297,54 +297,51 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
                 },
             )
             .at_run_time();
-            (
-                writer.join().expect("the counts' writer does not panic"),
-                drawn,
-            )
-        });
-        written?;
-        drawn?;
-        // A memory that kept learning: each entry's acquisition scene, and
-        // the scenes each pair was explored (derived from them).
-        if !counts.uniform() {
-            let acquired = Array1::from_vec(memory.acquisitions());
-            write_npy(&dir.join("acquired.npy"), &acquired)?;
+            writer.join().expect("the counts' writer does not panic")?;
+            drawn?;
+            // A memory that kept learning: each entry's acquisition scene, and
+            // the scenes each pair was explored (derived from them).
+            if !counts.uniform() {
+                let acquired = Array1::from_vec(memory.acquisitions());
+                write_npy(&dir.join("acquired.npy"), &acquired)?;
+                if n < LARGE {
+                    write_counts(&dir.join("explored.npy"), &counts.explored_matrix())?;
+                }
+            }
+            // C and T follow from the counts and the memory: written below `LARGE` entries only.
             if n < LARGE {
-                write_counts(&dir.join("explored.npy"), &counts.explored_matrix())?;
+                write_npy(&dir.join("C.npy"), &counts.probability())?;
+                write_npy(
+                    &dir.join("T.npy"),
+                    &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
+                )?;
             }
-        }
-        // C and T follow from the counts and the memory: written below `LARGE` entries only.
-        if n < LARGE {
-            write_npy(&dir.join("C.npy"), &counts.probability())?;
+            let cells = world.sensor().cell_count();
+            let mut entries = Array2::<i32>::zeros((n, D + cells));
+            for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
+                let state = world.sensor().cells(entry.state);
+                let values = entry
+                    .motor
+                    .iter()
+                    .copied()
+                    .chain(state.iter().map(|&x| i32::from(x)));
+                for (k, v) in values.enumerate() {
+                    row[k] = v;
+                }
+            }
+            write_npy(&dir.join("memory.npy"), &entries)?;
+            let column = |v: &[i64]| Array1::from_vec(v.to_vec());
             write_npy(
-                &dir.join("T.npy"),
-                &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),
+                &dir.join("truth.npy"),
+                &Array1::from_iter(truth.iter().map(|t| t.code())),
             )?;
-        }
-        let cells = world.sensor().cell_count();
-        let mut entries = Array2::<i32>::zeros((n, D + cells));
-        for (mut row, entry) in entries.rows_mut().into_iter().zip(memory.entries()) {
-            let state = world.sensor().cells(entry.state);
-            let values = entry
-                .motor
-                .iter()
-                .copied()
-                .chain(state.iter().map(|&x| i32::from(x)));
-            for (k, v) in values.enumerate() {
-                row[k] = v;
-            }
-        }
-        write_npy(&dir.join("memory.npy"), &entries)?;
-        let column = |v: &[i64]| Array1::from_vec(v.to_vec());
-        write_npy(
-            &dir.join("truth.npy"),
-            &Array1::from_iter(truth.iter().map(|t| t.code())),
-        )?;
-        let label_column: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
-        write_npy(&dir.join("labels.npy"), &column(&label_column))?;
-        let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
-        write_npy(&dir.join("order.npy"), &column(&order_column))?;
-        Ok(())
+            let label_column: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
+            write_npy(&dir.join("labels.npy"), &column(&label_column))?;
+            let order_column: Vec<i64> = order.iter().map(|&i| i as i64).collect();
+            write_npy(&dir.join("order.npy"), &column(&order_column))?;
+            Ok(())
+        })?;
+        Ok((findings, timing))
     })?;
     let mut summary = Summary {
         version: env!("CARGO_PKG_VERSION"),
