@@ -1,9 +1,10 @@
 //! Block means of C against the ground truth (the experimenter's view), and
 //! the means of any grouping of its entries.
 //!
-//! The means are taken over `C = counts / scenes`, computed entry by entry
-//! from the counts over the group's pairs only: no row or matrix of C is
-//! built, and a group of `m` entries costs `m²` reads, not `m·n`.
+//! The means are taken over `C = counts / scenes`, read from the counts at
+//! the group's columns only (`Counts::probability_columns`): no `n × n`
+//! matrix of C is built, and a group of `m` entries costs `m²` reads, not
+//! `m·n`.
 //!
 //! ```
 //! use ndarray::arr2;
@@ -36,12 +37,16 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
     let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
-        let sum = members.iter().fold(0.0, |sum, &i| {
-            members
+        let mut row = vec![0.0; members.len()];
+        let mut sum = 0.0;
+        for &i in &members {
+            counts.probability_columns(i, &members, &mut row);
+            sum = members
                 .iter()
-                .filter(|&&j| j != i)
-                .fold(sum, |sum, &j| sum + counts.probability_at(i, j))
-        });
+                .zip(&row)
+                .filter(|&(&j, _)| j != i)
+                .fold(sum, |sum, (_, &c)| sum + c);
+        }
         sum / pairs as f64
     })
 }

@@ -393,11 +393,34 @@ impl Counts {
         c
     }
 
-    /// `C[i][j]`: the same value as [`Counts::probability`]'s, bit for bit,
-    /// without the row or the matrix.
-    #[inline]
-    pub fn probability_at(&self, i: usize, j: usize) -> f64 {
-        f64::from(self.valid.get(i, j)) / f64::from(self.explored(i, j).max(1))
+    /// `C[i][j]` for each `j` of `columns`, in order, into `out` (of the same
+    /// length): the values of [`Counts::probability_row`] at those columns,
+    /// bit for bit, without the rest of the row.
+    pub fn probability_columns(&self, i: usize, columns: &[usize], out: &mut [f64]) {
+        if !self.uniform() {
+            for (o, &j) in out.iter_mut().zip(columns) {
+                *o = f64::from(self.valid.get(i, j)) / f64::from(self.explored(i, j).max(1));
+            }
+            return;
+        }
+        let scenes = f64::from(self.scenes.max(1));
+        if columns.len() > self.scenes as usize {
+            // As `probability_row`: a table of the quotients, the same bits.
+            let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
+            each!(&self.valid, a => {
+                let row = a.row(i);
+                for (o, &j) in out.iter_mut().zip(columns) {
+                    *o = quotients[row[j].wide() as usize];
+                }
+            });
+        } else {
+            each!(&self.valid, a => {
+                let row = a.row(i);
+                for (o, &j) in out.iter_mut().zip(columns) {
+                    *o = f64::from(row[j].wide()) / scenes;
+                }
+            });
+        }
     }
 
     /// Row `i` of C into `out` (length `n`): the same values as
@@ -692,9 +715,14 @@ mod tests {
                     .zip(c.row(i))
                     .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "n = {n}, scenes = {scenes}, row {i}");
-                let entries =
-                    (0..n).all(|j| counts.probability_at(i, j).to_bits() == row[j].to_bits());
-                assert!(entries, "n = {n}, scenes = {scenes}, entries of row {i}");
+                let columns: Vec<usize> = (0..n).rev().step_by(2).collect();
+                let mut some = vec![0.0; columns.len()];
+                counts.probability_columns(i, &columns, &mut some);
+                let same = columns
+                    .iter()
+                    .zip(&some)
+                    .all(|(&j, v)| v.to_bits() == row[j].to_bits());
+                assert!(same, "n = {n}, scenes = {scenes}, columns of row {i}");
             }
         }
     }
@@ -712,12 +740,13 @@ mod tests {
         };
         assert!(!counts.uniform());
         let c = counts.probability();
-        for ((i, j), &value) in c.indexed_iter() {
-            assert_eq!(
-                counts.probability_at(i, j).to_bits(),
-                value.to_bits(),
-                "({i}, {j})"
-            );
+        let columns: Vec<usize> = (0..n).rev().collect();
+        let mut row = vec![0.0; n];
+        for i in 0..n {
+            counts.probability_columns(i, &columns, &mut row);
+            for (&j, v) in columns.iter().zip(&row) {
+                assert_eq!(v.to_bits(), c[[i, j]].to_bits(), "({i}, {j})");
+            }
         }
         assert!(c.iter().any(|&v| v > 0.5) && c.iter().any(|&v| v > 0.0 && v < 0.2));
     }
