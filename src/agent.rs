@@ -27,7 +27,7 @@ use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
     K, SpectralOptions, adjusted_rand_index, knn_similarity, objects_recovered, spectral_affinity,
 };
-use umwelt_explore::{Agent, Algorithm, Counts, ExploreError};
+use umwelt_explore::{Agent, Algorithm, Counts, ExploreError, Explored, Explorer, Observation};
 use umwelt_record::Recorder;
 use umwelt_world::Truth;
 
@@ -127,28 +127,82 @@ impl<const D: usize> AgentRun<D> {
         progress: &(dyn Fn(usize) + Sync),
         recorder: Option<&Recorder<D>>,
     ) -> Vec<(usize, Counts)> {
+        let recorded = recorder.is_some();
+        let (explored, ()) = self.timed((batches.len(), algorithm, recorded), |explorer| {
+            let explored = match recorder {
+                Some(recorder) => {
+                    explorer.explore_with(batches, ends, progress, |range| recorder.observer(range))
+                }
+                None => explorer.explore(batches, ends, progress),
+            };
+            (explored, ())
+        });
+        ends.iter().copied().zip(explored.counts).collect()
+    }
+
+    /// [`AgentRun::explore`] keeping, after each end but the last, what
+    /// `snapshot` makes of the counts so far and the batches they cover
+    /// ([`Explorer::explore_snapshots`](umwelt_explore::Explorer::explore_snapshots)):
+    /// those, and the counts after the last end.
+    pub fn explore_snapshots<S>(
+        &mut self,
+        batches: &[Range<usize>],
+        ends: &[usize],
+        (algorithm, progress): (Algorithm, &(dyn Fn(usize) + Sync)),
+        recorder: Option<&Recorder<D>>,
+        snapshot: impl FnMut(&Counts, &[Range<usize>]) -> S,
+    ) -> (Vec<(usize, S)>, Counts) {
+        let recorded = recorder.is_some();
+        let (mut explored, snapshots) = self.timed(
+            (batches.len(), algorithm, recorded),
+            |explorer| match recorder {
+                Some(recorder) => explorer.explore_snapshots(
+                    batches,
+                    ends,
+                    progress,
+                    |range| recorder.observer(range),
+                    snapshot,
+                ),
+                None => explorer.explore_snapshots(
+                    batches,
+                    ends,
+                    progress,
+                    |_| |_: Observation<'_, D>| {},
+                    snapshot,
+                ),
+            },
+        );
+        let counts = explored
+            .counts
+            .pop()
+            .expect("the counts after the last end");
+        (ends.iter().copied().zip(snapshots).collect(), counts)
+    }
+
+    /// Runs `explore` on the agent's explorer of `algorithm` over `batches`
+    /// batches, `recorded` or not, and adds its stages (the exploration's
+    /// wall time shared out by their thread times) and its merge time to the
+    /// agent's timing.
+    fn timed<R>(
+        &mut self,
+        (batches, algorithm, recorded): (usize, Algorithm, bool),
+        explore: impl FnOnce(Explorer<'_, D>) -> (Explored, R),
+    ) -> (Explored, R) {
         let _span = tracing::info_span!("explore").entered();
-        let threads = rayon::current_num_threads().min(batches.len());
+        let threads = rayon::current_num_threads().min(batches);
         let clock = Instant::now();
-        let explorer = self.agent.explorer(algorithm);
-        let explored = match recorder {
-            Some(recorder) => {
-                explorer.explore_with(batches, ends, progress, |range| recorder.observer(range))
-            }
-            None => explorer.explore(batches, ends, progress),
-        };
-        let stages = match recorder {
-            Some(_) => explored.stages,
+        let (explored, more) = explore(self.agent.explorer(algorithm));
+        let stages = match recorded {
+            true => explored.stages,
             // Without a recorder the observer's slot is the loop's bookkeeping.
-            None => explored.stages.without_observer(),
+            false => explored.stages.without_observer(),
         };
         let wall = clock.elapsed().saturating_sub(explored.merge);
         self.timing
             .add_exploration(wall.as_secs_f64(), &stages, threads);
         self.timing[Stage::Merge] += explored.merge.as_secs_f64();
-        ends.iter().copied().zip(explored.counts).collect()
+        (explored, more)
     }
-
     /// Clusters C from `counts` (`config.cluster`, seeded by `config.seed`)
     /// and measures the clusters against the truth (stage `cluster`).
     pub fn cluster(&mut self, config: &Config, counts: &Counts) -> Result<Findings> {

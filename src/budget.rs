@@ -22,6 +22,7 @@
 use anyhow::{Result, anyhow, bail};
 
 use umwelt_explore::CountMatrix;
+use umwelt_figures::MAX_BLOCKS;
 
 use crate::agent::LARGE;
 use crate::config::Config;
@@ -191,18 +192,19 @@ pub fn world_bytes(
 }
 
 /// What one agent holds at its peak for an `n`-entry memory over `scenes`
-/// scenes, with `snapshots` copies of the counts (after those scenes),
+/// scenes, with snapshots of the counts after the scenes of `snapshots`,
 /// `threads` exploring threads, C clustered as a dense matrix or not
 /// ([`crate::agent::dense`]), and the outputs of a run in `dimension` axes
 /// (`None` for a study agent, which writes none).
 ///
-/// Per memory pair: the total counts and the snapshots, each in the type that
-/// holds its scenes (1, 2 or 4 bytes), and the largest of what the stages add
-/// in turn: the exploration one bit-sliced tally per thread (`⌈log₂(s+1)⌉`
-/// bits per pair for `s` scenes), the dense clustering C and its affinity
-/// (`f64` each), the outputs below [`LARGE`] entries C (`f64`) then T (`i32`
-/// per axis). The kNN affinity and the downsampled figures are `O(n)` and
-/// `O(pixels)`, left out.
+/// Per memory pair: the total counts, in the type that holds the scenes (1,
+/// 2 or 4 bytes), and the largest of what the stages add in turn: the
+/// exploration one bit-sliced tally per thread (`⌈log₂(s+1)⌉` bits per pair
+/// for `s` scenes), the dense clustering C and its affinity (`f64` each), the
+/// outputs below [`LARGE`] entries C (`f64`) then T (`i32` per axis). Per
+/// snapshot, its block sums ([`crate::panels::Snapshot`]: an `i64` per block,
+/// at most [`MAX_BLOCKS`]² blocks). The kNN affinity and the downsampled
+/// figures are `O(n)` and `O(pixels)`, left out.
 pub fn peak_bytes(
     n: usize,
     scenes: usize,
@@ -211,15 +213,16 @@ pub fn peak_bytes(
     dense: bool,
     dimension: Option<usize>,
 ) -> u64 {
-    let bytes = |scenes: usize| CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
-    let kept = bytes(scenes) + snapshots.iter().map(|&end| bytes(end)).sum::<u64>();
+    let kept = CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
     let exploring = threads as u64 * u64::from(u32::BITS - saturate(scenes).leading_zeros());
     let clustering = if dense { 16 * 8 } else { 0 };
     let output = match dimension {
         Some(d) if n < LARGE => 8u64.max(4 * d as u64) * 8,
         _ => 0,
     };
-    eighths(n, kept + exploring.max(clustering).max(output))
+    let blocks = n.min(MAX_BLOCKS) as u64;
+    let snapshots = (snapshots.len() as u64).saturating_mul(blocks * blocks * 8);
+    eighths(n, kept + exploring.max(clustering).max(output)).saturating_add(snapshots)
 }
 
 /// `scenes` as `u32`, saturating.
@@ -239,14 +242,16 @@ mod tests {
     #[test]
     fn a_large_run_holds_under_twelve_bytes_per_pair_and_a_small_one_pays_for_dense_c() {
         let ends = [1, 5, 50];
-        // sim2: u16 counts, three u8 snapshots, then C and its affinity.
+        // sim2: u16 counts, then C and its affinity; three snapshots of an
+        // i64 per entry.
         let small = peak_bytes(327, 351, &ends, 2, true, Some(2));
-        assert_eq!(small, 327 * 327 * (2 + 3 + 16));
-        // 300²: no dense matrix; two threads' 9-bit tallies while exploring.
+        assert_eq!(small, 327 * 327 * (2 + 16) + 3 * 327 * 327 * 8);
+        // 300²: no dense matrix; two threads' 9-bit tallies while exploring;
+        // snapshots of 640² blocks.
         let n = 12_857u64;
         let large = peak_bytes(n as usize, 351, &ends, 2, false, Some(2));
-        assert_eq!(large, n * n * (16 + 24 + 18) / 8);
-        assert!(large <= 12 * n * n);
+        assert_eq!(large, n * n * (16 + 18) / 8 + 3 * 640 * 640 * 8);
+        assert!(large <= 5 * n * n);
         // A study agent keeps no snapshot and writes nothing.
         assert_eq!(peak_bytes(327, 351, &[], 1, true, None), 327 * 327 * 18);
     }

@@ -12,10 +12,11 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use ndarray::Array2;
+use rayon::prelude::*;
 use umwelt_explore::{Agent, CountMatrix, Counts};
 use umwelt_figures::{
-    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, Matrix, Scene, binary_map, heatmap,
-    scene,
+    BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, MAX_BLOCKS, Matrix, Scene, binary_map,
+    heatmap, scene,
 };
 use umwelt_world::Scale;
 
@@ -74,10 +75,70 @@ fn as_image<T: Clone>(shape: &[usize], values: Vec<T>) -> Option<Array2<T>> {
     }
 }
 
+/// The counts after an early snapshot end as `C_history.png` draws them: their
+/// sums over the blocks that the panel reduces C to (those of
+/// [`umwelt_figures::block_means`], at most [`MAX_BLOCKS`] a side), so that a
+/// large memory's snapshot takes a few megabytes rather than a copy of its
+/// `n²` counts. A memory of at most [`MAX_BLOCKS`] entries has one entry per
+/// block: its snapshot is its counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Scenes counted.
+    scenes: u32,
+    /// Where each block starts along either axis, and `n`.
+    starts: Vec<usize>,
+    /// The exact sum of the counts in each block, row by row of blocks.
+    sums: Vec<i64>,
+}
+
+impl Snapshot {
+    /// The block sums of `counts` (one read of every count, rows of blocks in parallel).
+    pub fn of(counts: &Counts) -> Self {
+        let n = counts.len();
+        let blocks = n.clamp(1, MAX_BLOCKS);
+        let starts: Vec<usize> = (0..=blocks).map(|k| k * n / blocks).collect();
+        let mut sums = vec![0; blocks * blocks];
+        sums.par_chunks_mut(blocks)
+            .enumerate()
+            .for_each(|(r, sums)| {
+                let mut row = vec![0; n];
+                for i in starts[r]..starts[r + 1] {
+                    count_row(counts.valid(), i, None, &mut row);
+                    for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
+                        *sum += row[block[0]..block[1]].iter().sum::<i64>();
+                    }
+                }
+            });
+        Self {
+            scenes: counts.scenes(),
+            starts,
+            sums,
+        }
+    }
+
+    /// Row `i` of an `n × n` matrix of integers with the snapshot's block
+    /// sums: each block's sum on its first entry, zero elsewhere. The panel
+    /// sums each block exactly, so it draws the counts' own block means, bit
+    /// for bit.
+    fn fill(&self, i: usize, row: &mut [i64]) {
+        row.fill(0);
+        let r = self.starts.partition_point(|&s| s <= i) - 1;
+        if self.starts[r] == i {
+            let blocks = self.starts.len() - 1;
+            let sums = &self.sums[r * blocks..(r + 1) * blocks];
+            for (&start, &sum) in self.starts.iter().zip(sums) {
+                row[start] = sum;
+            }
+        }
+    }
+}
+
 /// What the figures show beyond the agent itself.
 pub struct Panels<'a> {
-    /// Cumulative counts after each snapshot end.
-    pub history: &'a [(usize, Counts)],
+    /// The snapshots after each early end.
+    pub snapshots: &'a [(usize, Snapshot)],
+    /// The last end and the counts after it.
+    pub counts: (usize, &'a Counts),
     /// The permutation grouping clusters.
     pub order: &'a [usize],
     /// Where each new cluster starts in `order`.
@@ -89,7 +150,7 @@ pub struct Panels<'a> {
 }
 
 /// Writes every panel into `dir` (which must exist).
-pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Result<()> {
+pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a>) -> Result<()> {
     let world = &agent.world;
     let spec = world.spec();
     let sensor = world.sensor();
@@ -153,17 +214,20 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
     // integers (C = counts / scenes, T = m_j − m_i), reduced to exact block
     // means on the way: no n × n matrix is built.
     let n = agent.memory.len();
+    let (last_end, last) = panels.counts;
+    let snapshot = |(end, snapshot): &'a (usize, Snapshot)| {
+        let fill = move |i: usize, row: &mut [i64]| snapshot.fill(i, row);
+        (*end, snapshot.scenes, Box::new(fill) as Fill)
+    };
+    let fill = move |i: usize, row: &mut [i64]| count_row(last.valid(), i, None, row);
     let fills: Vec<(String, f64, Fill)> = panels
-        .history
+        .snapshots
         .iter()
-        .map(|(end, counts)| {
-            let fill = move |i: usize, row: &mut [i64]| count_row(counts.valid(), i, None, row);
-            let scenes = f64::from(counts.scenes().max(1));
-            (
-                format!("after scene {end}"),
-                scenes,
-                Box::new(fill) as Box<_>,
-            )
+        .map(snapshot)
+        .chain([(last_end, last.scenes(), Box::new(fill) as Fill)])
+        .map(|(end, scenes, fill)| {
+            let scenes = f64::from(scenes.max(1));
+            (format!("after scene {end}"), scenes, fill)
         })
         .collect();
     let c_panels: Vec<HeatmapPanel> = fills
@@ -229,7 +293,6 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }),
     )?;
 
-    let last = &panels.history.last().expect("at least one snapshot").1;
     let order = panels.order;
     let reordered = |i: usize, row: &mut [i64]| count_row(last.valid(), order[i], Some(order), row);
     let scenes = f64::from(last.scenes().max(1));
@@ -250,4 +313,37 @@ pub fn draw<const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels) -> Re
         }),
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use umwelt_figures::block_means;
+
+    #[test]
+    fn a_snapshot_has_the_block_means_of_its_counts_bit_for_bit() {
+        // One entry per block up to MAX_BLOCKS, uneven blocks beyond.
+        for n in [1, 5, 640, 700, 1_337] {
+            let valid = Array2::from_shape_fn((n, n), |(i, j)| {
+                (umwelt_world::mix((i * n + j) as u64) % 52) as u32
+            });
+            let counts = Counts::from_parts(51, valid);
+            let snapshot = Snapshot::of(&counts);
+            let full = |i: usize, row: &mut [i64]| count_row(counts.valid(), i, None, row);
+            let kept = |i: usize, row: &mut [i64]| snapshot.fill(i, row);
+            let means = |fill: &(dyn Fn(usize, &mut [i64]) + Sync)| {
+                block_means(integers(n, 51.0, fill), MAX_BLOCKS)
+            };
+            let (drawn, kept) = (means(&full), means(&kept));
+            let blocks = n.min(MAX_BLOCKS);
+            assert_eq!(drawn.dim(), (blocks, blocks));
+            let same = drawn
+                .iter()
+                .zip(&kept)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "n = {n}");
+            assert_eq!(snapshot.sums.len(), blocks * blocks);
+            assert_eq!(snapshot.scenes, 51);
+        }
+    }
 }

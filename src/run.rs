@@ -34,7 +34,7 @@ use crate::budget::{Budget, peak_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Learning, Source, set};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_counts, write_json, write_npy};
-use crate::panels::{Panels, draw};
+use crate::panels::{Panels, Snapshot, draw};
 use crate::profile::{Stage, Timing, peak_rss_bytes, progress_bar};
 
 /// What `umwelt run` was asked to do.
@@ -238,16 +238,17 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
 
     let bar = progress_bar(scenes as u64, "scenes", options.progress);
     let progress = |done: usize| bar.inc(done as u64);
-    let history = crate::mpi::explore(
+    // After the early ends, only what C_history.png draws is kept.
+    let (snapshots, counts) = crate::mpi::explore(
         &mut run,
-        &batches,
-        &ends,
+        (&batches, &ends),
         options.algorithm,
         &progress,
         recorder.as_ref(),
+        Snapshot::of,
     );
     bar.finish_and_clear();
-    let counts = &history.last().expect("at least one scene").1;
+    let counts = &counts;
     let staged = StagedDir::new(&out, run_output)?;
     let dir = staged.path();
     // The counts (n² values, the largest file by far) are written on their own
@@ -289,7 +290,8 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
                 &dir.join("figures"),
                 &agent,
                 &Panels {
-                    history: &history,
+                    snapshots: &snapshots,
+                    counts: (scenes, counts),
                     order: &order,
                     boundaries: &boundaries,
                     k: findings.k,

@@ -141,23 +141,28 @@ pub fn run(options: &RunOptions) -> Result<Option<Summary>> {
     crate::run::run(options).map(Some)
 }
 
-/// [`AgentRun::explore`], over the ranks of an MPI run: rank 0 (the run's
-/// pipeline) explores its share of `batches` and receives the summed counts of
-/// every rank. Alone, or with a recorder (whose log is one process's), it is
-/// [`AgentRun::explore`].
-pub fn explore<const D: usize>(
+/// [`AgentRun::explore_snapshots`], over the ranks of an MPI run: rank 0 (the
+/// run's pipeline) explores its share of `batches` and receives the summed
+/// counts of every rank, of which it keeps what `snapshot` makes after each
+/// end but the last. Alone, or with a recorder (whose log is one process's),
+/// it is [`AgentRun::explore_snapshots`].
+pub fn explore<const D: usize, S>(
     run: &mut AgentRun<D>,
-    batches: &[Range<usize>],
-    ends: &[usize],
+    (batches, ends): (&[Range<usize>], &[usize]),
     algorithm: Algorithm,
     progress: &(dyn Fn(usize) + Sync),
     recorder: Option<&Recorder<D>>,
-) -> Vec<(usize, Counts)> {
+    mut snapshot: impl FnMut(&Counts) -> S,
+) -> (Vec<(usize, S)>, Counts) {
     #[cfg(feature = "mpi")]
     if let Some(world) = ranks::world().filter(|_| recorder.is_none()) {
-        return ranks::explore_at_root(world, run, batches, ends, algorithm, progress);
+        let mut history = ranks::explore_at_root(world, run, batches, ends, algorithm, progress);
+        let (_, counts) = history.pop().expect("the counts after the last end");
+        let snapshots = history.iter().map(|(end, c)| (*end, snapshot(c))).collect();
+        return (snapshots, counts);
     }
-    run.explore(batches, ends, algorithm, progress, recorder)
+    let reading = (algorithm, progress);
+    run.explore_snapshots(batches, ends, reading, recorder, |total, _| snapshot(total))
 }
 
 /// The items of `all` that rank `rank` of `size` takes: `all[i]` for

@@ -31,6 +31,12 @@
 //! assert_eq!(counts[1].scenes(), 51);
 //! // Sequential and parallel exploration agree exactly.
 //! assert_eq!(counts[1], explorer.batch(0..51, |_| {}));
+//! // Or keep of the counts after the earlier ends only what is needed.
+//! let unobserved = |_: &std::ops::Range<usize>| |_: umwelt_explore::Observation<'_, 1>| {};
+//! let (last, scenes) =
+//!     explorer.explore_snapshots(&batches, &ends, &|_| {}, unobserved, |c, _| c.scenes());
+//! assert_eq!(scenes, [5]);
+//! assert_eq!(last.counts, [counts[1].clone()]);
 //! ```
 
 use std::ops::{Add, Range};
@@ -337,15 +343,45 @@ impl<'a, const D: usize> Explorer<'a, D> {
         F: Fn(&Range<usize>) -> O + Sync,
         O: FnMut(Observation<'_, D>),
     {
+        let copy = |total: &Counts, done: &[Range<usize>]| total.compact().since(done, self.memory);
+        let (mut explored, snapshots) =
+            self.explore_snapshots(batches, ends, progress, observer, copy);
+        explored.counts.splice(0..0, snapshots);
+        explored
+    }
+
+    /// [`Explorer::explore_with`], keeping at each end but the last what
+    /// `snapshot(total, batches)` makes of the total counts so far and the
+    /// batches they cover (every entry counted as known in every scene:
+    /// [`Counts::since`] is the caller's) rather than a copy of them: the
+    /// [`Explored`] counts are the last end's only, the snapshots come in
+    /// order beside them. E.g. a large memory's figures need only the block
+    /// sums of C after the early ends, not `n²` copies.
+    ///
+    /// # Panics
+    /// As [`Explorer::explore_with`].
+    pub fn explore_snapshots<O, F, S>(
+        &self,
+        batches: &[Range<usize>],
+        ends: &[usize],
+        progress: &(dyn Fn(usize) + Sync),
+        observer: F,
+        mut snapshot: impl FnMut(&Counts, &[Range<usize>]) -> S,
+    ) -> (Explored, Vec<S>)
+    where
+        F: Fn(&Range<usize>) -> O + Sync,
+        O: FnMut(Observation<'_, D>),
+    {
         let n = self.memory.len();
         let scenes: usize = batches.iter().map(Range::len).sum();
         let capacity = u32::try_from(scenes).expect("at most u32::MAX scenes");
         let mut total = Counts::zeros(n, capacity);
         let mut explored = Explored {
-            counts: Vec::with_capacity(ends.len()),
+            counts: Vec::with_capacity(1),
             stages: Stages::default(),
             merge: Duration::ZERO,
         };
+        let mut snapshots = Vec::with_capacity(ends.len().saturating_sub(1));
         // The batches up to each end, and the scenes they hold.
         let mut segments = Vec::with_capacity(ends.len());
         let mut rest = batches;
@@ -401,16 +437,14 @@ impl<'a, const D: usize> Explorer<'a, D> {
                 tally.drain_into(&mut total);
             }
             if e + 1 < ends.len() {
-                explored
-                    .counts
-                    .push(total.compact().since(&batches[..done], self.memory));
+                snapshots.push(snapshot(&total, &batches[..done]));
             }
             explored.merge += clock.elapsed();
         }
         if !ends.is_empty() {
             explored.counts.push(total.since(batches, self.memory));
         }
-        explored
+        (explored, snapshots)
     }
 }
 
