@@ -22,6 +22,7 @@ use std::ops::Range;
 use std::time::Instant;
 
 use anyhow::Result;
+use rayon::prelude::*;
 use serde::Serialize;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
@@ -261,9 +262,13 @@ pub fn cluster(
         })
         .and_then(|knn| NormalisedAffinity::new(&knn))
     };
-    let clustering = affinity
-        .and_then(|affinity| spectral_affinity(&affinity, &options))
-        .map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
+    // The truth's block means need no clustering: they are taken beside it.
+    // Each mean is one sequential sum, so its bits do not depend on threads.
+    let (clustering, blocks) = rayon::join(
+        || affinity.and_then(|affinity| spectral_affinity(&affinity, &options)),
+        || blocks(counts, truth, objects),
+    );
+    let clustering = clustering.map_err(|e| anyhow::anyhow!("cluster.k: {e}"))?;
     // The ARI and recovery are judged over non-mixed entries.
     let scored: Vec<usize> = (0..truth.len())
         .filter(|&i| truth[i] != Truth::Mixed)
@@ -275,10 +280,11 @@ pub fn cluster(
         .collect();
     let object_truth: Vec<Option<usize>> = scored.iter().map(|&i| truth[i].object()).collect();
     let metrics = Metrics {
-        blocks: blocks(counts, truth, objects),
+        blocks,
         ari: adjusted_rand_index(&scored_truth, &scored_labels),
         objects_recovered: objects_recovered(&object_truth, &scored_labels),
         cluster_means: (0..clustering.k)
+            .into_par_iter()
             .map(|k| group_mean(counts, &clustering.labels, &k).unwrap_or(0.0))
             .collect(),
     };
