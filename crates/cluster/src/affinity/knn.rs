@@ -101,7 +101,7 @@ pub fn knn_similarity(
 /// lesser [`tie_key`] first), as `(column, value)` sorted by column; or the
 /// first non-finite or negative value of the row.
 ///
-/// One pass over the row, eight values at a time, holding at most `2 · keep` candidates: when the
+/// One pass over the row, holding at most `2 · keep` candidates: when the
 /// buffer fills, its `keep` best are kept and the worst of them becomes a
 /// floor, since a later value that does not beat it (in value, then tie key,
 /// then column) can never be among the `keep` best. Most of a row of C (its
@@ -132,25 +132,16 @@ fn nearest_neighbours(
     candidates.clear();
     // Worse than any positive value.
     let mut floor = (0.0, u64::MAX, usize::MAX);
-    // Eight values at a time, a chunk with none at or above the floor
-    // skipped after one vectorised test (the floor only rises).
-    let candidates_in =
-        |chunk: &[f64], floor: f64| chunk.iter().fold(false, |any, &v| any | (v >= floor));
-    for (first, chunk) in values.chunks(8).enumerate() {
-        if !candidates_in(chunk, floor.0) {
-            continue;
-        }
-        for (col, &value) in (8 * first..).zip(chunk) {
-            if value >= floor.0 && value > 0.0 && col != i {
-                // `closer(candidate, floor)`, the key computed once the values tie.
-                let key = tie_key(i, col);
-                if value > floor.0 || (key, col) < (floor.1, floor.2) {
-                    candidates.push((value, key, col));
-                    if candidates.len() == 2 * keep {
-                        candidates.select_nth_unstable_by(keep - 1, closer);
-                        candidates.truncate(keep);
-                        floor = candidates[keep - 1];
-                    }
+    for (col, &value) in values.iter().enumerate() {
+        if value >= floor.0 && value > 0.0 && col != i {
+            // `closer(candidate, floor)`, the key computed once the values tie.
+            let key = tie_key(i, col);
+            if value > floor.0 || (key, col) < (floor.1, floor.2) {
+                candidates.push((value, key, col));
+                if candidates.len() == 2 * keep {
+                    candidates.select_nth_unstable_by(keep - 1, closer);
+                    candidates.truncate(keep);
+                    floor = candidates[keep - 1];
                 }
             }
         }
