@@ -451,7 +451,8 @@ impl<'a, const D: usize> Explorer<'a, D> {
 /// What [`Explorer::explore`] returns.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Explored {
-    /// The counts after each end, in order.
+    /// The counts after each end, in order (after the last end only, from
+    /// [`Explorer::explore_snapshots`]).
     pub counts: Vec<Counts>,
     /// Thread time per stage, summed over batches (hence over threads).
     pub stages: Stages,
