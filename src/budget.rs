@@ -200,7 +200,7 @@ pub fn world_bytes(
 /// Per memory pair: the total counts, in the type that holds the scenes (1,
 /// 2 or 4 bytes), and the largest of what the stages add in turn: the
 /// exploration one bit-sliced tally per thread (`⌈log₂(s+1)⌉` bits per pair
-/// for `s` scenes), the dense clustering C and its affinity (`f64` each), the
+/// for `s` scenes) and its scene's validity (1 bit per pair), the dense clustering C and its affinity (`f64` each), the
 /// outputs below [`LARGE`] entries C (`f64`) then T (`i32` per axis). Per
 /// snapshot, its block sums ([`crate::panels::Snapshot`]: an `i64` per block,
 /// at most [`MAX_BLOCKS`]² blocks). The kNN affinity and the downsampled
@@ -214,7 +214,7 @@ pub fn peak_bytes(
     dimension: Option<usize>,
 ) -> u64 {
     let kept = CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
-    let exploring = threads as u64 * u64::from(u32::BITS - saturate(scenes).leading_zeros());
+    let exploring = threads as u64 * (u64::from(u32::BITS - saturate(scenes).leading_zeros()) + 1);
     let clustering = if dense { 16 * 8 } else { 0 };
     let output = match dimension {
         Some(d) if n < LARGE => 8u64.max(4 * d as u64) * 8,
@@ -223,6 +223,15 @@ pub fn peak_bytes(
     let blocks = n.min(MAX_BLOCKS) as u64;
     let snapshots = (snapshots.len() as u64).saturating_mul(blocks * blocks * 8);
     eighths(n, kept + exploring.max(clustering).max(output)).saturating_add(snapshots)
+}
+
+/// What an MPI run's rank 0 holds beside [`peak_bytes`] for an `n`-entry
+/// memory over `scenes` scenes with `ends` snapshot ends (the last is every
+/// scene): the counts after each end twice, its own share's and the sum of
+/// every rank's, in the type that holds the scenes.
+pub fn mpi_history_bytes(n: usize, scenes: usize, ends: usize) -> u64 {
+    let kept = CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
+    eighths(n, kept).saturating_mul(2 * ends as u64)
 }
 
 /// `scenes` as `u32`, saturating.
@@ -246,11 +255,13 @@ mod tests {
         // i64 per entry.
         let small = peak_bytes(327, 351, &ends, 2, true, Some(2));
         assert_eq!(small, 327 * 327 * (2 + 16) + 3 * 327 * 327 * 8);
-        // 300²: no dense matrix; two threads' 9-bit tallies while exploring;
-        // snapshots of 640² blocks.
+        // 300²: no dense matrix; two threads' 9-bit tallies and validity bits
+        // while exploring; snapshots of 640² blocks.
         let n = 12_857u64;
         let large = peak_bytes(n as usize, 351, &ends, 2, false, Some(2));
-        assert_eq!(large, n * n * (16 + 18) / 8 + 3 * 640 * 640 * 8);
+        assert_eq!(large, n * n * (16 + 20) / 8 + 3 * 640 * 640 * 8);
+        // Over MPI, rank 0 also keeps each of the four ends' u16 counts twice.
+        assert_eq!(mpi_history_bytes(n as usize, 351, 4), n * n * 2 * 8);
         assert!(large <= 5 * n * n);
         // A study agent keeps no snapshot and writes nothing.
         assert_eq!(peak_bytes(327, 351, &[], 1, true, None), 327 * 327 * 18);
