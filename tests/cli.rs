@@ -1,7 +1,7 @@
 //! The command line as a user meets it: outputs, determinism and bad input.
 
 mod common;
-use common::{tmp, umwelt};
+use common::{succeed, tmp, umwelt};
 
 use std::path::Path;
 use std::process::Output;
@@ -198,17 +198,12 @@ fn a_recorded_run_replays_to_the_same_counts() {
             "recording changed {file}"
         );
     }
-    let out = umwelt(&[
+    succeed(&[
         "replay",
         log.to_str().unwrap(),
         "--out",
         replayed.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert_eq!(read(&plain, "counts.npy"), read(&replayed, "counts.npy"));
     assert_eq!(read(&plain, "C.npy"), read(&replayed, "C.npy"));
 
@@ -258,17 +253,12 @@ fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
         for chunk in &summary.chunk_indexes {
             assert_eq!(chunk.compression, chunks, "{key}");
         }
-        let out = umwelt(&[
+        succeed(&[
             "replay",
             log.to_str().unwrap(),
             "--out",
             replayed.to_str().unwrap(),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         assert_eq!(
             std::fs::read(plain.join("counts.npy")).unwrap(),
             std::fs::read(replayed.join("counts.npy")).unwrap(),

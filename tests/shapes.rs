@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use common::{tmp, umwelt};
+use common::{succeed, tmp, umwelt};
 use proptest::prelude::*;
 use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
 use umwelt::config::Config;
@@ -191,17 +191,12 @@ fn a_shaped_image_world_replays_bit_for_bit_on_any_thread_count() {
         &recorded,
         &["--threads", "2", "--record", log.to_str().unwrap()],
     );
-    let out = umwelt(&[
+    succeed(&[
         "replay",
         log.to_str().unwrap(),
         "--out",
         replayed.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
     for file in ["counts.npy", "C.npy"] {
         assert_eq!(read(&plain, file), read(&replayed, file), "{file}");
