@@ -84,7 +84,10 @@ pub(crate) fn text_width(text: &str, size: f64, bold: bool) -> i32 {
 }
 
 /// Plotters' bitmap backend with the text set here: plotters 0.3.7 places `ab_glyph` glyphs
-/// without their side bearings, which breaks words apart ("ob ject").
+/// without their side bearings, which breaks words apart ("ob ject"). Lines and bitmaps go to
+/// the bitmap backend's own fast paths (a wrapper that left them out would get plotters'
+/// pixel-by-pixel defaults); rectangles keep the default, whose filled rectangles include their
+/// far corner (the bitmap backend's own leaves out its last row and column).
 pub(crate) struct Canvas<'a>(BitMapBackend<'a>);
 
 type Backend<'a> = BitMapBackend<'a>;
@@ -103,6 +106,17 @@ impl<'a> DrawingBackend for Canvas<'a> {
     }
     fn draw_pixel(&mut self, at: BackendCoord, color: BackendColor) -> Drawing<'a> {
         self.0.draw_pixel(at, color)
+    }
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        from: BackendCoord,
+        to: BackendCoord,
+        style: &S,
+    ) -> Drawing<'a> {
+        self.0.draw_line(from, to, style)
+    }
+    fn blit_bitmap(&mut self, at: BackendCoord, size: (u32, u32), rgb: &[u8]) -> Drawing<'a> {
+        self.0.blit_bitmap(at, size, rgb)
     }
     fn estimate_text_size<S: BackendTextStyle>(
         &self,

@@ -203,10 +203,13 @@ impl<'a> Cells<'a> {
     /// Paints the cells over `rect`, then the lines and the markers.
     fn draw(&self, area: &Area, (x, y, w, h): Rect) -> Drawn {
         let (rows, cols) = self.drawn;
-        let cell = |p: i32, len: i32, n: usize| {
-            (((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize).min(n - 1)
+        // The cell under each pixel's centre, per column and per row of pixels.
+        let cells = |len: i32, n: usize| -> Vec<usize> {
+            let cell = |p: i32| ((f64::from(p) + 0.5) * n as f64 / f64::from(len)) as usize;
+            (0..len).map(|p| cell(p).min(n - 1)).collect()
         };
-        let color = |c, r| (self.color)(cell(r, h, rows), cell(c, w, cols));
+        let (row_cells, column_cells) = (cells(h, rows), cells(w, cols));
+        let color = |c: i32, r: i32| (self.color)(row_cells[r as usize], column_cells[c as usize]);
         figure::fill(area, (x, y, w, h), color)?;
         let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
             let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
