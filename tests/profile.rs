@@ -13,12 +13,12 @@ fn json(path: &Path) -> serde_json::Value {
 
 /// Asserts that the `stages`, timed one after another inside the run's own
 /// clock, never count more than its `total` (no time counted twice), and that
-/// they hold most of it. The steps between stages are not timed, and on a
-/// loaded machine they take a share no test should bound tightly.
+/// they hold all but a few percent of it: the steps between stages are not
+/// timed (5.6 % of a run once on a loaded machine, hence the 15 % allowed).
 fn covers(stages: f64, total: f64, what: &str) {
     assert!(total > 0.0, "{what}: no total time");
     assert!(
-        stages <= total * (1.0 + 1e-9) && stages >= 0.5 * total,
+        stages <= total * (1.0 + 1e-9) && stages >= 0.85 * total,
         "{what}: the stages sum to {stages} s of {total} s"
     );
 }
@@ -66,7 +66,7 @@ fn run_stages_add_up_to_the_total_and_the_profile_table_shows_them() {
     }
     let total = &rows["total"];
     assert!((shares - share(total)).abs() < 0.5, "{text}");
-    assert!(share(total) >= 50.0 && share(total) < 100.1, "{text}");
+    assert!(share(total) >= 85.0 && share(total) < 100.1, "{text}");
     assert!(rows["scan"].join(" ").contains("scenes"), "{text}");
     assert!(rows["match"].join(" ").contains("transitions"), "{text}");
 }
