@@ -192,7 +192,7 @@ pub fn world_bytes(
 }
 
 /// What one agent holds at its peak for an `n`-entry memory over `scenes`
-/// scenes, with snapshots of the counts after the scenes of `snapshots`,
+/// scenes, with `snapshots` snapshots of the counts kept along the way,
 /// `threads` exploring threads, C clustered as a dense matrix or not
 /// ([`crate::agent::dense`]), and the outputs of a run in `dimension` axes
 /// (`None` for a study agent, which writes none).
@@ -208,7 +208,7 @@ pub fn world_bytes(
 pub fn peak_bytes(
     n: usize,
     scenes: usize,
-    snapshots: &[usize],
+    snapshots: usize,
     threads: usize,
     dense: bool,
     dimension: Option<usize>,
@@ -221,7 +221,7 @@ pub fn peak_bytes(
         _ => 0,
     };
     let blocks = n.min(MAX_BLOCKS) as u64;
-    let snapshots = (snapshots.len() as u64).saturating_mul(blocks * blocks * 8);
+    let snapshots = (snapshots as u64).saturating_mul(blocks * blocks * 8);
     eighths(n, kept + exploring.max(clustering).max(output)).saturating_add(snapshots)
 }
 
@@ -250,21 +250,22 @@ mod tests {
 
     #[test]
     fn a_large_run_holds_under_twelve_bytes_per_pair_and_a_small_one_pays_for_dense_c() {
-        let ends = [1, 5, 50];
+        // Snapshots after scenes 1, 5 and 50.
+        let snapshots = 3;
         // sim2: u16 counts, then C and its affinity; three snapshots of an
         // i64 per entry.
-        let small = peak_bytes(327, 351, &ends, 2, true, Some(2));
+        let small = peak_bytes(327, 351, snapshots, 2, true, Some(2));
         assert_eq!(small, 327 * 327 * (2 + 16) + 3 * 327 * 327 * 8);
         // 300²: no dense matrix; two threads' 9-bit tallies and validity bits
         // while exploring; snapshots of 640² blocks.
         let n = 12_857u64;
-        let large = peak_bytes(n as usize, 351, &ends, 2, false, Some(2));
+        let large = peak_bytes(n as usize, 351, snapshots, 2, false, Some(2));
         assert_eq!(large, n * n * (16 + 20) / 8 + 3 * 640 * 640 * 8);
         // Over MPI, rank 0 also keeps each of the four ends' u16 counts twice.
         assert_eq!(mpi_history_bytes(n as usize, 351, 4), n * n * 2 * 8);
         assert!(large <= 5 * n * n);
         // A study agent keeps no snapshot and writes nothing.
-        assert_eq!(peak_bytes(327, 351, &[], 1, true, None), 327 * 327 * 18);
+        assert_eq!(peak_bytes(327, 351, 0, 1, true, None), 327 * 327 * 18);
     }
 
     #[test]

@@ -213,7 +213,7 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
         peak_bytes(
             n,
             scenes,
-            &ends[..ends.len() - 1],
+            ends.len() - 1,
             threads,
             dense(&config.cluster, n),
             Some(D),

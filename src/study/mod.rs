@@ -162,7 +162,7 @@ impl ForDimension for Analysis<'_> {
         let threads = rayon::current_num_threads();
         let scenes = run.agent.plan.len();
         let dense = dense(&config.cluster, n);
-        let bytes = peak_bytes(n, scenes, &[], 1, dense, None).saturating_mul(threads as u64);
+        let bytes = peak_bytes(n, scenes, 0, 1, dense, None).saturating_mul(threads as u64);
         budget.check(bytes, || {
             format!(
                 "agent {agent} of point {point}: {threads} agents at once with {n} memory entries"
