@@ -87,8 +87,10 @@ use std::fmt;
 /// (n = 327, every pair stored) a whole `spectral` call costs 104 M
 /// instructions on the dense path against 23 M (`Fixed(4)`) and 45 M (`Auto`)
 /// on the sparse one (callgrind, 12-13, with wider blocks than now: see
-/// [`OVERSAMPLING`]). The dense path's cost falls as n³, so the switch sits
-/// at 160, where both are a few million instructions.
+/// [`OVERSAMPLING`]; the sparse path is cheaper since, 12.8 M and 21.5 M). The
+/// dense path's cost falls as n³, so the switch sat at 160, where both were a
+/// few million instructions; it was not re-measured with the narrower blocks,
+/// which can only move it lower.
 pub const DENSE_MAX_N: usize = 160;
 
 /// Largest residual `‖L y − θ y‖` the sparse solver accepts for an eigenpair

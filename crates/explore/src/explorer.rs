@@ -321,8 +321,9 @@ impl<'a, const D: usize> Explorer<'a, D> {
     ///
     /// The scenes up to each end are explored together: each thread adds its
     /// batches into a [`Tally`] of its own (bit-sliced, `n²·⌈log₂(s+1)⌉/8`
-    /// bytes for `s` scenes), and the tallies are added into one total, in any
-    /// order (integer sums are exact). The counts after an end are a copy of
+    /// bytes for the `s` scenes of the longest segment between two ends: the
+    /// pool's tallies are drained at each end and reused), and the tallies are
+    /// added into one total, in any order (integer sums are exact). The counts after an end are a copy of
     /// the total in the smallest type for their scenes ([`Counts::compact`]);
     /// the last end's are the total itself. So an `n`-entry memory holds the
     /// total, one tally per thread and the snapshots: no count matrix per batch.
@@ -432,8 +433,8 @@ impl<'a, const D: usize> Explorer<'a, D> {
             done += segment.len();
             let _span = tracing::info_span!("merge").entered();
             let clock = Instant::now();
-            let mut pool = pool.lock().expect("no panic holding the pool");
-            for tally in pool.iter_mut().filter(|t| t.scenes() > 0) {
+            let mut tallies = pool.lock().expect("no panic holding the pool");
+            for tally in tallies.iter_mut().filter(|t| t.scenes() > 0) {
                 tally.drain_into(&mut total);
             }
             if e + 1 < ends.len() {
