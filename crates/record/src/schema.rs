@@ -473,41 +473,21 @@ impl Outcomes {
     /// assert_eq!(outcomes.validity(), Some(v));
     /// ```
     pub fn of(index: usize, validity: &umwelt_explore::Validity) -> Self {
-        let (n, w) = (validity.len(), validity.words());
-        let rows = validity.nonempty_rows().len();
-        let mut word_index = Vec::with_capacity(rows * w);
-        let mut words = Vec::with_capacity(rows * w);
-        let (mut upper, mut diagonal) = (0, 0);
-        for i in validity.nonempty_rows_ascending() {
-            let (row, first) = (validity.row(i), i / 64);
-            for (k, &word) in row.iter().enumerate().skip(first) {
-                // Columns below i belong to the lower triangle.
-                let word = if k == first {
-                    word & !0 << (i % 64)
-                } else {
-                    word
-                };
-                if word != 0 {
-                    word_index.push((i * w + k) as u32);
-                    words.push(word);
-                    upper += word.count_ones();
-                }
-            }
-            diagonal += (row[first] >> (i % 64) & 1) as u32;
-        }
+        let mut words = Vec::new();
+        let valid_count = upper_words(validity, &mut words);
         Self {
             index: index as u32,
-            entries: n as u32,
-            valid_count: 2 * upper - diagonal,
-            word_index,
-            words,
+            entries: validity.len() as u32,
+            valid_count,
+            word_index: words.iter().map(|&(at, _)| at).collect(),
+            words: words.iter().map(|&(_, word)| word).collect(),
         }
     }
 
     /// Appends to `out` the encoded [`Outcomes::of`] (the same bytes) and
     /// returns its `valid_count`, with no message built: the words are
-    /// gathered in `scratch` (cleared first, reused from scene to scene) and
-    /// written as prost writes them, in tag order.
+    /// gathered in `scratch` (reused from scene to scene) and written as prost
+    /// writes them, in tag order.
     pub fn encode_of(
         index: usize,
         validity: &umwelt_explore::Validity,
@@ -515,24 +495,12 @@ impl Outcomes {
         out: &mut Vec<u8>,
     ) -> u32 {
         use prost::encoding::{WireType, encode_key, encode_varint, encoded_len_varint, uint32};
-        let (n, w) = (validity.len(), validity.words());
-        scratch.clear();
-        let (mut upper, mut diagonal) = (0, 0);
-        for i in validity.nonempty_rows_ascending() {
-            let (first, shift) = (i / 64, i % 64);
-            let (row, at) = (&validity.row(i)[first..], (i * w + first) as u32);
-            diagonal += (row[0] >> shift & 1) as u32;
-            for (k, &word) in (0..).zip(row) {
-                // Columns below i belong to the lower triangle.
-                let word = if k == 0 { word & !0 << shift } else { word };
-                if word != 0 {
-                    scratch.push((at + k, word));
-                    upper += word.count_ones();
-                }
-            }
-        }
-        let valid_count = 2 * upper - diagonal;
-        for (tag, value) in [(1, index as u32), (2, n as u32), (3, valid_count)] {
+        let valid_count = upper_words(validity, scratch);
+        for (tag, value) in [
+            (1, index as u32),
+            (2, validity.len() as u32),
+            (3, valid_count),
+        ] {
             if value != 0 {
                 uint32::encode(tag, &value, out);
             }
@@ -595,6 +563,30 @@ impl Outcomes {
         }
         (validity.count() == self.valid_count as usize).then_some(validity)
     }
+}
+
+/// Gathers into `words` (cleared first) the non-zero words of `validity`'s
+/// upper triangle, diagonal included, as `(place, word)` in ascending place
+/// (`place = i × words per row + k` for word `k` of row `i`), and returns the
+/// matrix's valid count: twice the upper triangle's bits less the diagonal's.
+fn upper_words(validity: &umwelt_explore::Validity, words: &mut Vec<(u32, u64)>) -> u32 {
+    let w = validity.words();
+    words.clear();
+    let (mut upper, mut diagonal) = (0, 0);
+    for i in validity.nonempty_rows_ascending() {
+        let (first, shift) = (i / 64, i % 64);
+        let (row, at) = (&validity.row(i)[first..], (i * w + first) as u32);
+        diagonal += (row[0] >> shift & 1) as u32;
+        for (k, &word) in (0..).zip(row) {
+            // Columns below i belong to the lower triangle.
+            let word = if k == 0 { word & !0 << shift } else { word };
+            if word != 0 {
+                words.push((at + k, word));
+                upper += word.count_ones();
+            }
+        }
+    }
+    2 * upper - diagonal
 }
 
 #[cfg(test)]
