@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use umwelt_explore::{Agent, CountMatrix, Counts};
 use umwelt_figures::{
     BinaryMap, Colormap, FigureError, Heatmap, HeatmapPanel, MAX_BLOCKS, Matrix, Scene, binary_map,
-    heatmap, scene,
+    block_starts, heatmap, scene,
 };
 use umwelt_world::Scale;
 
@@ -96,7 +96,7 @@ impl Snapshot {
     pub fn of(counts: &Counts) -> Self {
         let n = counts.len();
         let blocks = n.clamp(1, MAX_BLOCKS);
-        let starts: Vec<usize> = (0..=blocks).map(|k| k * n / blocks).collect();
+        let starts = block_starts(n, blocks);
         let mut sums = vec![0; blocks * blocks];
         sums.par_chunks_mut(blocks)
             .enumerate()

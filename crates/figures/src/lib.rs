@@ -54,6 +54,6 @@ mod scene;
 
 pub use colormap::{Colormap, MISSING, Rgb};
 pub use error::FigureError;
-pub use matrix::{Heatmap, HeatmapPanel, MAX_BLOCKS, Matrix, block_means, heatmap};
+pub use matrix::{Heatmap, HeatmapPanel, MAX_BLOCKS, Matrix, block_means, block_starts, heatmap};
 pub use plots::{Histogram, LineBand, Series, histogram, line_band};
 pub use scene::{BinaryMap, FALSE_COLOR, Scene, TRUE_COLOR, binary_map, scene, shade};

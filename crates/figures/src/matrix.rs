@@ -108,8 +108,7 @@ fn block_sums<T: Entry>(
     divisor: f64,
     fill: &(dyn Fn(usize, &mut [T]) + Sync),
 ) -> (Array2<f64>, bool) {
-    let starts = |n: usize, b: usize| (0..=b).map(|k| k * n / b).collect::<Vec<_>>();
-    let (row_starts, col_starts) = (starts(dim.0, blocks.0), starts(dim.1, blocks.1));
+    let (row_starts, col_starts) = (block_starts(dim.0, blocks.0), block_starts(dim.1, blocks.1));
     let mut sums = vec![(T::default(), 0u64); blocks.0 * blocks.1];
     let sum_rows = |(r, sums): (usize, &mut [(T, u64)])| {
         let mut row = vec![T::default(); dim.1];
@@ -155,6 +154,13 @@ fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
 /// its values, NaN for infinities); [`Matrix::Integers`] blocks are summed exactly.
 pub fn block_means(data: Matrix, max_blocks: usize) -> Array2<f64> {
     reduce(&data, max_blocks).0
+}
+
+/// Where the `blocks` blocks of an axis of `n` entries start, then `n`: block `k` holds entries
+/// `k * n / blocks .. (k + 1) * n / blocks` ([`block_means`]' split, for a caller that sums
+/// blocks of its own and must match it).
+pub fn block_starts(n: usize, blocks: usize) -> Vec<usize> {
+    (0..=blocks).map(|k| k * n / blocks).collect()
 }
 
 /// Pixel size of a panel of `rows × cols` cells at most `max_side` pixels a side.
