@@ -231,20 +231,18 @@ fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
         let (recorded, replayed) = (tmp(&format!("rec-{key}")), tmp(&format!("rep-{key}")));
         let log = recorded.with_extension("mcap");
         let compression = format!("record.compression=\"{key}\"");
-        let out = run(
+        succeed(&[
+            "run",
             "sim1",
-            &recorded,
-            &[
-                &set[..],
-                &["--set", &compression, "--record", log.to_str().unwrap()],
-            ]
-            .concat(),
-        );
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+            "--out",
+            recorded.to_str().unwrap(),
+            set[0],
+            set[1],
+            "--set",
+            &compression,
+            "--record",
+            log.to_str().unwrap(),
+        ]);
         let bytes = std::fs::read(&log).unwrap();
         let summary = mcap::Summary::read(&bytes)
             .unwrap()
