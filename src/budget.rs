@@ -226,12 +226,11 @@ pub fn peak_bytes(
 }
 
 /// What an MPI run's rank 0 holds beside [`peak_bytes`] for an `n`-entry
-/// memory over `scenes` scenes with `ends` snapshot ends (the last is every
-/// scene): the counts after each end twice, its own share's and the sum of
-/// every rank's, in the type that holds the scenes.
-pub fn mpi_history_bytes(n: usize, scenes: usize, ends: usize) -> u64 {
+/// memory over `scenes` scenes: at one snapshot end at a time, its counts in
+/// the type that holds every rank's scenes and their sum over the ranks.
+pub fn mpi_reduction_bytes(n: usize, scenes: usize) -> u64 {
     let kept = CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
-    eighths(n, kept).saturating_mul(2 * ends as u64)
+    eighths(n, kept).saturating_mul(2)
 }
 
 /// `scenes` as `u32`, saturating.
@@ -261,8 +260,8 @@ mod tests {
         let n = 12_857u64;
         let large = peak_bytes(n as usize, 351, snapshots, 2, false, Some(2));
         assert_eq!(large, n * n * (16 + 20) / 8 + 3 * 640 * 640 * 8);
-        // Over MPI, rank 0 also keeps each of the four ends' u16 counts twice.
-        assert_eq!(mpi_history_bytes(n as usize, 351, 4), n * n * 2 * 8);
+        // Over MPI, rank 0 also holds u16 counts twice while it reduces.
+        assert_eq!(mpi_reduction_bytes(n as usize, 351), n * n * 2 * 2);
         assert!(large <= 5 * n * n);
         // A study agent keeps no snapshot and writes nothing.
         assert_eq!(peak_bytes(327, 351, 0, 1, true, None), 327 * 327 * 18);

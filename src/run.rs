@@ -30,7 +30,7 @@ use umwelt_explore::{Algorithm, split};
 use umwelt_record::{RecordStats, Recorder};
 
 use crate::agent::{AgentRun, Findings, LARGE, dense};
-use crate::budget::{Budget, mpi_history_bytes, peak_bytes};
+use crate::budget::{Budget, mpi_reduction_bytes, peak_bytes};
 use crate::config::{ClusterCount, Config, ForDimension, Learning, Source, set};
 use crate::error::{AtRunTime, record_error};
 use crate::output::{StagedDir, check_replaceable, write_counts, write_json, write_npy};
@@ -218,10 +218,12 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             dense(&config.cluster, n),
             Some(D),
         )
-        .saturating_add(match crate::mpi::size() > 1 && options.record.is_none() {
-            true => mpi_history_bytes(n, scenes, ends.len()),
-            false => 0,
-        }),
+        .saturating_add(
+            match crate::mpi::shares_exploration(options.record.is_some()) {
+                true => mpi_reduction_bytes(n, scenes),
+                false => 0,
+            },
+        ),
         || {
             let set_by = match config.memory.mode {
                 Learning::FirstScene => "world.shape, sensor.shape and saliency.threshold",

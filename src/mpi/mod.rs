@@ -120,6 +120,12 @@ pub fn size() -> usize {
     1
 }
 
+/// Whether a run's exploration is shared by the ranks: in an MPI job of more
+/// than one rank, unless the run is `recorded` (its log is one process's).
+pub fn shares_exploration(recorded: bool) -> bool {
+    size() > 1 && !recorded
+}
+
 /// Runs a study on every rank; rank 0 returns what was done (the other ranks
 /// `None`). Without MPI, [`crate::study::study`].
 pub fn study(options: &StudyOptions) -> Result<Option<Done>> {
@@ -155,11 +161,9 @@ pub fn explore<const D: usize, S>(
     mut snapshot: impl FnMut(&Counts) -> S,
 ) -> (Vec<(usize, S)>, Counts) {
     #[cfg(feature = "mpi")]
-    if let Some(world) = ranks::world().filter(|_| recorder.is_none()) {
-        let mut history = ranks::explore_at_root(world, run, batches, ends, algorithm, progress);
-        let (_, counts) = history.pop().expect("the counts after the last end");
-        let snapshots = history.iter().map(|(end, c)| (*end, snapshot(c))).collect();
-        return (snapshots, counts);
+    if let Some(world) = ranks::world().filter(|_| shares_exploration(recorder.is_some())) {
+        let reading = (algorithm, progress);
+        return ranks::explore_at_root(world, run, (batches, ends), reading, snapshot);
     }
     let reading = (algorithm, progress);
     run.explore_snapshots(batches, ends, reading, recorder, |total, _| snapshot(total))

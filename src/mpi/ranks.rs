@@ -13,6 +13,7 @@
 //! rank has sent all its blocks) and [`FAILED`] (the exit code as one byte,
 //! then the error on one line).
 
+use std::borrow::Cow;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, OnceLock, mpsc};
@@ -32,7 +33,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use signal_hook::consts::SIGTERM;
 use signal_hook::iterator::Signals;
-use umwelt_explore::{Algorithm, CountMatrix, Counts};
+use umwelt_explore::{Algorithm, CountMatrix, Counts, Memory};
 
 pub use mpi::environment::Universe;
 
@@ -367,15 +368,15 @@ pub fn run(world: World, options: &RunOptions) -> Result<Option<Summary>> {
 }
 
 /// Rank 0's exploration in a run over the ranks: broadcasts the [`Job`],
-/// explores its share and returns the counts of all.
-pub fn explore_at_root<const D: usize>(
+/// explores its share, and returns what `snapshot` makes of the counts of
+/// every rank after each end but the last, and those counts after the last.
+pub fn explore_at_root<const D: usize, S>(
     world: World,
     run: &mut AgentRun<D>,
-    batches: &[Range<usize>],
-    ends: &[usize],
-    algorithm: Algorithm,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Vec<(usize, Counts)> {
+    (batches, ends): (&[Range<usize>], &[usize]),
+    (algorithm, progress): (Algorithm, &(dyn Fn(usize) + Sync)),
+    snapshot: impl FnMut(&Counts) -> S,
+) -> (Vec<(usize, S)>, Counts) {
     let job = Job {
         batches: batches.to_vec(),
         ends: ends.to_vec(),
@@ -383,7 +384,8 @@ pub fn explore_at_root<const D: usize>(
     };
     SENT.store(true, Ordering::SeqCst);
     send_json(&Some(&job)).unwrap_or_else(|e| abort(&e));
-    explore_share(world, run, &job, algorithm, progress).expect("rank 0 receives the sum")
+    explore_share(world, run, &job, (algorithm, progress), snapshot)
+        .expect("rank 0 receives the sum")
 }
 
 /// A rank other than 0 in a run: explores its share of rank 0's [`Job`].
@@ -427,72 +429,89 @@ impl ForDimension for Share<'_> {
                 self.job.entries
             );
         }
-        explore_share(self.world, &mut run, self.job, self.algorithm, &|_| {});
+        explore_share(
+            self.world,
+            &mut run,
+            self.job,
+            (self.algorithm, &|_| {}),
+            |_| (),
+        );
         Ok(())
     }
 }
 
-/// Explores this rank's share of `job` and sums the counts after each end at
-/// rank 0 (an MPI reduction of `u32`, exact): the history at rank 0, `None`
-/// elsewhere. The reduction is timed as the stage `merge`.
-fn explore_share<const D: usize>(
+/// Explores this rank's share of `job`, summing the counts of every rank at
+/// rank 0 as each end is reached: at rank 0, what `snapshot` makes of the sum
+/// after each end but the last, and the sum after the last; `None` elsewhere.
+/// A rank holds its running counts and, at rank 0, one sum at a time, never
+/// a history of `n²` copies. The reductions are timed as the stage `merge`.
+fn explore_share<const D: usize, S>(
     world: World,
     run: &mut AgentRun<D>,
     job: &Job,
-    algorithm: Algorithm,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Option<Vec<(usize, Counts)>> {
+    reading: (Algorithm, &(dyn Fn(usize) + Sync)),
+    mut snapshot: impl FnMut(&Counts) -> S,
+) -> Option<(Vec<(usize, S)>, Counts)> {
     let mine = share(&job.batches, world.rank, world.size);
-    let n = job.entries;
-    let history = if mine.is_empty() {
-        job.ends
-            .iter()
-            .map(|&end| (end, Counts::zeros(n, 0)))
-            .collect()
-    } else {
-        run.explore(&mine, &job.ends, algorithm, progress, None)
+    let memory = run.agent.memory.clone();
+    let mut ends = job.ends.iter();
+    let (snapshots, last) = run.explore_snapshots(&mine, &job.ends, reading, None, |local, _| {
+        let end = *ends.next().expect("an end per snapshot");
+        sum_at_root(world, job, end, local, &memory).map(|sum| snapshot(&sum))
+    });
+    let end = *job.ends.last().expect("a run has an end");
+    let counts = run.timing.time(Stage::Merge, || {
+        sum_at_root(world, job, end, &last, &memory)
+    })?;
+    let others = job
+        .batches
+        .iter()
+        .map(ExactSizeIterator::len)
+        .sum::<usize>()
+        - mine.iter().map(ExactSizeIterator::len).sum::<usize>();
+    (reading.1)(others);
+    let snapshots = snapshots
+        .into_iter()
+        .map(|(end, s)| (end, s.expect("rank 0 receives every sum")))
+        .collect();
+    Some((snapshots, counts))
+}
+
+/// Sums `local`, a rank's counts of its scenes up to `end`, over the ranks at
+/// rank 0 (an MPI reduction of integers, exact), in the type that holds every
+/// rank's scenes up to `end` (the same type at every rank): the counts of all
+/// those scenes at rank 0, `None` elsewhere.
+fn sum_at_root<const D: usize>(
+    world: World,
+    job: &Job,
+    end: usize,
+    local: &Counts,
+    memory: &Memory<D>,
+) -> Option<Counts> {
+    let explored: Vec<_> = job
+        .batches
+        .iter()
+        .filter(|b| b.end <= end)
+        .cloned()
+        .collect();
+    let scenes: usize = explored.iter().map(ExactSizeIterator::len).sum();
+    let scenes = u32::try_from(scenes).expect("at most u32::MAX scenes");
+    let local = local.valid();
+    let local = match CountMatrix::element_bytes_for(scenes) == local.element_bytes() {
+        true => Cow::Borrowed(local),
+        false => Cow::Owned(local.with_capacity(scenes)),
     };
-    run.timing.time(Stage::Merge, || {
-        let comm = comm();
-        let root = comm.process_at_rank(0);
-        // Every rank is here before the (blocking) reductions move the data.
-        tracing::info_span!("barrier").in_scope(barrier);
-        // One end at a time, in the type that holds every rank's scenes up to
-        // it: the same type at every rank, and no u32 copy of a large memory.
-        let mut summed = Vec::with_capacity(job.ends.len());
-        for (&end, (_, local)) in job.ends.iter().zip(&history) {
-            let explored: Vec<_> = job
-                .batches
-                .iter()
-                .filter(|b| b.end <= end)
-                .cloned()
-                .collect();
-            let scenes: usize = explored.iter().map(ExactSizeIterator::len).sum();
-            let scenes = u32::try_from(scenes).expect("at most u32::MAX scenes");
-            let local = local.valid().with_capacity(scenes);
-            let _span = tracing::info_span!(
-                "reduce",
-                end,
-                bytes = local.len() * local.len() * local.element_bytes()
-            )
-            .entered();
-            if let Some(sum) = reduce_at_root(&root, world.rank, &local) {
-                let counts = Counts::from_matrix(scenes, sum).since(&explored, &run.agent.memory);
-                summed.push((end, counts));
-            }
-        }
-        if world.rank != 0 {
-            return None;
-        }
-        let others: usize = job
-            .batches
-            .iter()
-            .map(ExactSizeIterator::len)
-            .sum::<usize>()
-            - mine.iter().map(ExactSizeIterator::len).sum::<usize>();
-        progress(others);
-        Some(summed)
-    })
+    let comm = comm();
+    // Every rank is here before the (blocking) reduction moves the data.
+    tracing::info_span!("barrier").in_scope(barrier);
+    let _span = tracing::info_span!(
+        "reduce",
+        end,
+        bytes = local.len() * local.len() * local.element_bytes()
+    )
+    .entered();
+    let sum = reduce_at_root(&comm.process_at_rank(0), world.rank, &local)?;
+    Some(Counts::from_matrix(scenes, sum).since(&explored, memory))
 }
 
 /// Sums `local` over the ranks at rank 0 (an MPI reduction, exact in
