@@ -496,6 +496,13 @@ impl Outcomes {
     ) -> u32 {
         use prost::encoding::{WireType, encode_key, encode_varint, encoded_len_varint, uint32};
         let valid_count = upper_words(validity, scratch);
+        let places: usize = scratch
+            .iter()
+            .map(|&(at, _)| encoded_len_varint(u64::from(at)))
+            .sum();
+        // Room for the whole message at once: three keys and numbers, two
+        // keys and lengths, and the packed fields (one allocation, no copy).
+        out.reserve(3 * 6 + 2 * 11 + places + 8 * scratch.len());
         for (tag, value) in [
             (1, index as u32),
             (2, validity.len() as u32),
@@ -509,10 +516,6 @@ impl Outcomes {
             return valid_count;
         }
         // The packed fields, each written into bytes sized for it at once.
-        let places: usize = scratch
-            .iter()
-            .map(|&(at, _)| encoded_len_varint(u64::from(at)))
-            .sum();
         encode_key(4, WireType::LengthDelimited, out);
         encode_varint(places as u64, out);
         let start = out.len();
