@@ -26,9 +26,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::{
-    K, SpectralOptions, adjusted_rand_index, knn_similarity, objects_recovered, spectral_affinity,
+    ClusterError, K, SpectralOptions, adjusted_rand_index, knn_ranked, knn_similarity,
+    objects_recovered, spectral_affinity,
 };
-use umwelt_explore::{Agent, Algorithm, Counts, ExploreError, Explored, Explorer, Observation};
+use umwelt_explore::{
+    Agent, Algorithm, CountMatrix, Counts, ExploreError, Explored, Explorer, Observation,
+};
 use umwelt_record::Recorder;
 use umwelt_world::Truth;
 
@@ -234,6 +237,36 @@ pub fn dense(cluster: &ClusterConfig, n: usize) -> bool {
     }
 }
 
+/// The k-nearest-neighbour similarity of C: for the paper's memory
+/// (`C = counts / scenes`, in the order of the counts) selected on the
+/// integer counts in place ([`knn_ranked`]), otherwise on the rows of C.
+fn knn(counts: &Counts, neighbours: usize) -> Result<sprs::CsMat<f64>, ClusterError> {
+    fn ranked<T: Copy + PartialOrd + Default + Into<f64> + Send + Sync>(
+        counts: &ndarray::Array2<T>,
+        neighbours: usize,
+        scenes: f64,
+    ) -> Result<sprs::CsMat<f64>, ClusterError> {
+        let row = |i| {
+            counts
+                .row(i)
+                .to_slice()
+                .expect("counts are in standard layout")
+        };
+        knn_ranked(counts.nrows(), neighbours, row, |c: T| c.into() / scenes)
+    }
+    if !counts.uniform() {
+        return knn_similarity(counts.len(), neighbours, |i, row| {
+            counts.probability_row(i, row);
+        });
+    }
+    let scenes = f64::from(counts.scenes().max(1));
+    match counts.valid() {
+        CountMatrix::U8(a) => ranked(a, neighbours, scenes),
+        CountMatrix::U16(a) => ranked(a, neighbours, scenes),
+        CountMatrix::U32(a) => ranked(a, neighbours, scenes),
+    }
+}
+
 /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
 /// clustering against the truth of
 /// a world with `objects` objects.
@@ -257,10 +290,7 @@ pub fn cluster(
     let affinity = if dense(&config.cluster, n) {
         NormalisedAffinity::from_dense(counts.probability().view())
     } else {
-        knn_similarity(n, config.cluster.neighbours, |i, row| {
-            counts.probability_row(i, row);
-        })
-        .and_then(|knn| NormalisedAffinity::new(&knn))
+        knn(counts, config.cluster.neighbours).and_then(|knn| NormalisedAffinity::new(&knn))
     };
     // The truth's block means need no clustering: they are taken beside it.
     // Each mean is one sequential sum, so its bits do not depend on threads.

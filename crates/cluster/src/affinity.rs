@@ -43,7 +43,7 @@ mod operator;
 mod symmetrise;
 mod validation;
 
-pub use knn::{DEFAULT_NEIGHBOURS, knn_similarity};
+pub use knn::{DEFAULT_NEIGHBOURS, knn_ranked, knn_similarity};
 pub(crate) use operator::Operator;
 pub use validation::SYMMETRY_TOLERANCE;
 

@@ -45,7 +45,7 @@ pub mod reorder;
 pub mod spectral;
 pub mod synthetic;
 
-pub use affinity::{DEFAULT_NEIGHBOURS, knn_similarity};
+pub use affinity::{DEFAULT_NEIGHBOURS, knn_ranked, knn_similarity};
 pub use eigen::Solver;
 pub use error::ClusterError;
 pub use metrics::{adjusted_rand_index, cluster_means, objects_recovered};

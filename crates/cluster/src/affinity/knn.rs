@@ -75,13 +75,7 @@ pub fn knn_similarity(
     neighbours: usize,
     row: impl Fn(usize, &mut [f64]) + Sync,
 ) -> Result<CsMat<f64>, ClusterError> {
-    if n == 0 {
-        return Err(ClusterError::Empty);
-    }
-    if neighbours == 0 {
-        return Err(ClusterError::NoNeighbours);
-    }
-    let keep = neighbours.min(n - 1);
+    let keep = kept(n, neighbours)?;
     let nearest: Vec<Result<Vec<(usize, f64)>, ClusterError>> = (0..n)
         .into_par_iter()
         .map_init(
@@ -89,7 +83,8 @@ pub fn knn_similarity(
             |(values, candidates), i| {
                 values.fill(0.0);
                 row(i, values);
-                nearest_neighbours(i, keep, values, candidates)
+                check_row(i, values)?;
+                Ok(nearest_neighbours(i, keep, values, candidates))
             },
         )
         .collect();
@@ -97,26 +92,65 @@ pub fn knn_similarity(
     union(&nearest)
 }
 
-/// The `keep` largest positive off-diagonal values of row `i` (ties: the
-/// lesser [`tie_key`] first), as `(column, value)` sorted by column; or the
-/// first non-finite or negative value of the row.
+/// [`knn_similarity`] of a similarity whose row `i` is `value` of each
+/// *rank* of `row(i)` (length `n`), read in place: `value` must be strictly
+/// increasing, with `value(0) = 0` (the ranks' zero, [`Default`]) and
+/// positive values otherwise, so that the ranks order the neighbours as the
+/// values do, ties included. For C read from its counts, `C_ij = count_ij /
+/// scenes`: each row's neighbours are selected on its integer counts, with
+/// no row of `f64` written, and only the kept ones are divided. The same
+/// matrix, bit for bit, as [`knn_similarity`] of the values.
 ///
-/// One pass over the row, holding at most `2 · keep` candidates: when the
-/// buffer fills, its `keep` best are kept and the worst of them becomes a
-/// floor, since a later value that does not beat it (in value, then tie key,
-/// then column) can never be among the `keep` best. Most of a row of C (its
-/// weak pairs) falls below the floor's value and costs a comparison; values
-/// tied with it (C has few distinct values) pass only with a lesser tie key,
-/// ever fewer as the floor rises. The selection is the whole row's, the
-/// order being total.
-fn nearest_neighbours(
-    i: usize,
-    keep: usize,
-    values: &[f64],
-    candidates: &mut Vec<(f64, u64, usize)>,
-) -> Result<Vec<(usize, f64)>, ClusterError> {
-    // Validation first, by a vectorised test that can only fail on an
-    // invalid value (or a sum that overflows), then, if it fails, a search.
+/// Errors: `n = 0`, `neighbours = 0`, or a pair that both rows keep with
+/// values out of tolerance.
+///
+/// ```
+/// use umwelt_cluster::affinity::{knn_ranked, knn_similarity};
+/// let counts: Vec<Vec<u16>> = vec![vec![4, 3, 0], vec![3, 4, 1], vec![0, 1, 4]];
+/// let value = |c: u16| f64::from(c) / 4.0;
+/// let ranked = knn_ranked(3, 1, |i| &counts[i], value).unwrap();
+/// let rows = knn_similarity(3, 1, |i, out| {
+///     out.iter_mut().zip(&counts[i]).for_each(|(o, &c)| *o = value(c));
+/// });
+/// assert_eq!(ranked, rows.unwrap());
+/// assert_eq!(ranked.get(0, 1), Some(&0.75));
+/// ```
+pub fn knn_ranked<'a, T: Copy + PartialOrd + Default + Send + Sync + 'a>(
+    n: usize,
+    neighbours: usize,
+    row: impl Fn(usize) -> &'a [T] + Sync,
+    value: impl Fn(T) -> f64 + Sync,
+) -> Result<CsMat<f64>, ClusterError> {
+    let keep = kept(n, neighbours)?;
+    let nearest: Vec<Vec<(usize, f64)>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || Vec::with_capacity(2 * keep),
+            |candidates, i| {
+                let ranks = nearest_neighbours(i, keep, row(i), candidates);
+                ranks.into_iter().map(|(j, r)| (j, value(r))).collect()
+            },
+        )
+        .collect();
+    union(&nearest)
+}
+
+/// The number of neighbours each row keeps, `min(neighbours, n − 1)`, or
+/// the error of an empty matrix or of no neighbours.
+fn kept(n: usize, neighbours: usize) -> Result<usize, ClusterError> {
+    if n == 0 {
+        return Err(ClusterError::Empty);
+    }
+    if neighbours == 0 {
+        return Err(ClusterError::NoNeighbours);
+    }
+    Ok(neighbours.min(n - 1))
+}
+
+/// The first non-finite or negative value of row `i`, as an error.
+fn check_row(i: usize, values: &[f64]) -> Result<(), ClusterError> {
+    // A vectorised test that can only fail on an invalid value (or a sum
+    // that overflows), then, if it fails, a search.
     if !plausibly_valid(values)
         && let Some((col, &value)) = values
             .iter()
@@ -129,19 +163,53 @@ fn nearest_neighbours(
             ClusterError::NonFinite { row: i, col, value }
         });
     }
+    Ok(())
+}
+
+/// Values a row is scanned by at a time: a chunk none of whose values
+/// reaches the floor is passed over after one (vectorised) maximum.
+const CHUNK: usize = 32;
+
+/// The `keep` largest positive off-diagonal values of row `i` (ties: the
+/// lesser [`tie_key`] first), as `(column, value)` sorted by column. The
+/// values are finite and non-negative (or ranks: any `T` whose zero is
+/// [`Default`] and whose order is total on the row's values).
+///
+/// One pass over the row, holding at most `2 · keep` candidates: when the
+/// buffer fills, its `keep` best are kept and the worst of them becomes a
+/// floor, since a later value that does not beat it (in value, then tie key,
+/// then column) can never be among the `keep` best. Most of a row of C (its
+/// weak pairs) falls below the floor's value: the row is read in chunks of
+/// [`CHUNK`] values, and a chunk whose largest value is below the floor's
+/// (or zero) is passed over whole. Values tied with the floor (C has few
+/// distinct values) pass only with a lesser tie key, ever fewer as the floor
+/// rises. The selection is the whole row's, the order being total.
+fn nearest_neighbours<T: Copy + PartialOrd + Default>(
+    i: usize,
+    keep: usize,
+    values: &[T],
+    candidates: &mut Vec<(T, u64, usize)>,
+) -> Vec<(usize, T)> {
     candidates.clear();
+    let zero = T::default();
     // Worse than any positive value.
-    let mut floor = (0.0, u64::MAX, usize::MAX);
-    for (col, &value) in values.iter().enumerate() {
-        if value >= floor.0 && value > 0.0 && col != i {
-            // `closer(candidate, floor)`, the key computed once the values tie.
-            let key = tie_key(i, col);
-            if value > floor.0 || (key, col) < (floor.1, floor.2) {
-                candidates.push((value, key, col));
-                if candidates.len() == 2 * keep {
-                    candidates.select_nth_unstable_by(keep - 1, closer);
-                    candidates.truncate(keep);
-                    floor = candidates[keep - 1];
+    let mut floor = (zero, u64::MAX, usize::MAX);
+    for (start, chunk) in (0..).step_by(CHUNK).zip(values.chunks(CHUNK)) {
+        let largest = chunk.iter().fold(zero, |m, &v| if v > m { v } else { m });
+        if largest < floor.0 || largest <= zero {
+            continue;
+        }
+        for (col, &value) in (start..).zip(chunk) {
+            if value >= floor.0 && value > zero && col != i {
+                // `closer(candidate, floor)`, the key computed once the values tie.
+                let key = tie_key(i, col);
+                if value > floor.0 || (key, col) < (floor.1, floor.2) {
+                    candidates.push((value, key, col));
+                    if candidates.len() == 2 * keep {
+                        candidates.select_nth_unstable_by(keep - 1, closer);
+                        candidates.truncate(keep);
+                        floor = candidates[keep - 1];
+                    }
                 }
             }
         }
@@ -150,9 +218,9 @@ fn nearest_neighbours(
         candidates.select_nth_unstable_by(keep - 1, closer);
         candidates.truncate(keep);
     }
-    let mut nearest: Vec<(usize, f64)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
+    let mut nearest: Vec<(usize, T)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
     nearest.sort_unstable_by_key(|&(col, _)| col);
-    Ok(nearest)
+    nearest
 }
 
 /// Whether every value may be finite and non-negative: their least value is
@@ -176,8 +244,10 @@ fn plausibly_valid(values: &[f64]) -> bool {
 /// The neighbour order of a row's candidates `(value, tie key, column)`: the
 /// larger value first, then the lesser [`tie_key`], then the lower column (a
 /// total order, the columns being distinct).
-fn closer(a: &(f64, u64, usize), b: &(f64, u64, usize)) -> Ordering {
-    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+fn closer<T: PartialOrd>(a: &(T, u64, usize), b: &(T, u64, usize)) -> Ordering {
+    // Candidates are positive: never NaN, so always ordered.
+    let value = b.0.partial_cmp(&a.0).unwrap_or(Ordering::Equal);
+    value.then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
 }
 
 /// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
@@ -312,6 +382,33 @@ mod tests {
             prop_assert_eq!(sparse.to_dense(), literal(&c, neighbours));
             // Only positive values are stored, never the diagonal.
             prop_assert!(sparse.iter().all(|(&v, (i, j))| v > 0.0 && i != j));
+        }
+    }
+
+    proptest! {
+        /// Selected on integer ranks in place, the kNN graph is the one of
+        /// their values, bit for bit: counts of few distinct values (ties
+        /// everywhere, zeros, runs below the floor longer than a chunk) over
+        /// any number of scenes, as `C = counts / scenes`.
+        #[test]
+        fn ranks_select_as_their_values(
+            n in 1usize..80,
+            cells in proptest::collection::vec(0u16..6, 80 * 80),
+            neighbours in 1usize..40,
+            scenes in 5u16..400,
+        ) {
+            let counts = Array2::from_shape_fn((n, n), |(i, j)| {
+                cells[i.min(j) * 80 + i.max(j)] * (scenes / 5)
+            });
+            let value = |c: u16| f64::from(c) / f64::from(scenes);
+            let c = counts.mapv(value);
+            let ranked = knn_ranked(n, neighbours, |i| counts.row(i).to_slice().unwrap(), value);
+            let ranked = ranked.unwrap();
+            let rows = knn(&c, neighbours).unwrap();
+            prop_assert_eq!(&ranked, &rows);
+            let bits = |m: &CsMat<f64>| m.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&ranked), bits(&rows));
+            prop_assert_eq!(ranked.to_dense(), literal(&c, neighbours));
         }
     }
 
