@@ -2,9 +2,9 @@
 //! the means of any grouping of its entries.
 //!
 //! The means are taken over `C = counts / scenes`, read from the counts at
-//! the group's columns only (`Counts::probability_columns`): no `n × n`
-//! matrix of C is built, and a group of `m` entries costs `m²` reads, not
-//! `m·n`.
+//! the group's columns only (`Counts::fold_probability_columns`, each value
+//! added as it is read): no `n × n` matrix of C is built, nor a row of it,
+//! and a group of `m` entries costs `m²` reads, not `m·n`.
 //!
 //! ```
 //! use ndarray::arr2;
@@ -37,16 +37,14 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
     let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
-        let mut row = vec![0.0; members.len()];
-        let mut sum = 0.0;
-        for &i in &members {
-            counts.probability_columns(i, &members, &mut row);
-            sum = members
-                .iter()
-                .zip(&row)
-                .filter(|&(&j, _)| j != i)
-                .fold(sum, |sum, (_, &c)| sum + c);
-        }
+        // The diagonal adds +0.0, which changes no sum of non-negative values
+        // begun at +0.0: the sum of the off-diagonal ones, with the choice
+        // off the chain of additions.
+        let sum = members.iter().fold(0.0, |sum, &i| {
+            counts.fold_probability_columns(i, &members, sum, |sum, j, c| {
+                sum + if j != i { c } else { 0.0 }
+            })
+        });
         sum / pairs as f64
     })
 }

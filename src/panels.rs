@@ -261,12 +261,19 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             f64::from(hi.saturating_sub(lo))
         })
         .fold(1.0f64, f64::max);
-    let axes: Vec<(String, Fill)> = (0..D)
-        .map(|k| {
-            let motor = &motor;
+    // Each axis's positions in a column of their own, so that a row of T,
+    // `m_j − m_i` for every `j`, is one subtraction over contiguous values.
+    let positions: Vec<Vec<i64>> = (0..D)
+        .map(|k| motor.iter().map(|m| i64::from(m[k])).collect())
+        .collect();
+    let axes: Vec<(String, Fill)> = positions
+        .iter()
+        .enumerate()
+        .map(|(k, axis)| {
             let fill = move |i: usize, row: &mut [i64]| {
-                for (x, m) in row.iter_mut().zip(motor) {
-                    *x = i64::from(m[k]) - i64::from(motor[i][k]);
+                let m_i = axis[i];
+                for (x, &m_j) in row.iter_mut().zip(axis) {
+                    *x = m_j - m_i;
                 }
             };
             (format!("Δm along axis {}", k + 1), Box::new(fill) as Box<_>)

@@ -393,15 +393,23 @@ impl Counts {
         c
     }
 
-    /// `C[i][j]` for each `j` of `columns`, in order, into `out` (of the same
-    /// length): the values of [`Counts::probability_row`] at those columns,
-    /// bit for bit, without the rest of the row.
-    pub fn probability_columns(&self, i: usize, columns: &[usize], out: &mut [f64]) {
+    /// `C[i][j]` for each `j` of `columns`, in order, folded into `init` by
+    /// `f(acc, j, C[i][j])`: the values of [`Counts::probability_row`] at
+    /// those columns, bit for bit, without the rest of the row, and without
+    /// a row of them written (a sum over a group's columns adds each value
+    /// as it is read).
+    pub fn fold_probability_columns<A>(
+        &self,
+        i: usize,
+        columns: &[usize],
+        init: A,
+        mut f: impl FnMut(A, usize, f64) -> A,
+    ) -> A {
         if !self.uniform() {
-            for (o, &j) in out.iter_mut().zip(columns) {
-                *o = f64::from(self.valid.get(i, j)) / f64::from(self.explored(i, j).max(1));
-            }
-            return;
+            return columns.iter().fold(init, |acc, &j| {
+                let c = f64::from(self.valid.get(i, j)) / f64::from(self.explored(i, j).max(1));
+                f(acc, j, c)
+            });
         }
         let scenes = f64::from(self.scenes.max(1));
         if columns.len() > self.scenes as usize {
@@ -409,17 +417,17 @@ impl Counts {
             let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
             each!(&self.valid, a => {
                 let row = a.row(i);
-                for (o, &j) in out.iter_mut().zip(columns) {
-                    *o = quotients[row[j].wide() as usize];
-                }
-            });
+                columns
+                    .iter()
+                    .fold(init, |acc, &j| f(acc, j, quotients[row[j].wide() as usize]))
+            })
         } else {
             each!(&self.valid, a => {
                 let row = a.row(i);
-                for (o, &j) in out.iter_mut().zip(columns) {
-                    *o = f64::from(row[j].wide()) / scenes;
-                }
-            });
+                columns
+                    .iter()
+                    .fold(init, |acc, &j| f(acc, j, f64::from(row[j].wide()) / scenes))
+            })
         }
     }
 
@@ -716,8 +724,11 @@ mod tests {
                     .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "n = {n}, scenes = {scenes}, row {i}");
                 let columns: Vec<usize> = (0..n).rev().step_by(2).collect();
-                let mut some = vec![0.0; columns.len()];
-                counts.probability_columns(i, &columns, &mut some);
+                let some =
+                    counts.fold_probability_columns(i, &columns, vec![], |mut some, _, c| {
+                        some.push(c);
+                        some
+                    });
                 let same = columns
                     .iter()
                     .zip(&some)
@@ -741,9 +752,11 @@ mod tests {
         assert!(!counts.uniform());
         let c = counts.probability();
         let columns: Vec<usize> = (0..n).rev().collect();
-        let mut row = vec![0.0; n];
         for i in 0..n {
-            counts.probability_columns(i, &columns, &mut row);
+            let row = counts.fold_probability_columns(i, &columns, vec![], |mut row, _, c| {
+                row.push(c);
+                row
+            });
             for (&j, v) in columns.iter().zip(&row) {
                 assert_eq!(v.to_bits(), c[[i, j]].to_bits(), "({i}, {j})");
             }
