@@ -10,6 +10,8 @@
 //! * `merge::sim2_counts`: adding one batch's counts into another's;
 //! * `tally::sim2_counts`: reading the counts out of the bit-sliced tally of
 //!   the sim2 agent's whole exploration, and emptying it (as each segment ends);
+//! * `tally_scenes::sim2_exploration`: adding the validity of each of the sim2
+//!   agent's 351 scenes to a fresh tally;
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
 //!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
@@ -156,6 +158,37 @@ fn tally(mut tally: Tally) -> (Counts, Tally) {
     black_box((counts, tally))
 }
 
+/// The validity of each of the sim2 agent's scenes, and a fresh tally for them.
+fn tally_scenes_setup() -> (Vec<Validity>, Tally) {
+    let agent = sim2();
+    let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
+    let mut matcher = Matcher::new(&agent.memory, sensor);
+    let mut buffer = SceneBuffer::new(&agent.world);
+    let scenes = agent
+        .plan
+        .iter()
+        .map(|layout| {
+            let mut validity = Validity::new(agent.memory.len());
+            let scene = buffer.render(layout);
+            matcher.validity(&agent.memory, sensor, saliency, scene, &mut validity);
+            validity
+        })
+        .collect();
+    (
+        scenes,
+        Tally::new(agent.memory.len(), agent.plan.len() as u32),
+    )
+}
+
+#[library_benchmark]
+#[bench::sim2_exploration(setup = tally_scenes_setup)]
+fn tally_scenes((scenes, mut tally): (Vec<Validity>, Tally)) -> (Vec<Validity>, Tally) {
+    for validity in &scenes {
+        tally.add(validity);
+    }
+    black_box((scenes, tally))
+}
+
 fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {
     // Three objects and a background, as in simulation 2's C.
     let blocks = PlantedBlocks::dense(vec![87, 87, 87, 89], vec![0.65, 0.65, 0.65, 0.03], 0.005);
@@ -244,7 +277,7 @@ fn record(log: Log) -> Log {
 
 library_benchmark_group!(
     name = hot_paths;
-    benchmarks = scan, validity, merge, tally, spectral_clustering, record
+    benchmarks = scan, validity, merge, tally, tally_scenes, spectral_clustering, record
 );
 
 main!(library_benchmark_groups = hot_paths);

@@ -507,7 +507,9 @@ impl Tally {
     /// Adds one scene: every valid transition's counter goes up by one.
     ///
     /// Only the validity's non-empty rows are visited, and only their non-zero
-    /// words; each of those is added through every plane, without a branch per
+    /// words; each of those is added through the planes that the tally's
+    /// scenes can reach (a count of `s` scenes needs `⌈log₂(s + 1)⌉`: higher
+    /// planes are still zero, and no carry reaches them), without a branch per
     /// plane (in sim2, a branch on where the carry dies costs more than
     /// finishing the ripple).
     ///
@@ -520,6 +522,8 @@ impl Tally {
         );
         debug_assert_eq!(validity.len(), self.n);
         let stride = self.words * self.planes;
+        self.scenes += 1;
+        let reached = planes_for(self.scenes);
         for &i in validity.nonempty_rows() {
             let i = i as usize;
             let counters = &mut self.bits[i * stride..(i + 1) * stride];
@@ -532,14 +536,13 @@ impl Tally {
                     continue;
                 }
                 let mut carry = valid;
-                for plane in planes {
+                for plane in &mut planes[..reached] {
                     let next = *plane & carry;
                     *plane ^= carry;
                     carry = next;
                 }
             }
         }
-        self.scenes += 1;
     }
 
     /// The counts accumulated so far, in the smallest type for the tally's
