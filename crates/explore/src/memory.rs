@@ -27,7 +27,6 @@
 //! assert_eq!(memory.members(memory.entries()[0].state), Some(&[0, 1][..]));
 //! ```
 
-use rustc_hash::FxHashMap;
 use umwelt_world::{
     Grid, Layout, Motor, Noise, Saliency, ScanBuffer, SceneBuffer, SceneNoise, Sensor, State, World,
 };
@@ -67,15 +66,18 @@ pub enum MemoryMode {
 #[derive(Clone, Debug)]
 pub struct Memory<const D: usize> {
     entries: Vec<Entry<D>>,
-    classes: FxHashMap<State, u32>,
     members: Vec<Vec<u32>>,
     /// The scene in which each class was acquired (that of its entries).
     acquired: Vec<u32>,
-    /// A one-hash Bloom filter of the classes' states: bit [`Memory::bucket`]
-    /// is set for each, so that most states no entry has (about 70 % of a
-    /// sim2 scene's salient states) are refused without probing `classes`.
-    filter: Vec<u64>,
-    /// `64 − log2(filter bits)`: the filter has at least 16 bits per class.
+    /// The state of each class.
+    states: Vec<State>,
+    /// The classes, an open-addressing table: a state's class + 1
+    /// lies in slot [`Memory::bucket`] or the first slot after it (cyclically)
+    /// that is not another class's; 0 marks a free slot. With at least 8
+    /// slots per class, most states no entry has (about 70 % of a sim2
+    /// scene's salient states) meet a free slot at once.
+    slots: Vec<u32>,
+    /// `64 − log2(slots)`.
     shift: u32,
 }
 
@@ -231,44 +233,56 @@ impl<const D: usize> Memory<D> {
     /// If two entries of one state were acquired in different scenes (a
     /// state is acquired once, with all its positions in that scene).
     pub fn from_entries(entries: Vec<Entry<D>>) -> Self {
-        let mut classes = FxHashMap::default();
-        let mut members: Vec<Vec<u32>> = Vec::new();
-        let mut acquired = Vec::new();
-        for (i, entry) in entries.iter().enumerate() {
-            let next = members.len() as u32;
-            let class = *classes.entry(entry.state).or_insert(next);
-            if class == next {
-                members.push(Vec::new());
-                acquired.push(entry.scene);
-            }
-            assert_eq!(
-                acquired[class as usize], entry.scene,
-                "a state acquired in two scenes"
-            );
-            members[class as usize].push(i as u32);
-        }
-        let bits = (16 * members.len()).next_power_of_two().max(64);
+        // Classes are at most the entries: 8 slots for each entry is room enough.
+        let slots = (8 * entries.len()).next_power_of_two().max(64);
         let mut memory = Self {
             entries,
-            classes,
-            members,
-            acquired,
-            filter: vec![0; bits / 64],
-            shift: 64 - bits.trailing_zeros(),
+            members: Vec::new(),
+            acquired: Vec::new(),
+            states: Vec::new(),
+            slots: vec![0; slots],
+            shift: 64 - slots.trailing_zeros(),
         };
         for i in 0..memory.entries.len() {
-            let bucket = memory.bucket(memory.entries[i].state);
-            memory.filter[bucket / 64] |= 1 << (bucket % 64);
+            let entry = memory.entries[i];
+            let class = match memory.probe(entry.state) {
+                Ok(class) => class,
+                Err(slot) => {
+                    memory.members.push(Vec::new());
+                    memory.acquired.push(entry.scene);
+                    memory.states.push(entry.state);
+                    memory.slots[slot] = memory.states.len() as u32;
+                    memory.states.len() - 1
+                }
+            };
+            assert_eq!(
+                memory.acquired[class], entry.scene,
+                "a state acquired in two scenes"
+            );
+            memory.members[class].push(i as u32);
         }
         memory
     }
 
-    /// The filter bit of `state`: the top bits of a multiplicative hash of
+    /// The first slot of `state`: the top bits of a multiplicative hash of
     /// its two halves.
     #[inline]
     fn bucket(&self, state: State) -> usize {
         let folded = state.0 as u64 ^ (state.0 >> 64) as u64;
         (folded.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize
+    }
+
+    /// The class of `state` (`Ok`), or the free slot where it would go (`Err`).
+    #[inline]
+    fn probe(&self, state: State) -> Result<usize, usize> {
+        let mut slot = self.bucket(state);
+        loop {
+            match self.slots[slot] {
+                0 => return Err(slot),
+                c if self.class_state(c as usize - 1) == state => return Ok(c as usize - 1),
+                _ => slot = (slot + 1) & (self.slots.len() - 1),
+            }
+        }
     }
 
     /// Number of entries.
@@ -311,11 +325,7 @@ impl<const D: usize> Memory<D> {
     /// The class whose state is `state`, if any.
     #[inline]
     pub fn class(&self, state: State) -> Option<usize> {
-        let bucket = self.bucket(state);
-        if self.filter[bucket / 64] >> (bucket % 64) & 1 == 0 {
-            return None;
-        }
-        self.classes.get(&state).map(|&c| c as usize)
+        self.probe(state).ok()
     }
 
     /// Number of distinct states.
@@ -332,7 +342,7 @@ impl<const D: usize> Memory<D> {
 
     /// The state of class `class`.
     pub fn class_state(&self, class: usize) -> State {
-        self.entries[self.members[class][0] as usize].state
+        self.states[class]
     }
 
     /// `Δm_ij = m_j − m_i`.
