@@ -20,7 +20,10 @@
 //!   outcomes, image and annotations, from the salient readings the explorer
 //!   hands its observer) and handing them to the log's writer, for scene 1 (right after
 //!   the first scene, nearly every row of the validity holds: the densest
-//!   outcomes) and for scene 200 (a typical one).
+//!   outcomes) and for scene 200 (a typical one). Its observer takes up the
+//!   outcomes' buffer that the setup's observer grew on scene 0, as a batch
+//!   takes up an earlier batch's: no buffer grows while it is measured, so
+//!   the count does not depend on where `realloc` finds room.
 //!
 //! Each setup runs outside the measurement and warms the scratch buffers on an
 //! earlier scene, so the counts are those of the steady state; a benchmark

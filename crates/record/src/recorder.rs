@@ -301,7 +301,8 @@ impl Sink for BufWriter<File> {
 /// message bytes, with no message built, and hands
 /// over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes once per
 /// group. Memory stays bounded by the channel's capacity and one group per
-/// batch, plus one chunk.
+/// batch, plus one chunk. A finished observer hands its outcomes' buffer on
+/// to the next batch's, so that it is grown once per thread, not per batch.
 ///
 /// The batch threads hand the writer as few bytes as the log's layout allows:
 /// each scene's outcomes are only the non-zero words of the upper triangle of
@@ -361,6 +362,9 @@ pub struct Recorder<const D: usize> {
     failure: Mutex<Option<RecordError>>,
     failed: AtomicBool,
     recorded: AtomicUsize,
+    /// The outcomes' word buffers of finished observers, which the next
+    /// batches' observers take up already grown.
+    scratch: Mutex<Vec<Vec<(u32, u64)>>>,
     plan: Vec<Layout<D>>,
     world: World<D>,
     /// The encoded image point of each sensor position ([`foxglove::centre_bytes`]).
@@ -371,6 +375,22 @@ pub struct Recorder<const D: usize> {
     /// Scene period in nanoseconds.
     period: u64,
     channels: Channels,
+}
+
+/// An item of a pool, which it goes back to when dropped.
+struct Pooled<'a, T: Default> {
+    pool: &'a Mutex<Vec<T>>,
+    item: T,
+}
+
+impl<T: Default> Drop for Pooled<'_, T> {
+    fn drop(&mut self) {
+        let item = std::mem::take(&mut self.item);
+        self.pool
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(item);
+    }
 }
 
 fn check_json(what: &'static str, text: &str) -> Result<(), RecordError> {
@@ -694,6 +714,7 @@ impl<const D: usize> Recorder<D> {
             failure: Mutex::new(None),
             failed: AtomicBool::new(false),
             recorded: AtomicUsize::new(0),
+            scratch: Mutex::new(Vec::new()),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
             centres: foxglove::centre_bytes(agent.world.sensor()),
@@ -714,14 +735,23 @@ impl<const D: usize> Recorder<D> {
         range: &Range<usize>,
     ) -> impl FnMut(Observation<'_, D>) + use<'a, D> {
         let range = range.clone();
-        let (mut group, mut scratch) = (Vec::new(), Vec::new());
+        let taken = self
+            .scratch
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .pop();
+        let mut scratch = Pooled {
+            pool: &self.scratch,
+            item: taken.unwrap_or_default(),
+        };
+        let mut group = Vec::new();
         let mut scenes = 0;
         move |seen| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
             let index = seen.index;
-            let encoded = self.encode(&range, seen, &mut scratch, &mut group);
+            let encoded = self.encode(&range, seen, &mut scratch.item, &mut group);
             let recorded = encoded.and_then(|()| {
                 scenes += 1;
                 if scenes < SCENES_PER_SEND && index + 1 < range.end {
