@@ -42,7 +42,8 @@ impl Colormap {
         }
         let table = &TABLES[self as usize];
         let x = t.clamp(0.0, 1.0) * 16.0;
-        let i = (x.floor() as usize).min(15);
+        // `x >= 0`: truncation is its floor.
+        let i = (x as usize).min(15);
         lerp(hex(table[i]), hex(table[i + 1]), x - i as f64)
     }
 
@@ -68,8 +69,17 @@ impl Colormap {
 /// to `[0, 1]`.
 pub(crate) fn lerp(a: Rgb, b: Rgb, t: f64) -> Rgb {
     let t = t.clamp(0.0, 1.0);
-    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round() as u8;
+    let mix = |a: u8, b: u8| round_u8(f64::from(a) + (f64::from(b) - f64::from(a)) * t);
     Rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// `v.round() as u8` (half away from zero, saturating, NaN to 0) without libm's `round`, which
+/// baseline x86-64 has no instruction for: `v as u8` truncates (saturating), and for
+/// `0 <= v < 256` the fraction `v − ⌊v⌋` is exact, so comparing it with one half rounds as
+/// `round` does.
+pub(crate) fn round_u8(v: f64) -> u8 {
+    let whole = v as u8;
+    whole.saturating_add(u8::from(v - f64::from(whole) >= 0.5))
 }
 
 const fn hex(c: u32) -> Rgb {
@@ -85,4 +95,49 @@ pub(crate) fn palette(k: usize) -> Rgb {
         0x0072b2, 0xe69f00, 0x009e73, 0xd55e00, 0xcc79a7, 0x56b4e9, 0xf0e442,
     ];
     hex(PALETTE[k % 7])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_u8;
+    use proptest::prelude::*;
+
+    #[test]
+    fn round_u8_rounds_as_round_does_at_the_edges() {
+        let edges = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            -0.5,
+            -0.7,
+            0.49999999999999994,
+            0.5,
+            1.5,
+            2.5,
+            254.5,
+            254.49999999999997,
+            255.0,
+            255.4999,
+            255.5,
+            256.0,
+            1e300,
+            f64::MIN_POSITIVE,
+        ];
+        for v in edges {
+            assert_eq!(round_u8(v), v.round() as u8, "{v}");
+        }
+        for k in 0..=2600 {
+            let v = f64::from(k) / 10.0;
+            assert_eq!(round_u8(v), v.round() as u8, "{v}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn round_u8_is_round_then_a_saturating_cast(v in prop::num::f64::ANY, w in -1.0..257.0f64) {
+            prop_assert_eq!(round_u8(v), v.round() as u8);
+            prop_assert_eq!(round_u8(w), w.round() as u8);
+        }
+    }
 }

@@ -266,12 +266,18 @@ pub(crate) fn pixels(chart: &Chart) -> Rect {
 }
 
 /// Fills `rect` with `color(column, row)` (offsets in the rectangle), as one bitmap.
-pub(crate) fn fill(area: &Area, (x, y, w, h): Rect, color: impl Fn(i32, i32) -> Rgb) -> Drawn {
+pub(crate) fn fill(area: &Area, rect: Rect, color: impl Fn(i32, i32) -> Rgb) -> Drawn {
+    let (w, h) = (rect.2, rect.3);
     let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
     for (r, c) in (0..h).flat_map(|r| (0..w).map(move |c| (r, c))) {
         let RGBColor(red, green, blue) = color(c, r);
         rgb.extend([red, green, blue]);
     }
+    bitmap(area, rect, rgb)
+}
+
+/// Draws `rgb`, the `w × h` pixels of `rect` row by row (three bytes each), as one bitmap.
+pub(crate) fn bitmap(area: &Area, (x, y, w, h): Rect, rgb: Vec<u8>) -> Drawn {
     let bitmap = BitMapElement::with_owned_buffer((x, y), (w as u32, h as u32), rgb);
     Ok(area.draw(&bitmap.expect("w × h pixels"))?)
 }

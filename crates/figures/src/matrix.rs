@@ -215,8 +215,22 @@ impl<'a> Cells<'a> {
             (0..len).map(|p| cell(p).min(n - 1)).collect()
         };
         let (row_cells, column_cells) = (cells(h, rows), cells(w, cols));
-        let color = |c: i32, r: i32| (self.color)(row_cells[r as usize], column_cells[c as usize]);
-        figure::fill(area, (x, y, w, h), color)?;
+        // Each cell's colour is computed once per row of pixels over it, and a row of pixels
+        // over the same cells as the row above is a copy of it.
+        let mut rgb: Vec<u8> = Vec::with_capacity(3 * (w * h) as usize);
+        for (r, &row) in row_cells.iter().enumerate() {
+            if r > 0 && row_cells[r - 1] == row {
+                rgb.extend_from_within(rgb.len() - 3 * w as usize..);
+                continue;
+            }
+            for run in column_cells.chunk_by(|a, b| a == b) {
+                let Rgb(red, green, blue) = (self.color)(row, run[0]);
+                for _ in run {
+                    rgb.extend([red, green, blue]);
+                }
+            }
+        }
+        figure::bitmap(area, (x, y, w, h), rgb)?;
         let span = |at: i32, len: i32, n: usize, (a, b): (usize, usize)| {
             let edge = |k: usize| at + (k as f64 * f64::from(len) / n as f64).round() as i32;
             let (start, end) = (edge(a), edge(b));
