@@ -28,34 +28,12 @@ pub(crate) fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<()>
     write_bytes(path, &png)
 }
 
-/// A function that writes row `i` of a matrix of integers.
-type Fill<'a> = Box<dyn Fn(usize, &mut [i64]) + Sync + 'a>;
-
-/// An `n × n` matrix of integers over `divisor` whose row `i` `fill` writes.
-fn integers<'a>(
-    n: usize,
-    divisor: f64,
-    fill: &'a (dyn Fn(usize, &mut [i64]) + Sync),
-) -> Matrix<'a> {
-    Matrix::Integers {
-        rows: n,
-        cols: n,
-        divisor,
-        fill,
-    }
-}
-
-/// Row `i` of `counts` into `out`, its columns in the order `columns` (every column in
-/// order when `None`).
-fn count_row(counts: &CountMatrix, i: usize, columns: Option<&[usize]>, out: &mut [i64]) {
-    fn copy<T: Copy + Into<i64>>(row: &[T], columns: Option<&[usize]>, out: &mut [i64]) {
-        match columns {
-            None => out.iter_mut().zip(row).for_each(|(o, &c)| *o = c.into()),
-            Some(columns) => out
-                .iter_mut()
-                .zip(columns)
-                .for_each(|(o, &j)| *o = row[j].into()),
-        }
+/// Row `i` of `counts` into `out`, its columns in the order `columns`.
+fn count_row(counts: &CountMatrix, i: usize, columns: &[usize], out: &mut [i64]) {
+    fn copy<T: Copy + Into<i64>>(row: &[T], columns: &[usize], out: &mut [i64]) {
+        out.iter_mut()
+            .zip(columns)
+            .for_each(|(o, &j)| *o = row[j].into());
     }
     let standard = "count matrices are in standard layout";
     match counts {
@@ -94,6 +72,26 @@ pub struct Snapshot {
 impl Snapshot {
     /// The block sums of `counts` (one read of every count, rows of blocks in parallel).
     pub fn of(counts: &Counts) -> Self {
+        /// Adds rows `rows` of `counts` to the sums of their row of blocks.
+        fn add<T: Copy + Into<i64>>(
+            counts: &Array2<T>,
+            rows: std::ops::Range<usize>,
+            starts: &[usize],
+            sums: &mut [i64],
+        ) {
+            for i in rows {
+                let row = counts.row(i);
+                let row = row
+                    .to_slice()
+                    .expect("count matrices are in standard layout");
+                for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
+                    *sum += row[block[0]..block[1]]
+                        .iter()
+                        .map(|&c| c.into())
+                        .sum::<i64>();
+                }
+            }
+        }
         let n = counts.len();
         let blocks = n.clamp(1, MAX_BLOCKS);
         let starts = block_starts(n, blocks);
@@ -101,12 +99,11 @@ impl Snapshot {
         sums.par_chunks_mut(blocks)
             .enumerate()
             .for_each(|(r, sums)| {
-                let mut row = vec![0; n];
-                for i in starts[r]..starts[r + 1] {
-                    count_row(counts.valid(), i, None, &mut row);
-                    for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
-                        *sum += row[block[0]..block[1]].iter().sum::<i64>();
-                    }
+                let rows = starts[r]..starts[r + 1];
+                match counts.valid() {
+                    CountMatrix::U8(a) => add(a, rows, &starts, sums),
+                    CountMatrix::U16(a) => add(a, rows, &starts, sums),
+                    CountMatrix::U32(a) => add(a, rows, &starts, sums),
                 }
             });
         Self {
@@ -116,21 +113,41 @@ impl Snapshot {
         }
     }
 
-    /// Row `i` of an `n × n` matrix of integers with the snapshot's block
-    /// sums: each block's sum on its first entry, zero elsewhere. The panel
-    /// sums each block exactly, so it draws the counts' own block means, bit
-    /// for bit.
-    fn fill(&self, i: usize, row: &mut [i64]) {
-        row.fill(0);
-        let r = self.starts.partition_point(|&s| s <= i) - 1;
-        if self.starts[r] == i {
-            let blocks = self.starts.len() - 1;
-            let sums = &self.sums[r * blocks..(r + 1) * blocks];
-            for (&start, &sum) in self.starts.iter().zip(sums) {
-                row[start] = sum;
-            }
+    /// C as the panel draws it: the block sums over the scenes counted, whose
+    /// means are the counts' own block means, bit for bit.
+    fn matrix(&self) -> Matrix<'_> {
+        let (n, blocks) = (*self.starts.last().expect("n"), self.starts.len() - 1);
+        Matrix::BlockSums {
+            rows: n,
+            cols: n,
+            blocks: (blocks, blocks),
+            divisor: f64::from(self.scenes.max(1)),
+            sums: &self.sums,
         }
     }
+}
+
+/// The exact block sums of `T[i][j] = p_j − p_i` along one axis, for the
+/// positions `p` of the entries, over the blocks that [`block_starts`] gives
+/// (at most [`MAX_BLOCKS`] a side), row by row of blocks: blocks `I` and `J`
+/// sum to `|I| Σ_J p − |J| Σ_I p`, so no `n × n` matrix is read.
+fn transition_block_sums(positions: &[i64]) -> (usize, Vec<i64>) {
+    let blocks = positions.len().clamp(1, MAX_BLOCKS);
+    let starts = block_starts(positions.len(), blocks);
+    let (size, sum): (Vec<i64>, Vec<i64>) = starts
+        .windows(2)
+        .map(|b| {
+            (
+                (b[1] - b[0]) as i64,
+                positions[b[0]..b[1]].iter().sum::<i64>(),
+            )
+        })
+        .unzip();
+    let sums = (0..blocks)
+        .flat_map(|r| (0..blocks).map(move |c| (r, c)))
+        .map(|(r, c)| size[r] * sum[c] - size[c] * sum[r])
+        .collect();
+    (blocks, sums)
 }
 
 /// What the figures show beyond the agent itself.
@@ -210,31 +227,24 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
         }
     }
 
-    // Every matrix panel is read row by row from the counts and the memory as
-    // integers (C = counts / scenes, T = m_j − m_i), reduced to exact block
-    // means on the way: no n × n matrix is built.
+    // Every matrix panel is reduced to exact block sums of integers (C =
+    // counts / scenes, T = m_j − m_i) and drawn from their means: no n × n
+    // matrix is built, and only the last counts (and, reordered, C) are read.
     let n = agent.memory.len();
     let (last_end, last) = panels.counts;
-    let snapshot = |(end, snapshot): &'a (usize, Snapshot)| {
-        let fill = move |i: usize, row: &mut [i64]| snapshot.fill(i, row);
-        (*end, snapshot.scenes, Box::new(fill) as Fill)
-    };
-    let fill = move |i: usize, row: &mut [i64]| count_row(last.valid(), i, None, row);
-    let fills: Vec<(String, f64, Fill)> = panels
-        .snapshots
-        .iter()
-        .map(snapshot)
-        .chain([(last_end, last.scenes(), Box::new(fill) as Fill)])
-        .map(|(end, scenes, fill)| {
-            let scenes = f64::from(scenes.max(1));
-            (format!("after scene {end}"), scenes, fill)
-        })
+    let last_sums = Snapshot::of(last);
+    let snapshots = panels.snapshots.iter().map(|(end, s)| (*end, s));
+    let subtitles: Vec<String> = snapshots
+        .clone()
+        .chain([(last_end, &last_sums)])
+        .map(|(end, _)| format!("after scene {end}"))
         .collect();
-    let c_panels: Vec<HeatmapPanel> = fills
-        .iter()
-        .map(|(subtitle, scenes, fill)| HeatmapPanel {
+    let c_panels: Vec<HeatmapPanel> = snapshots
+        .chain([(last_end, &last_sums)])
+        .zip(&subtitles)
+        .map(|((_, snapshot), subtitle)| HeatmapPanel {
             subtitle,
-            ..HeatmapPanel::new(integers(n, *scenes, fill.as_ref()))
+            ..HeatmapPanel::new(snapshot.matrix())
         })
         .collect();
     save(
@@ -261,29 +271,24 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             f64::from(hi.saturating_sub(lo))
         })
         .fold(1.0f64, f64::max);
-    // Each axis's positions in a column of their own, so that a row of T,
-    // `m_j − m_i` for every `j`, is one subtraction over contiguous values.
-    let positions: Vec<Vec<i64>> = (0..D)
-        .map(|k| motor.iter().map(|m| i64::from(m[k])).collect())
-        .collect();
-    let axes: Vec<(String, Fill)> = positions
-        .iter()
-        .enumerate()
-        .map(|(k, axis)| {
-            let fill = move |i: usize, row: &mut [i64]| {
-                let m_i = axis[i];
-                for (x, &m_j) in row.iter_mut().zip(axis) {
-                    *x = m_j - m_i;
-                }
-            };
-            (format!("Δm along axis {}", k + 1), Box::new(fill) as Box<_>)
+    let axes: Vec<(String, (usize, Vec<i64>))> = (0..D)
+        .map(|k| {
+            let positions: Vec<i64> = motor.iter().map(|m| i64::from(m[k])).collect();
+            let subtitle = format!("Δm along axis {}", k + 1);
+            (subtitle, transition_block_sums(&positions))
         })
         .collect();
     let t_panels: Vec<HeatmapPanel> = axes
         .iter()
-        .map(|(subtitle, fill)| HeatmapPanel {
+        .map(|(subtitle, (blocks, sums))| HeatmapPanel {
             subtitle: if D == 1 { "" } else { subtitle },
-            ..HeatmapPanel::new(integers(n, 1.0, fill.as_ref()))
+            ..HeatmapPanel::new(Matrix::BlockSums {
+                rows: n,
+                cols: n,
+                blocks: (*blocks, *blocks),
+                divisor: 1.0,
+                sums,
+            })
         })
         .collect();
     save(
@@ -301,14 +306,18 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
     )?;
 
     let order = panels.order;
-    let reordered = |i: usize, row: &mut [i64]| count_row(last.valid(), order[i], Some(order), row);
-    let scenes = f64::from(last.scenes().max(1));
+    let reordered = |i: usize, row: &mut [i64]| count_row(last.valid(), order[i], order, row);
     save(
         &dir.join("C_reordered.png"),
         heatmap(&Heatmap {
             panels: &[HeatmapPanel {
                 boundaries: panels.boundaries,
-                ..HeatmapPanel::new(integers(n, scenes, &reordered))
+                ..HeatmapPanel::new(Matrix::Integers {
+                    rows: n,
+                    cols: n,
+                    divisor: f64::from(last.scenes().max(1)),
+                    fill: &reordered,
+                })
             }],
             title: &format!("C reordered by spectral clustering (k = {})", panels.k),
             x_label: "memory entry j (by cluster)",
@@ -327,6 +336,25 @@ mod tests {
     use super::*;
     use umwelt_figures::block_means;
 
+    /// `n × n` integers whose row `i` `fill` writes, over `divisor`.
+    fn integers<'a>(
+        n: usize,
+        divisor: f64,
+        fill: &'a (dyn Fn(usize, &mut [i64]) + Sync),
+    ) -> Matrix<'a> {
+        let (rows, cols) = (n, n);
+        Matrix::Integers {
+            rows,
+            cols,
+            divisor,
+            fill,
+        }
+    }
+
+    fn same_bits(a: &Array2<f64>, b: &Array2<f64>) -> bool {
+        a.dim() == b.dim() && a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+
     #[test]
     fn a_snapshot_has_the_block_means_of_its_counts_bit_for_bit() {
         // One entry per block up to MAX_BLOCKS, uneven blocks beyond.
@@ -336,21 +364,43 @@ mod tests {
             });
             let counts = Counts::from_parts(51, valid);
             let snapshot = Snapshot::of(&counts);
-            let full = |i: usize, row: &mut [i64]| count_row(counts.valid(), i, None, row);
-            let kept = |i: usize, row: &mut [i64]| snapshot.fill(i, row);
-            let means = |fill: &(dyn Fn(usize, &mut [i64]) + Sync)| {
-                block_means(integers(n, 51.0, fill), MAX_BLOCKS)
-            };
-            let (drawn, kept) = (means(&full), means(&kept));
+            let every: Vec<usize> = (0..n).collect();
+            let full = |i: usize, row: &mut [i64]| count_row(counts.valid(), i, &every, row);
+            let drawn = block_means(integers(n, 51.0, &full), MAX_BLOCKS);
+            let kept = block_means(snapshot.matrix(), MAX_BLOCKS);
             let blocks = n.min(MAX_BLOCKS);
             assert_eq!(drawn.dim(), (blocks, blocks));
-            let same = drawn
-                .iter()
-                .zip(&kept)
-                .all(|(a, b)| a.to_bits() == b.to_bits());
-            assert!(same, "n = {n}");
+            assert!(same_bits(&drawn, &kept), "n = {n}");
             assert_eq!(snapshot.sums.len(), blocks * blocks);
             assert_eq!(snapshot.scenes, 51);
+        }
+    }
+
+    #[test]
+    fn transitions_block_sums_have_the_block_means_of_t_bit_for_bit() {
+        for n in [1, 2, 7, 640, 641, 1_500] {
+            let positions: Vec<i64> = (0..n as u64)
+                .map(|i| (umwelt_world::mix(i) % 301) as i64 - 150)
+                .collect();
+            let t = |i: usize, row: &mut [i64]| {
+                for (x, &p_j) in row.iter_mut().zip(&positions) {
+                    *x = p_j - positions[i];
+                }
+            };
+            let (blocks, sums) = transition_block_sums(&positions);
+            let given = Matrix::BlockSums {
+                rows: n,
+                cols: n,
+                blocks: (blocks, blocks),
+                divisor: 1.0,
+                sums: &sums,
+            };
+            let drawn = block_means(integers(n, 1.0, &t), MAX_BLOCKS);
+            assert_eq!(blocks, n.min(MAX_BLOCKS));
+            assert!(
+                same_bits(&drawn, &block_means(given, MAX_BLOCKS)),
+                "n = {n}"
+            );
         }
     }
 }

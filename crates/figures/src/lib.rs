@@ -8,7 +8,8 @@
 //!   (e.g. C after scenes 1, 5, 50 and 351) sharing one colour bar, row 0 on top, optional
 //!   cluster boundaries. A matrix is a view, a [`Matrix::Rows`] source or a
 //!   [`Matrix::Integers`] one (integers over a divisor, summed exactly), reduced to at most
-//!   [`MAX_BLOCKS`] [`block_means`] a side in one pass, so a large one is never held whole.
+//!   [`MAX_BLOCKS`] [`block_means`] a side in one pass, so a large one is never held whole; or
+//!   the exact [`Matrix::BlockSums`] of such integers, already reduced.
 //! - [`scene`]: a 1D or 2D world, objects tinted by hue with their values kept visible, with
 //!   optional markers (e.g. salient sensor positions).
 //! - [`binary_map`]: a boolean grid such as the saliency map, counted in its legend.

@@ -47,6 +47,23 @@ pub enum Matrix<'a> {
         /// Writes a row of integers.
         fill: &'a (dyn Fn(usize, &mut [i64]) + Sync),
     },
+    /// Integers over a divisor given already reduced: the exact sum of each of the `blocks`
+    /// blocks that [`block_starts`] splits the axes into. Each block's mean is its sum over its
+    /// size times `divisor`, bit for bit what [`Matrix::Integers`] gives for the same integers
+    /// reduced to the same blocks; the panel draws these blocks as they are (at most
+    /// [`MAX_BLOCKS`] a side, and at least one entry each).
+    BlockSums {
+        /// Number of rows.
+        rows: usize,
+        /// Number of columns.
+        cols: usize,
+        /// Blocks along the rows and along the columns.
+        blocks: (usize, usize),
+        /// What every integer is divided by; finite and positive.
+        divisor: f64,
+        /// The blocks' sums, row by row of blocks (`blocks.0 × blocks.1` of them).
+        sums: &'a [i64],
+    },
 }
 
 impl<'a> From<ArrayView2<'a, f64>> for Matrix<'a> {
@@ -60,7 +77,9 @@ impl Matrix<'_> {
     pub fn dim(&self) -> (usize, usize) {
         match self {
             Matrix::View(v) => v.dim(),
-            Matrix::Rows { rows, cols, .. } | Matrix::Integers { rows, cols, .. } => (*rows, *cols),
+            Matrix::Rows { rows, cols, .. }
+            | Matrix::Integers { rows, cols, .. }
+            | Matrix::BlockSums { rows, cols, .. } => (*rows, *cols),
         }
     }
 }
@@ -144,6 +163,21 @@ fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
         }
         Matrix::Rows { fill, .. } => block_sums(dim, blocks, 1.0, fill),
         Matrix::Integers { divisor, fill, .. } => block_sums(dim, blocks, divisor, fill),
+        Matrix::BlockSums {
+            blocks,
+            divisor,
+            sums,
+            ..
+        } => {
+            let (row_starts, col_starts) =
+                (block_starts(dim.0, blocks.0), block_starts(dim.1, blocks.1));
+            let mean = |(r, c): (usize, usize)| {
+                let size =
+                    (row_starts[r + 1] - row_starts[r]) * (col_starts[c + 1] - col_starts[c]);
+                i64::mean(sums[r * blocks.1 + c], size as u64, divisor)
+            };
+            (Array2::from_shape_fn(blocks, mean), false)
+        }
     }
 }
 
@@ -152,6 +186,7 @@ fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
 /// holding entries `k * n / b .. (k + 1) * n / b`. Each block is the mean of its finite
 /// entries, summed in reading order, NaN when it has none (so a matrix within the budget keeps
 /// its values, NaN for infinities); [`Matrix::Integers`] blocks are summed exactly.
+/// [`Matrix::BlockSums`] are already reduced: their own blocks' means.
 pub fn block_means(data: Matrix, max_blocks: usize) -> Array2<f64> {
     reduce(&data, max_blocks).0
 }
@@ -348,11 +383,22 @@ pub fn heatmap(fig: &Heatmap) -> Result<Vec<u8>, FigureError> {
             &format!("matrix of panel {k} (shape [{rows}, {cols}])"),
             rows * cols,
         )?;
-        if let Matrix::Integers { divisor, .. } = p.data
+        if let Matrix::Integers { divisor, .. } | Matrix::BlockSums { divisor, .. } = p.data
             && !(divisor.is_finite() && divisor > 0.0)
         {
             let detail = format!("{divisor} for panel {k} (finite and positive)");
             return Err(error::invalid("divisor", detail));
+        }
+        if let Matrix::BlockSums { blocks, sums, .. } = p.data {
+            let fits = |b: usize, n: usize| (1..=n.min(MAX_BLOCKS)).contains(&b);
+            if !fits(blocks.0, rows) || !fits(blocks.1, cols) || sums.len() != blocks.0 * blocks.1 {
+                let detail = format!(
+                    "{} sums of {blocks:?} blocks for panel {k} (shape [{rows}, {cols}]; at most \
+                     {MAX_BLOCKS} blocks a side, one sum per block)",
+                    sums.len()
+                );
+                return Err(error::invalid("block sums", detail));
+            }
         }
         if let Some(&b) = p.boundaries.iter().find(|&&b| b > rows.max(cols)) {
             let detail = format!("{b} is past the {rows}x{cols} matrix of panel {k}");

@@ -3,8 +3,8 @@
 use ndarray::{Array2, array};
 use umwelt_figures::{
     BinaryMap, Colormap, FALSE_COLOR, FigureError, Heatmap, HeatmapPanel, Histogram, LineBand,
-    MISSING, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram, line_band, scene,
-    shade,
+    MISSING, Matrix, Rgb, Scene, Series, TRUE_COLOR, binary_map, heatmap, histogram, line_band,
+    scene, shade,
 };
 
 mod common;
@@ -370,6 +370,34 @@ fn bad_input_gives_one_line_errors() {
     }
     let err = one(&m, &[4], Heatmap::default()).unwrap_err();
     assert!(matches!(err, FigureError::Invalid(..)));
+
+    // Block sums: one per block, 1 ..= min(n, MAX_BLOCKS) blocks a side, a positive divisor.
+    let sums = [1, 2, 3, 4];
+    let block_sums = |blocks, divisor, sums| {
+        let panel = HeatmapPanel::new(Matrix::BlockSums {
+            rows: 3,
+            cols: 3,
+            blocks,
+            divisor,
+            sums,
+        });
+        let panels = [panel];
+        heatmap(&Heatmap {
+            panels: &panels,
+            ..Heatmap::default()
+        })
+    };
+    assert!(block_sums((2, 2), 1.0, &sums).is_ok());
+    for (blocks, divisor, sums) in [
+        ((2, 2), 1.0, &sums[..3]),
+        ((4, 1), 1.0, &sums[..]),
+        ((0, 2), 1.0, &sums[..0]),
+        ((2, 2), 0.0, &sums[..]),
+    ] {
+        let err = block_sums(blocks, divisor, sums).unwrap_err();
+        assert!(matches!(err, FigureError::Invalid(..)), "{blocks:?}: {err}");
+        assert_one_line(&err);
+    }
 
     let values = Array2::from_elem((4, 4), 0.5);
     let labels = Array2::from_elem((4, 5), -1);
