@@ -143,10 +143,14 @@ fn transition_block_sums(positions: &[i64]) -> (usize, Vec<i64>) {
             )
         })
         .unzip();
-    let sums = (0..blocks)
-        .flat_map(|r| (0..blocks).map(move |c| (r, c)))
-        .map(|(r, c)| size[r] * sum[c] - size[c] * sum[r])
-        .collect();
+    let mut sums = Vec::with_capacity(blocks * blocks);
+    for (&size_r, &sum_r) in size.iter().zip(&sum) {
+        sums.extend(
+            size.iter()
+                .zip(&sum)
+                .map(|(&size_c, &sum_c)| size_r * sum_c - size_c * sum_r),
+        );
+    }
     (blocks, sums)
 }
 

@@ -169,14 +169,18 @@ fn reduce(data: &Matrix, max_blocks: usize) -> (Array2<f64>, bool) {
             sums,
             ..
         } => {
-            let (row_starts, col_starts) =
-                (block_starts(dim.0, blocks.0), block_starts(dim.1, blocks.1));
-            let mean = |(r, c): (usize, usize)| {
-                let size =
-                    (row_starts[r + 1] - row_starts[r]) * (col_starts[c + 1] - col_starts[c]);
-                i64::mean(sums[r * blocks.1 + c], size as u64, divisor)
+            let sizes = |n, b| -> Vec<u64> {
+                let starts = block_starts(n, b);
+                starts.windows(2).map(|s| (s[1] - s[0]) as u64).collect()
             };
-            (Array2::from_shape_fn(blocks, mean), false)
+            let (row_sizes, col_sizes) = (sizes(dim.0, blocks.0), sizes(dim.1, blocks.1));
+            let mut means = Vec::with_capacity(sums.len());
+            for (sums, &rows) in sums.chunks_exact(blocks.1).zip(&row_sizes) {
+                let row = sums.iter().zip(&col_sizes);
+                means.extend(row.map(|(&sum, &cols)| i64::mean(sum, rows * cols, divisor)));
+            }
+            let means = Array2::from_shape_vec(blocks, means).expect("a mean per block");
+            (means, false)
         }
     }
 }
