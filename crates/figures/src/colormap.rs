@@ -30,6 +30,45 @@ const TABLES: [[u32; 17]; 3] = [
      0xb1ff46, 0xe4ff13, 0xffd000, 0xff9400, 0xff5900, 0xff1e00, 0xc40000, 0x800000],
 ];
 
+/// The tables' channels as floats, `[map][stop][channel]`.
+const STOPS: [[[f64; 3]; 17]; 3] = {
+    let mut stops = [[[0.0; 3]; 17]; 3];
+    let mut m = 0;
+    while m < 3 {
+        let mut i = 0;
+        while i < 17 {
+            let c = TABLES[m][i];
+            stops[m][i] = [
+                (c >> 16 & 0xff) as f64,
+                (c >> 8 & 0xff) as f64,
+                (c & 0xff) as f64,
+            ];
+            i += 1;
+        }
+        m += 1;
+    }
+    stops
+};
+
+/// The difference from each stop to the next, per channel, `[map][stop][channel]`.
+const STEPS: [[[f64; 3]; 16]; 3] = {
+    let mut steps = [[[0.0; 3]; 16]; 3];
+    let mut m = 0;
+    while m < 3 {
+        let mut i = 0;
+        while i < 16 {
+            let mut k = 0;
+            while k < 3 {
+                steps[m][i][k] = STOPS[m][i + 1][k] - STOPS[m][i][k];
+                k += 1;
+            }
+            i += 1;
+        }
+        m += 1;
+    }
+    steps
+};
+
 /// The colour of missing (NaN or infinite) cells in heatmaps: a mid grey that none of the
 /// colour maps contains.
 pub const MISSING: Rgb = Rgb(128, 128, 128);
@@ -40,11 +79,18 @@ impl Colormap {
         if t.is_nan() {
             return MISSING;
         }
-        let table = &TABLES[self as usize];
         let x = t.clamp(0.0, 1.0) * 16.0;
-        // `x >= 0`: truncation is its floor.
-        let i = (x as usize).min(15);
-        lerp(hex(table[i]), hex(table[i + 1]), x - i as f64)
+        // `0 <= x <= 16`: truncation is its floor.
+        let i = (x as i32).min(15) as usize;
+        // `lerp(table[i], table[i + 1], x - i)`, its channels and their differences read as
+        // floats once (exactly: they are small integers).
+        let (from, step, t) = (
+            &STOPS[self as usize][i],
+            &STEPS[self as usize][i],
+            x - i as f64,
+        );
+        let mix = |k: usize| round_u8(from[k] + step[k] * t);
+        Rgb(mix(0), mix(1), mix(2))
     }
 
     /// The colour of `value` on the range `lo..=hi`: values below or above are clamped to the
@@ -130,6 +176,23 @@ mod tests {
         for k in 0..=2600 {
             let v = f64::from(k) / 10.0;
             assert_eq!(round_u8(v), v.round() as u8, "{v}");
+        }
+    }
+
+    #[test]
+    fn at_interpolates_between_the_tables_stops() {
+        use super::{Colormap, TABLES, hex, lerp};
+        for map in [Colormap::Viridis, Colormap::BlueWhiteRed, Colormap::Jet] {
+            let table = &TABLES[map as usize];
+            for k in 0..=16_000 {
+                let t = f64::from(k) / 16_000.0;
+                let x = t * 16.0;
+                let i = (x.floor() as usize).min(15);
+                let literal = lerp(hex(table[i]), hex(table[i + 1]), x - i as f64);
+                assert_eq!(map.at(t), literal, "{map:?} at {t}");
+            }
+            assert_eq!(map.at(-1.0), hex(table[0]));
+            assert_eq!(map.at(2.0), hex(table[16]));
         }
     }
 
