@@ -30,43 +30,28 @@ const TABLES: [[u32; 17]; 3] = [
      0xb1ff46, 0xe4ff13, 0xffd000, 0xff9400, 0xff5900, 0xff1e00, 0xc40000, 0x800000],
 ];
 
-/// The tables' channels as floats, `[map][stop][channel]`.
-const STOPS: [[[f64; 3]; 17]; 3] = {
-    let mut stops = [[[0.0; 3]; 17]; 3];
-    let mut m = 0;
-    while m < 3 {
-        let mut i = 0;
-        while i < 17 {
-            let c = TABLES[m][i];
-            stops[m][i] = [
-                (c >> 16 & 0xff) as f64,
-                (c >> 8 & 0xff) as f64,
-                (c & 0xff) as f64,
-            ];
-            i += 1;
-        }
-        m += 1;
+/// Each map's 16 segments between its stops, `[map][segment]`: the channels of the stop it
+/// starts at and their steps to the next stop's, as floats (exactly: they are small integers).
+const SEGMENTS: [[([f64; 3], [f64; 3]); 16]; 3] = {
+    const fn channels(c: u32) -> [f64; 3] {
+        [
+            (c >> 16 & 0xff) as f64,
+            (c >> 8 & 0xff) as f64,
+            (c & 0xff) as f64,
+        ]
     }
-    stops
-};
-
-/// The difference from each stop to the next, per channel, `[map][stop][channel]`.
-const STEPS: [[[f64; 3]; 16]; 3] = {
-    let mut steps = [[[0.0; 3]; 16]; 3];
+    let mut segments = [[([0.0; 3], [0.0; 3]); 16]; 3];
     let mut m = 0;
     while m < 3 {
         let mut i = 0;
         while i < 16 {
-            let mut k = 0;
-            while k < 3 {
-                steps[m][i][k] = STOPS[m][i + 1][k] - STOPS[m][i][k];
-                k += 1;
-            }
+            let (a, b) = (channels(TABLES[m][i]), channels(TABLES[m][i + 1]));
+            segments[m][i] = (a, [b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
             i += 1;
         }
         m += 1;
     }
-    steps
+    segments
 };
 
 /// The colour of missing (NaN or infinite) cells in heatmaps: a mid grey that none of the
@@ -83,12 +68,8 @@ impl Colormap {
         // `0 <= x <= 16`: truncation is its floor.
         let i = (x as i32).min(15) as usize;
         // `lerp(table[i], table[i + 1], x - i)`, its channels and their differences read as
-        // floats once (exactly: they are small integers).
-        let (from, step, t) = (
-            &STOPS[self as usize][i],
-            &STEPS[self as usize][i],
-            x - i as f64,
-        );
+        // floats once.
+        let ((from, step), t) = (&SEGMENTS[self as usize][i], x - i as f64);
         let mix = |k: usize| round_u8(from[k] + step[k] * t);
         Rgb(mix(0), mix(1), mix(2))
     }
