@@ -536,7 +536,7 @@ impl Tally {
             let i = i as usize;
             let counters = &mut self.bits[i * stride..(i + 1) * stride];
             for (&valid, planes) in validity
-                .row(i)
+                .listed_row(i)
                 .iter()
                 .zip(counters.chunks_exact_mut(self.planes))
             {

@@ -63,23 +63,29 @@ pub fn ones(word: u64) -> impl Iterator<Item = usize> {
 
 /// An `n × n` bit matrix: `get(i, j)` says whether transition `(i, j)` is valid.
 ///
-/// It keeps the list of its non-empty rows, so that clearing it and adding it
-/// to a [`Tally`](crate::Tally) cost in proportion to the rows in use (a sim2
-/// scene validates the transitions of about 90 of 327 entries).
+/// It keeps the list of its non-empty rows, so that adding it to a
+/// [`Tally`](crate::Tally) costs in proportion to the rows in use (a sim2
+/// scene validates the transitions of about 110 of 327 entries), and
+/// clearing it costs nothing per row: only listed rows hold bits, a row is
+/// overwritten when it is first set after a clear, and the others read as
+/// empty whatever their words still hold.
 #[derive(Clone, Debug)]
 pub struct Validity {
     n: usize,
     words: usize,
+    /// Row `i` at `i · words`, meaningful only if row `i` is listed.
     bits: Vec<u64>,
     /// The non-empty rows, each once, in the order they were first set.
     rows: Vec<u32>,
     /// Bit `i` says whether row `i` is in `rows`.
     listed: Vec<u64>,
+    /// A row of `words` zeros: what an unlisted row reads as.
+    empty: Vec<u64>,
 }
 
 impl PartialEq for Validity {
     fn eq(&self, other: &Self) -> bool {
-        self.n == other.n && self.bits == other.bits
+        self.n == other.n && (0..self.n).all(|i| self.row(i) == other.row(i))
     }
 }
 
@@ -93,8 +99,10 @@ impl Validity {
             n,
             words,
             bits: vec![0; n * words],
-            rows: Vec::new(),
+            // Room for every row: the list never grows.
+            rows: Vec::with_capacity(n),
             listed: vec![0; words],
+            empty: vec![0; words],
         }
     }
 
@@ -115,37 +123,57 @@ impl Validity {
 
     /// Marks every transition invalid.
     pub fn clear(&mut self) {
-        for &i in &self.rows {
-            let i = i as usize;
-            self.bits[i * self.words..(i + 1) * self.words].fill(0);
-        }
         self.rows.clear();
         self.listed.fill(0);
     }
 
     /// Whether `(i, j)` is valid.
     pub fn get(&self, i: usize, j: usize) -> bool {
-        self.bits[i * self.words + j / 64] >> (j % 64) & 1 == 1
+        self.row(i)[j / 64] >> (j % 64) & 1 == 1
     }
 
     /// Marks `(i, j)` valid.
     pub fn set(&mut self, i: usize, j: usize) {
-        self.touch(i);
-        self.bits[i * self.words + j / 64] |= 1 << (j % 64);
+        if self.touch(i) {
+            self.row_mut(i).fill(0);
+        }
+        self.row_mut(i)[j / 64] |= 1 << (j % 64);
     }
 
     /// Marks valid `(i, j)` for every bit `j` of `bits` (a row's words, not all zero).
     #[inline]
     fn set_row(&mut self, i: usize, bits: &[u64]) {
         debug_assert!(bits.iter().any(|&b| b != 0));
-        self.touch(i);
-        for (word, &b) in self.row_mut(i).iter_mut().zip(bits) {
-            *word |= b;
+        let first = self.touch(i);
+        let row = self.row_mut(i);
+        if first {
+            row.copy_from_slice(bits);
+        } else {
+            for (word, &b) in row.iter_mut().zip(bits) {
+                *word |= b;
+            }
         }
+    }
+
+    /// Whether row `i` is listed among the non-empty rows.
+    #[inline]
+    fn is_listed(&self, i: usize) -> bool {
+        self.listed[i / 64] >> (i % 64) & 1 == 1
     }
 
     /// Row `i` as bits, entry `j` at bit `j % 64` of word `j / 64`.
     pub fn row(&self, i: usize) -> &[u64] {
+        match self.is_listed(i) {
+            true => self.listed_row(i),
+            false => &self.empty,
+        }
+    }
+
+    /// Row `i`, listed among the non-empty rows: [`Validity::row`] without
+    /// the test.
+    #[inline]
+    pub(crate) fn listed_row(&self, i: usize) -> &[u64] {
+        debug_assert!(self.is_listed(i));
         &self.bits[i * self.words..(i + 1) * self.words]
     }
 
@@ -168,21 +196,25 @@ impl Validity {
         &mut self.bits[i * self.words..(i + 1) * self.words]
     }
 
-    /// Lists row `i` among the non-empty rows (before a bit of it is set).
+    /// Lists row `i` among the non-empty rows (before a bit of it is set);
+    /// whether it was not listed yet (its words are then stale, to be
+    /// overwritten).
     #[inline]
-    fn touch(&mut self, i: usize) {
+    fn touch(&mut self, i: usize) -> bool {
         let (word, bit) = (i / 64, 1 << (i % 64));
-        if self.listed[word] & bit == 0 {
+        let first = self.listed[word] & bit == 0;
+        if first {
             self.listed[word] |= bit;
             self.rows.push(i as u32);
         }
+        first
     }
 
     /// Marks valid every transition valid in `other` (of the same memory).
     pub fn union(&mut self, other: &Validity) {
         debug_assert_eq!(self.n, other.n);
         for &i in &other.rows {
-            self.set_row(i as usize, other.row(i as usize));
+            self.set_row(i as usize, other.listed_row(i as usize));
         }
     }
 
@@ -190,7 +222,7 @@ impl Validity {
     pub fn count(&self) -> usize {
         self.rows
             .iter()
-            .flat_map(|&i| self.row(i as usize))
+            .flat_map(|&i| self.listed_row(i as usize))
             .map(|w| w.count_ones() as usize)
             .sum()
     }
@@ -454,12 +486,15 @@ impl Matcher {
         }
         out.clear();
         for clique in &self.cliques.cliques[..self.cliques.used] {
-            self.members.fill(0);
             for &i in clique {
                 self.members[i as usize / 64] |= 1 << (i % 64);
             }
             for &i in clique {
                 out.set_row(i as usize, &self.members);
+            }
+            // Every set bit is a member's: clearing their words clears them all.
+            for &i in clique {
+                self.members[i as usize / 64] = 0;
             }
         }
     }

@@ -53,6 +53,8 @@ fn both<const D: usize>(
     let mut fast = Validity::new(memory.len());
     let none = Noise::none();
     let matcher = &mut Matcher::new(&memory, &sensor);
+    // Both reused after another scene, as the explorer reuses them.
+    matcher.validity(&memory, &sensor, &saliency, first, &mut fast);
     matcher.validity(&memory, &sensor, &saliency, scene, &mut fast);
     let exact = Tolerance::EXACT;
     Some((
