@@ -11,7 +11,7 @@
 //! registers (compiled for several instruction sets, chosen at run time), one
 //! bit per element kept where the element is a position's origin; then the
 //! state of each salient position from the scene's row words (one load per
-//! sensor row), one sensor row at a time over all of them. Its results are
+//! sensor row, unrolled for the usual row counts). Its results are
 //! those of [`Saliency::is_salient`] and [`Sensor::state`] at every position
 //! (property tests in `tests/scan.rs`).
 //!
@@ -47,9 +47,6 @@ pub struct ScanBuffer {
     /// The origins of the salient positions, ascending.
     salient: Vec<u32>,
     words: Vec<u32>,
-    /// The salient positions' states, in 64 or 128 bits.
-    narrow: Vec<u64>,
-    wide: Vec<u128>,
     /// The clean scan's salient positions and states, for a noisy scan
     /// ([`SceneNoise::scan`](crate::SceneNoise::scan)).
     pub(crate) sensed: Vec<(u32, State)>,
@@ -164,29 +161,29 @@ fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
     }
 }
 
-/// Writes to `states` the state at each of the origins `salient` from the
-/// world's row words: `Σ_k words[e + o_k] << (k · row_bits)` for the sensor
-/// rows' offsets `o_k` (`rows` = the offsets and `row_bits`), one sensor row
-/// at a time over every origin.
+/// Calls `visit(e, state)` for each of the origins `e` of `salient`, in
+/// order, with its state from the world's row words: `Σ_k words[e + o_k] <<
+/// (k · row_bits)` for the sensor rows' offsets `o_k` (`rows` = the offsets
+/// and `row_bits`). Inlined into calls whose number of rows is a constant,
+/// it reads each state in a few unrolled loads, shifts and ors.
+#[inline(always)]
 fn join<T>(
     words: &[u32],
     (offsets, row_bits): (&[usize], u32),
     salient: &[u32],
-    states: &mut Vec<T>,
+    mut visit: impl FnMut(u32, T),
 ) where
     T: Copy + From<u32> + std::ops::Shl<u32, Output = T> + std::ops::BitOr<Output = T>,
 {
-    states.clear();
-    states.extend(
-        salient
+    for &e in salient {
+        let at = e as usize;
+        let state = offsets
             .iter()
-            .map(|&e| T::from(words[e as usize + offsets[0]])),
-    );
-    for (k, &o) in offsets.iter().enumerate().skip(1) {
-        let shift = k as u32 * row_bits;
-        for (state, &e) in states.iter_mut().zip(salient) {
-            *state = *state | T::from(words[e as usize + o]) << shift;
-        }
+            .enumerate()
+            .fold(T::from(0), |state, (k, &o)| {
+                state | T::from(words[at + o]) << (k as u32 * row_bits)
+            });
+        visit(e, state);
     }
 }
 
@@ -374,8 +371,6 @@ impl<const D: usize> Sensor<D> {
             bits,
             salient,
             words,
-            narrow,
-            wide,
             ..
         } = buffer;
         let (offsets, bound) = (&self.offsets, saliency.bound());
@@ -417,18 +412,20 @@ impl<const D: usize> Sensor<D> {
         match self.row_bits {
             Some(row_bits) if !salient.is_empty() => {
                 row_words(values, self.shape[D - 1], self.bits, words);
-                let rows = (&self.row_offsets[..], row_bits);
-                // In 64 bits when the whole state fits them.
-                if self.cell_count() as u32 * self.bits <= u64::BITS {
-                    join(words, rows, salient, narrow);
-                    for (&e, &state) in salient.iter().zip(narrow.iter()) {
-                        visit(position(e), State(u128::from(state)));
-                    }
-                } else {
-                    join(words, rows, salient, wide);
-                    for (&e, &state) in salient.iter().zip(wide.iter()) {
+                let rows = &self.row_offsets[..];
+                let narrow = |e, state: u64| visit(position(e), State(u128::from(state)));
+                // In 64 bits when the whole state fits them; the usual row
+                // counts (1D, and a 2D sensor of three rows) as constants.
+                match (
+                    rows.len(),
+                    self.cell_count() as u32 * self.bits <= u64::BITS,
+                ) {
+                    (1, true) => join(words, (&rows[..1], row_bits), salient, narrow),
+                    (3, true) => join(words, (&rows[..3], row_bits), salient, narrow),
+                    (_, true) => join(words, (rows, row_bits), salient, narrow),
+                    (_, false) => join(words, (rows, row_bits), salient, |e, state: u128| {
                         visit(position(e), State(state));
-                    }
+                    }),
                 }
             }
             _ => {
