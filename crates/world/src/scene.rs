@@ -146,9 +146,29 @@ fn draw_grid<const D: usize>(rng: &mut impl Rng, shape: [usize; D], values: u8) 
     Grid::from_values(
         shape,
         (0..volume(shape))
-            .map(|_| rng.random_range(1..=values))
+            .map(|_| uniform(rng, 1, values))
             .collect(),
     )
+}
+
+/// `rng.random_range(low..=high)`, draw for draw and value for value
+/// (rand's single-sample method for `u8`: Canon's, on a `u32` sample), written
+/// out so that it inlines into a grid's loop with the generator's state in
+/// registers (rand's call does not inline: ~50 instructions a value, against
+/// ~15). Tested equal to rand's.
+#[inline(always)]
+fn uniform(rng: &mut impl Rng, low: u8, high: u8) -> u8 {
+    let range = u32::from(high.wrapping_sub(low).wrapping_add(1));
+    if range == 0 {
+        return rng.next_u32() as u8;
+    }
+    let wide = u64::from(rng.next_u32()) * u64::from(range);
+    let (mut value, low_order) = ((wide >> 32) as u32, wide as u32);
+    if low_order > range.wrapping_neg() {
+        let next = (u64::from(rng.next_u32()) * u64::from(range)) >> 32;
+        value += u32::from(low_order.checked_add(next as u32).is_none());
+    }
+    low.wrapping_add(value as u8)
 }
 
 /// Checks that the image `of` has `extent` and values in `1..=values`.
@@ -502,6 +522,49 @@ mod tests {
             p_env: 0.05,
             placement_tries: 1000,
             appearance: Appearance::default(),
+        }
+    }
+
+    #[test]
+    fn uniform_draws_what_rand_draws() {
+        for (seed, (low, high)) in [(1, 10), (0, 255), (3, 3), (0, 0), (7, 200), (1, 15)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut ours = stream(seed as u64, 0, 0, Purpose::Environment);
+            let mut rands = ours.clone();
+            for _ in 0..10_000 {
+                assert_eq!(
+                    uniform(&mut ours, low, high),
+                    rands.random_range(low..=high)
+                );
+            }
+            assert_eq!(ours, rands);
+        }
+        // The samples that rand's method corrects (the low half of
+        // `x · range` above `2^32 − range`), too rare to meet by chance:
+        // `x = 429 496 729` gives `10 x = 2^32 − 6`, followed by samples
+        // whose high half overflows it (≥ 6) or does not (5 is one short).
+        struct Samples(Vec<u32>);
+        impl rand::TryRng for Samples {
+            type Error = std::convert::Infallible;
+            fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+                Ok(self.0.pop().expect("a sample"))
+            }
+            fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+                unreachable!("one draws u32 samples")
+            }
+            fn try_fill_bytes(&mut self, _: &mut [u8]) -> Result<(), Self::Error> {
+                unreachable!("one draws u32 samples")
+            }
+        }
+        let x = 429_496_729;
+        let mut samples = vec![x, 7, x, 3 << 30, x, u32::MAX, 12_345, x, 0x9999_9999, x, 0];
+        samples.reverse();
+        let (mut ours, mut rands) = (Samples(samples.clone()), Samples(samples));
+        while !ours.0.is_empty() {
+            assert_eq!(uniform(&mut ours, 1, 10), rands.random_range(1..=10));
+            assert_eq!(ours.0, rands.0);
         }
     }
 
