@@ -10,8 +10,9 @@
 //! element as if the sensor's origin were on it, 128 elements at a time in SIMD
 //! registers (compiled for several instruction sets, chosen at run time), one
 //! bit per element kept where the element is a position's origin; then the
-//! state of each salient position from the scene's row words (one load per
-//! sensor row, unrolled for the usual row counts). Its results are
+//! state of each salient position, taken from those bits in order, from the
+//! scene's row words (one load per sensor row, unrolled for the usual row
+//! counts). Its results are
 //! those of [`Saliency::is_salient`] and [`Sensor::state`] at every position
 //! (property tests in `tests/scan.rs`).
 //!
@@ -44,8 +45,6 @@ pub struct ScanBuffer {
     padded: Vec<u8>,
     /// Bit `e % 64` of word `e / 64`: the position whose origin is element `e` is salient.
     bits: Vec<u64>,
-    /// The origins of the salient positions, ascending.
-    salient: Vec<u32>,
     words: Vec<u32>,
     /// The clean scan's salient positions and states, for a noisy scan
     /// ([`SceneNoise::scan`](crate::SceneNoise::scan)).
@@ -161,8 +160,21 @@ fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
     }
 }
 
-/// Calls `visit(e, state)` for each of the origins `e` of `salient`, in
-/// order, with its state from the world's row words: `Σ_k words[e + o_k] <<
+/// Calls `f(e)` for every set bit `e % 64` of `bits[e / 64]`, ascending.
+#[inline(always)]
+fn each_set_bit(bits: &[u64], mut f: impl FnMut(u32)) {
+    for (k, &word) in bits.iter().enumerate() {
+        let mut rest = word;
+        while rest != 0 {
+            f((k * 64) as u32 + rest.trailing_zeros());
+            rest &= rest - 1;
+        }
+    }
+}
+
+/// Calls `visit(e, state)` for each origin `e` whose bit is set in
+/// `salient` ([`each_set_bit`]), in order, with its state from the world's
+/// row words: `Σ_k words[e + o_k] <<
 /// (k · row_bits)` for the sensor rows' offsets `o_k` (`rows` = the offsets
 /// and `row_bits`). Inlined into calls whose number of rows is a constant,
 /// it reads each state in a few unrolled loads, shifts and ors.
@@ -170,12 +182,12 @@ fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
 fn join<T>(
     words: &[u32],
     (offsets, row_bits): (&[usize], u32),
-    salient: &[u32],
+    salient: &[u64],
     mut visit: impl FnMut(u32, T),
 ) where
     T: Copy + From<u32> + std::ops::Shl<u32, Output = T> + std::ops::BitOr<Output = T>,
 {
-    for &e in salient {
+    each_set_bit(salient, |e| {
         let at = e as usize;
         let state = offsets
             .iter()
@@ -184,7 +196,7 @@ fn join<T>(
                 state | T::from(words[at + o]) << (k as u32 * row_bits)
             });
         visit(e, state);
-    }
+    });
 }
 
 /// A box-shaped sensor in a world of a given shape.
@@ -369,7 +381,6 @@ impl<const D: usize> Sensor<D> {
         let ScanBuffer {
             padded,
             bits,
-            salient,
             words,
             ..
         } = buffer;
@@ -400,17 +411,10 @@ impl<const D: usize> Sensor<D> {
                 responses_above(padded, w, offsets, last, bound, tail);
             }
         }
-        salient.clear();
-        for (k, &word) in bits.iter().enumerate() {
-            let mut rest = word;
-            while rest != 0 {
-                salient.push((k * 64) as u32 + rest.trailing_zeros());
-                rest &= rest - 1;
-            }
-        }
+        let salient = &bits[..];
         let position = |e: u32| self.position_of[e as usize] as usize;
         match self.row_bits {
-            Some(row_bits) if !salient.is_empty() => {
+            Some(row_bits) if salient.iter().any(|&word| word != 0) => {
                 row_words(values, self.shape[D - 1], self.bits, words);
                 let rows = &self.row_offsets[..];
                 let narrow = |e, state: u64| visit(position(e), State(u128::from(state)));
@@ -428,11 +432,9 @@ impl<const D: usize> Sensor<D> {
                     }),
                 }
             }
-            _ => {
-                for &e in salient.iter() {
-                    visit(position(e), self.pack(values, e as usize));
-                }
-            }
+            _ => each_set_bit(salient, |e| {
+                visit(position(e), self.pack(values, e as usize));
+            }),
         }
     }
 
