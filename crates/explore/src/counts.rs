@@ -11,8 +11,8 @@
 //! bit-sliced ("vertical") counters: bit `k` of 64 counts lives in one word of
 //! bit plane `k`, so adding a scene costs one word operation per plane per 64
 //! transitions instead of one addition per valid transition, and only for the
-//! non-zero words of the validity's non-empty rows (in sim2, about 2.4 of 6
-//! words in each of about 90 of 327 rows).
+//! non-zero words of the validity's non-empty rows (in sim2, about 2.9 of 6
+//! words in each of about 110 of 327 rows).
 //!
 //! ```
 //! use umwelt_explore::{Counts, Tally, Validity};

@@ -32,7 +32,7 @@
 //! Matcher::new(&memory, &sensor).validity(&memory, &sensor, &saliency, &moved, &mut fast);
 //! assert_eq!(fast, literal(&memory, &sensor, &saliency, (none.scene(1), exact), &moved, 1));
 //! assert!(fast.get(0, 1) && fast.get(1, 0));
-//! // Both rows hold a valid transition; clearing touches only listed rows.
+//! // Both rows hold a valid transition; clearing costs nothing per row.
 //! assert_eq!(fast.nonempty_rows().len(), 2);
 //! fast.clear();
 //! assert_eq!(fast, Validity::new(memory.len()));
