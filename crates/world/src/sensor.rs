@@ -10,8 +10,9 @@
 //! element as if the sensor's origin were on it, 128 elements at a time in SIMD
 //! registers (compiled for several instruction sets, chosen at run time), one
 //! bit per element kept where the element is a position's origin; then the
-//! state of each salient position from the scene's row words (one load per
-//! sensor row), one sensor row at a time over all of them. Its results are
+//! state of each salient position, taken from those bits in order, from the
+//! scene's row words (one load per sensor row, unrolled for the usual row
+//! counts). Its results are
 //! those of [`Saliency::is_salient`] and [`Sensor::state`] at every position
 //! (property tests in `tests/scan.rs`).
 //!
@@ -44,12 +45,7 @@ pub struct ScanBuffer {
     padded: Vec<u8>,
     /// Bit `e % 64` of word `e / 64`: the position whose origin is element `e` is salient.
     bits: Vec<u64>,
-    /// The origins of the salient positions, ascending.
-    salient: Vec<u32>,
     words: Vec<u32>,
-    /// The salient positions' states, in 64 or 128 bits.
-    narrow: Vec<u64>,
-    wide: Vec<u128>,
     /// The clean scan's salient positions and states, for a noisy scan
     /// ([`SceneNoise::scan`](crate::SceneNoise::scan)).
     pub(crate) sensed: Vec<(u32, State)>,
@@ -164,30 +160,43 @@ fn row_words(values: &[u8], width: usize, bits: u32, words: &mut Vec<u32>) {
     }
 }
 
-/// Writes to `states` the state at each of the origins `salient` from the
-/// world's row words: `Σ_k words[e + o_k] << (k · row_bits)` for the sensor
-/// rows' offsets `o_k` (`rows` = the offsets and `row_bits`), one sensor row
-/// at a time over every origin.
+/// Calls `f(e)` for every set bit `e % 64` of `bits[e / 64]`, ascending.
+#[inline(always)]
+fn each_set_bit(bits: &[u64], mut f: impl FnMut(u32)) {
+    for (k, &word) in bits.iter().enumerate() {
+        let mut rest = word;
+        while rest != 0 {
+            f((k * 64) as u32 + rest.trailing_zeros());
+            rest &= rest - 1;
+        }
+    }
+}
+
+/// Calls `visit(e, state)` for each origin `e` whose bit is set in
+/// `salient` ([`each_set_bit`]), in order, with its state from the world's
+/// row words: `Σ_k words[e + o_k] <<
+/// (k · row_bits)` for the sensor rows' offsets `o_k` (`rows` = the offsets
+/// and `row_bits`). Inlined into calls whose number of rows is a constant,
+/// it reads each state in a few unrolled loads, shifts and ors.
+#[inline(always)]
 fn join<T>(
     words: &[u32],
     (offsets, row_bits): (&[usize], u32),
-    salient: &[u32],
-    states: &mut Vec<T>,
+    salient: &[u64],
+    mut visit: impl FnMut(u32, T),
 ) where
     T: Copy + From<u32> + std::ops::Shl<u32, Output = T> + std::ops::BitOr<Output = T>,
 {
-    states.clear();
-    states.extend(
-        salient
+    each_set_bit(salient, |e| {
+        let at = e as usize;
+        let state = offsets
             .iter()
-            .map(|&e| T::from(words[e as usize + offsets[0]])),
-    );
-    for (k, &o) in offsets.iter().enumerate().skip(1) {
-        let shift = k as u32 * row_bits;
-        for (state, &e) in states.iter_mut().zip(salient) {
-            *state = *state | T::from(words[e as usize + o]) << shift;
-        }
-    }
+            .enumerate()
+            .fold(T::from(0), |state, (k, &o)| {
+                state | T::from(words[at + o]) << (k as u32 * row_bits)
+            });
+        visit(e, state);
+    });
 }
 
 /// A box-shaped sensor in a world of a given shape.
@@ -372,10 +381,7 @@ impl<const D: usize> Sensor<D> {
         let ScanBuffer {
             padded,
             bits,
-            salient,
             words,
-            narrow,
-            wide,
             ..
         } = buffer;
         let (offsets, bound) = (&self.offsets, saliency.bound());
@@ -405,37 +411,30 @@ impl<const D: usize> Sensor<D> {
                 responses_above(padded, w, offsets, last, bound, tail);
             }
         }
-        salient.clear();
-        for (k, &word) in bits.iter().enumerate() {
-            let mut rest = word;
-            while rest != 0 {
-                salient.push((k * 64) as u32 + rest.trailing_zeros());
-                rest &= rest - 1;
-            }
-        }
+        let salient = &bits[..];
         let position = |e: u32| self.position_of[e as usize] as usize;
         match self.row_bits {
-            Some(row_bits) if !salient.is_empty() => {
+            Some(row_bits) if salient.iter().any(|&word| word != 0) => {
                 row_words(values, self.shape[D - 1], self.bits, words);
-                let rows = (&self.row_offsets[..], row_bits);
-                // In 64 bits when the whole state fits them.
-                if self.cell_count() as u32 * self.bits <= u64::BITS {
-                    join(words, rows, salient, narrow);
-                    for (&e, &state) in salient.iter().zip(narrow.iter()) {
-                        visit(position(e), State(u128::from(state)));
-                    }
-                } else {
-                    join(words, rows, salient, wide);
-                    for (&e, &state) in salient.iter().zip(wide.iter()) {
+                let rows = &self.row_offsets[..];
+                let narrow = |e, state: u64| visit(position(e), State(u128::from(state)));
+                // In 64 bits when the whole state fits them; the usual row
+                // counts (1D, and a 2D sensor of three rows) as constants.
+                match (
+                    rows.len(),
+                    self.cell_count() as u32 * self.bits <= u64::BITS,
+                ) {
+                    (1, true) => join(words, (&rows[..1], row_bits), salient, narrow),
+                    (3, true) => join(words, (&rows[..3], row_bits), salient, narrow),
+                    (_, true) => join(words, (rows, row_bits), salient, narrow),
+                    (_, false) => join(words, (rows, row_bits), salient, |e, state: u128| {
                         visit(position(e), State(state));
-                    }
+                    }),
                 }
             }
-            _ => {
-                for &e in salient.iter() {
-                    visit(position(e), self.pack(values, e as usize));
-                }
-            }
+            _ => each_set_bit(salient, |e| {
+                visit(position(e), self.pack(values, e as usize));
+            }),
         }
     }
 
