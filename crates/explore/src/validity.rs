@@ -183,12 +183,14 @@ impl Validity {
         &self.rows
     }
 
-    /// The rows with at least one valid transition, in ascending order.
-    pub fn nonempty_rows_ascending(&self) -> impl Iterator<Item = usize> + '_ {
+    /// The rows with at least one valid transition, in ascending order, each
+    /// with its bits (as [`Validity::row`] gives them, without its test).
+    pub fn nonempty_rows_ascending(&self) -> impl Iterator<Item = (usize, &[u64])> + '_ {
         self.listed
             .iter()
             .enumerate()
             .flat_map(|(k, &word)| ones(word).map(move |b| 64 * k + b))
+            .map(|i| (i, self.listed_row(i)))
     }
 
     #[inline]

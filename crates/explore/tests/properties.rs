@@ -196,7 +196,13 @@ proptest! {
             let expected: Vec<u32> = (0..n as u32)
                 .filter(|&i| dense[i as usize * n..][..n].iter().any(|&v| v))
                 .collect();
-            let ascending: Vec<u32> = reused.nonempty_rows_ascending().map(|i| i as u32).collect();
+            let ascending: Vec<u32> = reused
+                .nonempty_rows_ascending()
+                .map(|(i, row)| {
+                    assert_eq!(row, reused.row(i));
+                    i as u32
+                })
+                .collect();
             prop_assert_eq!(&ascending, &expected);
             prop_assert_eq!(rows, expected);
             tally.add(&reused);

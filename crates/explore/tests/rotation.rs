@@ -96,7 +96,7 @@ fn check<const D: usize>(
         );
         prop_assert_eq!(&without, &unturned);
         // Turned copies only add transitions.
-        for i in without.nonempty_rows_ascending() {
+        for (i, _) in without.nonempty_rows_ascending() {
             for j in 0..memory.len() {
                 prop_assert!(!without.get(i, j) || fast.get(i, j));
             }

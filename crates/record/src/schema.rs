@@ -576,9 +576,9 @@ fn upper_words(validity: &umwelt_explore::Validity, words: &mut Vec<(u32, u64)>)
     let w = validity.words();
     words.clear();
     let (mut upper, mut diagonal) = (0, 0);
-    for i in validity.nonempty_rows_ascending() {
+    for (i, row) in validity.nonempty_rows_ascending() {
         let (first, shift) = (i / 64, i % 64);
-        let (row, at) = (&validity.row(i)[first..], (i * w + first) as u32);
+        let (row, at) = (&row[first..], (i * w + first) as u32);
         diagonal += (row[0] >> shift & 1) as u32;
         for (k, &word) in (0..).zip(row) {
             // Columns below i belong to the lower triangle.
