@@ -12,7 +12,7 @@
 //! * `spectral/auto/350`: the whole default call on a simulation-2-sized C.
 //! * `spectral/sim2/fixed4` and `spectral/sim2/auto`: clustering the sim2
 //!   preset's own C (327 entries) as `umwelt run sim2` does (affinity from
-//!   the dense matrix, then `spectral_affinity`), with the preset's `k = 4`
+//!   the integer counts, then `spectral_affinity`), with the preset's `k = 4`
 //!   and with `K::Auto`, on one thread.
 //! * `run/sim2`: `umwelt run sim2` end to end (world, exploration on all
 //!   threads, clustering, `.npy` outputs, figures and summary).
@@ -27,10 +27,11 @@
 
 mod common;
 
-use common::sim2_c;
+use common::sim2_counts;
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
+use umwelt::agent::dense_affinity;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::eigen::{Solver, leading_eigenpairs};
 use umwelt_cluster::synthetic::PlantedBlocks;
@@ -93,7 +94,7 @@ fn whole_call(c: &mut Criterion) {
             spectral(black_box(&similarity), &SpectralOptions::default()).expect("clustering")
         });
     });
-    let c = sim2_c();
+    let counts = sim2_counts();
     for (name, k) in [("sim2/fixed4", K::Fixed(4)), ("sim2/auto", K::Auto)] {
         let options = SpectralOptions {
             k,
@@ -101,7 +102,7 @@ fn whole_call(c: &mut Criterion) {
         };
         group.bench_function(name, |b| {
             b.iter(|| {
-                let affinity = NormalisedAffinity::from_dense(black_box(&c).view()).expect("valid");
+                let affinity = dense_affinity(black_box(&counts)).expect("valid");
                 spectral_affinity(&affinity, &options).expect("clustering")
             });
         });

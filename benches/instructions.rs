@@ -15,7 +15,11 @@
 //! * `spectral::c_350`: spectral clustering of a 350-entry C shaped like
 //!   simulation 2's (normalised affinity, leading eigenvectors, k-means),
 //!   `K::Auto`; `spectral::sim2_fixed4` and `spectral::sim2_auto`: of the
-//!   sim2 preset's own C (327 entries), with its `k = 4` and with `K::Auto`;
+//!   sim2 preset's own C (327 entries), with its `k = 4` and with `K::Auto`,
+//!   the affinity built from the dense C;
+//! * `spectral_counts::sim2_fixed4` and `spectral_counts::sim2_auto`: the
+//!   same from the sim2 preset's counts, as `umwelt` clusters them (the
+//!   affinity from the integer counts, `umwelt::agent::dense_affinity`);
 //! * `record::sim2_scene`: encoding one scene's log messages (scene, stats,
 //!   outcomes, image and annotations, from the salient readings the explorer
 //!   hands its observer) and handing them to the log's writer, for scene 1 (right after
@@ -38,6 +42,7 @@ mod common;
 use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
+use umwelt::agent::dense_affinity;
 use umwelt::config::Config;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
@@ -198,10 +203,17 @@ fn spectral_setup(k: K) -> (ndarray::Array2<f64>, K) {
     (blocks.sample(1).to_dense(), k)
 }
 
-/// Simulation 2's C itself (the preset, seed 1: 327 entries), as `umwelt run
-/// sim2` clusters it.
+/// Simulation 2's C itself (the preset, seed 1: 327 entries).
 fn sim2_c_setup(k: K) -> (ndarray::Array2<f64>, K) {
-    (common::sim2_c(), k)
+    (common::sim2_counts().probability(), k)
+}
+
+/// The options of a clustering into `k` clusters.
+fn options(k: K) -> SpectralOptions {
+    SpectralOptions {
+        k,
+        ..SpectralOptions::default()
+    }
 }
 
 #[library_benchmark]
@@ -209,13 +221,24 @@ fn sim2_c_setup(k: K) -> (ndarray::Array2<f64>, K) {
 #[bench::sim2_fixed4(args = (K::Fixed(4)), setup = sim2_c_setup)]
 #[bench::sim2_auto(args = (K::Auto), setup = sim2_c_setup)]
 fn spectral_clustering((c, k): (ndarray::Array2<f64>, K)) -> Clustering {
-    // As `umwelt` clusters C: the affinity straight from the dense matrix.
+    // The affinity straight from the dense matrix.
     let affinity = NormalisedAffinity::from_dense(c.view()).unwrap();
-    let options = SpectralOptions {
-        k,
-        ..SpectralOptions::default()
-    };
-    black_box(spectral_affinity(&affinity, &options).unwrap())
+    black_box(spectral_affinity(&affinity, &options(k)).unwrap())
+}
+
+/// Simulation 2's counts (the preset, seed 1: 327 entries), as `umwelt run
+/// sim2` clusters them.
+fn sim2_counts_setup(k: K) -> (Counts, K) {
+    (common::sim2_counts(), k)
+}
+
+#[library_benchmark]
+#[bench::sim2_fixed4(args = (K::Fixed(4)), setup = sim2_counts_setup)]
+#[bench::sim2_auto(args = (K::Auto), setup = sim2_counts_setup)]
+fn spectral_counts((counts, k): (Counts, K)) -> (Clustering, Counts) {
+    // As `umwelt` clusters C: the affinity from the integer counts.
+    let affinity = dense_affinity(&counts).unwrap();
+    black_box((spectral_affinity(&affinity, &options(k)).unwrap(), counts))
 }
 
 struct Log {
@@ -280,7 +303,7 @@ fn record(log: Log) -> Log {
 
 library_benchmark_group!(
     name = hot_paths;
-    benchmarks = scan, validity, merge, tally, tally_scenes, spectral_clustering, record
+    benchmarks = scan, validity, merge, tally, tally_scenes, spectral_clustering, spectral_counts, record
 );
 
 main!(library_benchmark_groups = hot_paths);

@@ -267,6 +267,27 @@ fn knn(counts: &Counts, neighbours: usize) -> Result<sprs::CsMat<f64>, ClusterEr
     }
 }
 
+/// The normalised affinity of C as a dense matrix: for the paper's memory
+/// (`C = counts / scenes`) built from the integer counts in place
+/// ([`NormalisedAffinity::from_dense_map`]), otherwise from C.
+pub fn dense_affinity(counts: &Counts) -> Result<NormalisedAffinity, ClusterError> {
+    if !counts.uniform() {
+        return NormalisedAffinity::from_dense(counts.probability().view());
+    }
+    let scenes = f64::from(counts.scenes().max(1));
+    match counts.valid() {
+        CountMatrix::U8(a) => {
+            NormalisedAffinity::from_dense_map(a.view(), |c| f64::from(c) / scenes)
+        }
+        CountMatrix::U16(a) => {
+            NormalisedAffinity::from_dense_map(a.view(), |c| f64::from(c) / scenes)
+        }
+        CountMatrix::U32(a) => {
+            NormalisedAffinity::from_dense_map(a.view(), |c| f64::from(c) / scenes)
+        }
+    }
+}
+
 /// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
 /// clustering against the truth of
 /// a world with `objects` objects.
@@ -288,7 +309,7 @@ pub fn cluster(
     };
     let n = counts.len();
     let affinity = if dense(&config.cluster, n) {
-        NormalisedAffinity::from_dense(counts.probability().view())
+        dense_affinity(counts)
     } else {
         knn(counts, config.cluster.neighbours).and_then(|knn| NormalisedAffinity::new(&knn))
     };

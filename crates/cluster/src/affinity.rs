@@ -12,8 +12,11 @@
 //! with no transpose; otherwise the transpose is built and merged row by row.
 //! From a dense matrix ([`NormalisedAffinity::from_dense`], as for C, which
 //! stores every pair) it is one dense `n × n` array, built in place, that the
-//! eigensolvers apply as it is. All give the same affinity, bit for bit, and
-//! the same errors.
+//! eigensolvers apply as it is; from exactly symmetric entries and a map to
+//! their values ([`NormalisedAffinity::from_dense_map`], as for C
+//! read from its integer counts) it is the same dense array, written from
+//! the entries in one pass with no `f64` copy of the matrix to validate and
+//! symmetrise. All give the same affinity, bit for bit, and the same errors.
 //!
 //! The module's parts, by concern: `matrix` (the two forms, CSR and dense,
 //! and the conversions between them), `operator` (`L` as the eigensolvers
@@ -49,11 +52,12 @@ pub use validation::SYMMETRY_TOLERANCE;
 
 use crate::ClusterError;
 use components::walk;
+use matrix::SymmetricDense;
 use ndarray::ArrayView2;
 use sprs::CsMat;
 use std::borrow::Cow;
 use symmetrise::{symmetrised, symmetrised_dense, symmetrised_fast};
-use validation::check_entries;
+use validation::{check_entries, own_mean};
 
 /// The normalised affinity of a similarity matrix, with its degrees and
 /// connected components.
@@ -116,6 +120,71 @@ impl NormalisedAffinity {
             Some(symmetric) => Ok(Self::from_symmetric(Operator::Dense(symmetric))),
             None => Self::new(&sparse_from_dense(similarity)),
         }
+    }
+
+    /// [`NormalisedAffinity::from_dense`] of `entries.mapv(value)`, without
+    /// that matrix: for C read from its counts, `C_ij = count_ij / scenes`.
+    ///
+    /// `value` must give entries that compare equal the same value (as any
+    /// function of integer counts does). When the entries are square and
+    /// exactly symmetric (`entries[[i, j]] == entries[[j, i]]`, so the values
+    /// are too) and every value is valid and at most `f64::MAX / 2` (so that
+    /// the mean of a pair, `(v + v) / 2`, is `v`), the symmetrised affinity
+    /// `A` is the positive values themselves off the diagonal: it is written
+    /// in one pass over the entries and `L` made from it as `from_dense`
+    /// makes it, with no `f64` copy of C validated, transposed or averaged.
+    /// Otherwise `from_dense` of the values reports what is amiss. The same
+    /// affinity, bit for bit, and the same errors.
+    ///
+    /// ```
+    /// use ndarray::arr2;
+    /// use umwelt_cluster::affinity::NormalisedAffinity;
+    /// let counts = arr2(&[[4u8, 2, 0], [2, 4, 0], [0, 0, 4]]);
+    /// let value = |c: u8| f64::from(c) / 4.0;
+    /// let affinity = NormalisedAffinity::from_dense_map(counts.view(), value).unwrap();
+    /// let dense = NormalisedAffinity::from_dense(counts.mapv(value).view()).unwrap();
+    /// assert_eq!(affinity.degrees(), dense.degrees());
+    /// assert_eq!(affinity.components(), &[vec![0, 1], vec![2]]);
+    /// ```
+    pub fn from_dense_map<T: Copy + PartialEq>(
+        entries: ArrayView2<'_, T>,
+        value: impl Fn(T) -> f64,
+    ) -> Result<Self, ClusterError> {
+        let n = entries.nrows();
+        let standard = entries.as_standard_layout();
+        let data = match standard.as_slice() {
+            Some(data) if n > 0 && entries.ncols() == n => data,
+            _ => return Self::from_dense(entries.mapv(value).view()),
+        };
+        // Row `i` against column `i`, read down its stride.
+        let symmetric = data.chunks_exact(n).enumerate().fold(true, |ok, (i, row)| {
+            let column = data[i..].iter().step_by(n);
+            row[..i]
+                .iter()
+                .zip(column)
+                .fold(ok, |ok, (c, d)| ok & (c == d))
+        });
+        // The affinity `A`: the positive values, 0 elsewhere and on the
+        // diagonal, as `symmetrised_dense` leaves it.
+        let mut valid = true;
+        let mut values: Vec<f64> = data
+            .iter()
+            .map(|&c| {
+                let v = value(c);
+                valid &= own_mean(v);
+                if v > 0.0 { v } else { 0.0 }
+            })
+            .collect();
+        if !(symmetric && valid) {
+            return Self::from_dense(entries.mapv(value).view());
+        }
+        for i in 0..n {
+            values[i * n + i] = 0.0;
+        }
+        Ok(Self::from_symmetric(Operator::Dense(SymmetricDense {
+            n,
+            values,
+        })))
     }
 
     /// Builds `L` from the symmetrised affinity `A` (no diagonal; positive
@@ -379,6 +448,46 @@ mod tests {
                 (dense, sparse) => proptest::prop_assert_eq!(
                     dense.err().map(|e| e.to_string()),
                     sparse.err().map(|e| e.to_string())
+                ),
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// The affinity from a map of counts is `from_dense`'s of their values,
+        /// bit for bit, or its error: on symmetric counts with zeros (isolated
+        /// entries, several components), on asymmetric ones, and with values
+        /// that are negative, non-finite or too large to be their own mean.
+        #[test]
+        fn a_map_of_entries_agrees_with_the_dense_matrix_of_its_values(
+            n in 0usize..14,
+            cells in proptest::collection::vec(0u8..6, 196),
+            symmetric: bool,
+            scenes in 1u8..6,
+            defect in 0u8..8,
+        ) {
+            let counts = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
+                cells[if symmetric { i.min(j) * 14 + i.max(j) } else { i * 14 + j }]
+            });
+            let value = |c: u8| match defect {
+                0 if c == 5 => -1.0,
+                1 if c == 5 => f64::NAN,
+                2 if c == 5 => f64::INFINITY,
+                3 if c == 5 => f64::MAX,
+                4 => -f64::from(c),
+                _ => f64::from(c) / f64::from(scenes),
+            };
+            let rows = NormalisedAffinity::from_dense_map(counts.view(), value);
+            match (rows, NormalisedAffinity::from_dense(counts.mapv(value).view())) {
+                (Ok(rows), Ok(dense)) => {
+                    proptest::prop_assert_eq!(entries(&rows.operator), entries(&dense.operator));
+                    proptest::prop_assert_eq!(bits(rows.degrees()), bits(dense.degrees()));
+                    proptest::prop_assert_eq!(rows.components(), dense.components());
+                    proptest::prop_assert_eq!(&rows.stored, &dense.stored);
+                }
+                (rows, dense) => proptest::prop_assert_eq!(
+                    rows.err().map(|e| e.to_string()),
+                    dense.err().map(|e| e.to_string())
                 ),
             }
         }

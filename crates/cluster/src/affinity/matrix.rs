@@ -200,10 +200,7 @@ impl SymmetricDense {
     /// where `scale_i scale_j` overflows (and `0 · ∞` would be NaN).
     pub(super) fn scale(&mut self, scale: &[f64]) {
         for (row, &si) in self.values.chunks_exact_mut(self.n).zip(scale) {
-            for (v, &sj) in row.iter_mut().zip(scale) {
-                let scaled = *v * (si * sj);
-                *v = if *v > 0.0 { scaled } else { 0.0 };
-            }
+            scale_row(row, si, scale);
         }
     }
 
@@ -229,6 +226,18 @@ impl SymmetricDense {
             indices,
             values,
         }
+    }
+}
+
+/// `row_j ← s_i s_j row_j` for the positive entries of a dense row, 0 for
+/// the others ([`SymmetricDense::scale`]), compiled for the widest
+/// instruction set the CPU has: a multiply is a multiply on each, so the
+/// bits do not depend on which `multiversion` picks.
+#[multiversion(targets = "simd")]
+fn scale_row(row: &mut [f64], si: f64, scale: &[f64]) {
+    for (v, &sj) in row.iter_mut().zip(scale) {
+        let scaled = *v * (si * sj);
+        *v = if *v > 0.0 { scaled } else { 0.0 };
     }
 }
 

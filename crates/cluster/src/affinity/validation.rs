@@ -36,6 +36,13 @@ pub(super) fn all_valid(data: &[f64]) -> bool {
         .fold(true, |ok, &v| ok & (0.0..=f64::MAX).contains(&v))
 }
 
+/// Whether `v` is valid and its own mean with itself: `(v + v) / 2 = v`,
+/// unless `v + v` overflows, so for `0 <= v <= f64::MAX / 2`.
+#[inline]
+pub(super) fn own_mean(v: f64) -> bool {
+    (0.0..=f64::MAX / 2.0).contains(&v)
+}
+
 /// Whether the valid entries `v = s_ij` and `w = s_ji` differ by more than
 /// [`SYMMETRY_TOLERANCE`] allows.
 pub(super) fn asymmetric(v: f64, w: f64) -> bool {
