@@ -102,6 +102,7 @@ fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> (Vec<usiz
     let c = centres.len() / dim;
     let mut labels = vec![usize::MAX; n];
     let mut d2 = vec![0.0; n];
+    let mut converged = false;
     for _ in 0..MAX_ITERATIONS {
         let mut changed = false;
         for i in 0..n {
@@ -111,16 +112,22 @@ fn lloyd<R: Rng>(points: &[f64], dim: usize, k: usize, rng: &mut R) -> (Vec<usiz
             d2[i] = dist;
         }
         if !changed {
+            converged = true;
             break;
         }
         refill_empty(c, &mut labels, &mut d2);
         centres = means(points, dim, c, &labels);
     }
-    let centres = means(points, dim, c, &labels);
-    let inertia = (0..n)
-        .map(|i| squared_distance(point(points, dim, i), point(&centres, dim, labels[i])))
-        .sum();
-    (labels, inertia)
+    // The centres are the means of the labels either way: computed from them
+    // last, or from the same labels before an assignment that kept them all.
+    // On convergence `d2` holds each point's squared distance to its centre,
+    // computed as the inertia would compute it.
+    if !converged {
+        for (i, d) in d2.iter_mut().enumerate() {
+            *d = squared_distance(point(points, dim, i), point(&centres, dim, labels[i]));
+        }
+    }
+    (labels, d2.iter().sum())
 }
 
 /// k-means++ seeding: the first centre uniformly, each next one with
@@ -320,5 +327,33 @@ mod tests {
     #[test]
     fn canonical_relabels_by_first_appearance() {
         assert_eq!(canonical(&[7, 3, 7, 9, 3]), (vec![0, 1, 0, 2, 1], 3));
+    }
+
+    proptest::proptest! {
+        /// The inertia is the literal one, bit for bit: the squared distance
+        /// of each point, in order, to the mean of its cluster (the kept run
+        /// converged, as every run on such points does well before
+        /// `MAX_ITERATIONS`).
+        #[test]
+        fn inertia_is_the_literal_sum_over_the_means(
+            dim in 1usize..10,
+            k in 1usize..6,
+            restarts in 1usize..4,
+            cells in proptest::collection::vec(-2.0f64..2.0, 1..120),
+            seed: u64,
+        ) {
+            let n = cells.len() / dim;
+            proptest::prop_assume!(n > 0);
+            let points = &cells[..n * dim];
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let result = kmeans(points, dim, k, restarts, &mut rng);
+            let centres = means(points, dim, result.k, &result.labels);
+            let literal: f64 = (0..n)
+                .map(|i| {
+                    squared_distance(point(points, dim, i), point(&centres, dim, result.labels[i]))
+                })
+                .sum();
+            proptest::prop_assert_eq!(result.inertia.to_bits(), literal.to_bits());
+        }
     }
 }
