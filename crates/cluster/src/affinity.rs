@@ -53,6 +53,7 @@ pub use validation::SYMMETRY_TOLERANCE;
 use crate::ClusterError;
 use components::walk;
 use matrix::SymmetricDense;
+use multiversion::multiversion;
 use ndarray::ArrayView2;
 use sprs::CsMat;
 use std::borrow::Cow;
@@ -166,15 +167,8 @@ impl NormalisedAffinity {
         });
         // The affinity `A`: the positive values, 0 elsewhere and on the
         // diagonal, as `symmetrised_dense` leaves it.
-        let mut valid = true;
-        let mut values: Vec<f64> = data
-            .iter()
-            .map(|&c| {
-                let v = value(c);
-                valid &= own_mean(v);
-                if v > 0.0 { v } else { 0.0 }
-            })
-            .collect();
+        let mut values = vec![0.0; data.len()];
+        let valid = positive_values(&mut values, data, &value);
         if !(symmetric && valid) {
             return Self::from_dense(entries.mapv(value).view());
         }
@@ -252,6 +246,21 @@ impl NormalisedAffinity {
     pub fn degrees(&self) -> &[f64] {
         &self.degrees
     }
+}
+
+/// `out = value(entry)` where positive, 0 elsewhere, and whether every value
+/// is valid and its own mean ([`own_mean`]); compiled for the widest
+/// instruction set the CPU has (a conversion or a division gives the same
+/// bits on each).
+#[multiversion(targets = "simd")]
+fn positive_values<T: Copy, F: Fn(T) -> f64>(out: &mut [f64], entries: &[T], value: &F) -> bool {
+    let mut valid = true;
+    for (o, &c) in out.iter_mut().zip(entries) {
+        let v = value(c);
+        valid &= own_mean(v);
+        *o = if v > 0.0 { v } else { 0.0 };
+    }
+    valid
 }
 
 /// The non-zero entries of a dense matrix, row by row, as CSR. Unlike
