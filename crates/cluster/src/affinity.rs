@@ -194,14 +194,19 @@ impl NormalisedAffinity {
                     let (columns, values) = a.row(i);
                     (values.iter().sum::<f64>(), columns.len())
                 }
-                // Adding -0.0 changes no sum: the sum of the positive values.
-                Operator::Dense(a) => (
-                    a.row(i)
-                        .iter()
-                        .map(|&v| if v > 0.0 { v } else { -0.0 })
-                        .sum::<f64>(),
-                    a.row(i).iter().filter(|&&v| v > 0.0).count(),
-                ),
+                // The dense row's other entries are +0.0: added before the
+                // first positive value they leave a zero sum, which that
+                // value replaces; after it they change nothing. So the sum
+                // of the row is the sum of its positive values when it has
+                // any, and a row without is the empty sum, as in the CSR form.
+                Operator::Dense(a) => {
+                    let stored = a.row(i).iter().filter(|&&v| v > 0.0).count();
+                    let degree = match stored {
+                        0 => std::iter::empty::<f64>().sum(),
+                        _ => a.row(i).iter().sum::<f64>(),
+                    };
+                    (degree, stored)
+                }
             })
             .unzip();
         let (components, stored) = match &operator {
