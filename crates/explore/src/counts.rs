@@ -439,9 +439,13 @@ impl Counts {
     /// division per count value instead of one per entry).
     pub fn probability_row(&self, i: usize, out: &mut [f64]) {
         if !self.uniform() {
+            // `explored(i, j) = min(e_i, e_j)`, read along the row of `e`.
+            let e_i = self.exposed[i];
             each!(&self.valid, a => {
-                for (j, (o, &c)) in out.iter_mut().zip(a.row(i)).enumerate() {
-                    *o = f64::from(c.wide()) / f64::from(self.explored(i, j).max(1));
+                let row = a.row(i);
+                let row = row.as_slice().expect("count matrices are in standard layout");
+                for ((o, &c), &e_j) in out.iter_mut().zip(row).zip(&self.exposed) {
+                    *o = f64::from(c.wide()) / f64::from(e_i.min(e_j).max(1));
                 }
             });
             return;
