@@ -1,7 +1,8 @@
 //! Clusters a `C.npy` or a `counts.npy` (as `umwelt run` writes them) as
 //! `umwelt` does — the affinity straight from the dense C, or the sparse
 //! k-nearest-neighbour similarity read row by row (`--neighbours N`, as
-//! `umwelt` does from 5 000 entries on), then `spectral_affinity` — and
+//! `umwelt` does from 5 000 entries on: on a `counts.npy`, selected on the
+//! integer counts in place, `knn_ranked`), then `spectral_affinity` — and
 //! prints k, the eigenvalues and the time of each step: for timing or
 //! profiling the clustering of a given C on its own (e.g. under callgrind
 //! with `--toggle-collect='*spectral_affinity*'`).
@@ -22,7 +23,7 @@
 use ndarray::Array2;
 use std::time::Instant;
 use umwelt_cluster::affinity::NormalisedAffinity;
-use umwelt_cluster::{K, SpectralOptions, knn_similarity, spectral_affinity};
+use umwelt_cluster::{K, SpectralOptions, knn_ranked, knn_similarity, spectral_affinity};
 
 type Error = Box<dyn std::error::Error>;
 
@@ -97,7 +98,13 @@ fn run() -> Result<(), Error> {
     let n = c.n();
     let start = Instant::now();
     let affinity = match (neighbours, &c) {
-        (Some(neighbours), _) => {
+        // Counts are selected on in place, as `umwelt` selects them.
+        (Some(neighbours), Similarity::Counts(counts, scenes)) => {
+            let row = |i| counts.row(i).to_slice().expect("standard layout");
+            let value = |count: u32| f64::from(count) / scenes;
+            NormalisedAffinity::new(&knn_ranked(n, neighbours, row, value)?)?
+        }
+        (Some(neighbours), Similarity::Dense(_)) => {
             NormalisedAffinity::new(&knn_similarity(n, neighbours, |i, out| c.row(i, out))?)?
         }
         (None, Similarity::Dense(c)) => NormalisedAffinity::from_dense(c.view())?,

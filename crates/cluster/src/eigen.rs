@@ -62,6 +62,7 @@ use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_
 use faer::linalg::matmul::matmul;
 use faer::matrix_free::LinOp;
 use faer::{Accum, ColMut, Mat, MatRef, Par};
+use multiversion::multiversion;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::fmt;
@@ -412,6 +413,8 @@ fn block_lanczos(
     });
     let mut q = Mat::<f64>::zeros(n, max_dim);
     let mut aq = Mat::<f64>::zeros(n, max_dim);
+    // The products' scratch, for blocks of up to `block` vectors, reused.
+    let mut scratch = MemBuffer::new(op.apply_scratch(block, Par::Seq));
     let mut d = 0;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(START_SEED);
     let warm: Vec<usize> = start.map_or(Vec::new(), |start| {
@@ -441,7 +444,7 @@ fn block_lanczos(
             let new = new.as_ref().subcols(0, take);
             q.as_mut().subcols_mut(d, take).copy_from(new);
             let images = aq.as_mut().subcols_mut(d, take);
-            op.apply(images, new, Par::Seq, MemStack::new(&mut []));
+            op.apply(images, new, Par::Seq, MemStack::new(&mut scratch));
             next = aq.as_ref().subcols(d, take).to_owned();
             d += take;
         }
@@ -558,12 +561,7 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
     for (j, &before) in before.iter().enumerate() {
         for &i in &kept {
             let (x, w) = block.two_cols_mut(i, j);
-            let x = contiguous(x);
-            let w = contiguous(w);
-            let r = dot(x, w);
-            for (wk, xk) in w.iter_mut().zip(x.iter()) {
-                *wk -= r * xk;
-            }
+            project_out(contiguous(w), contiguous(x));
         }
         let norm = norm(block.col_as_slice(j));
         if norm > DROP_TOLERANCE * before && norm > 0.0 {
@@ -579,14 +577,29 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(block.nrows(), kept.len(), |i, c| block[(i, kept[c])])
 }
 
+/// `w ← w − (x · w) x`, a step of modified Gram–Schmidt against the unit
+/// vector `x`.
+#[multiversion(targets = "simd")]
+fn project_out(w: &mut [f64], x: &[f64]) {
+    let r = dot(x, w);
+    for (wk, xk) in w.iter_mut().zip(x) {
+        *wk -= r * xk;
+    }
+}
+
 /// The Euclidean norm of `v`, for vectors whose squares neither overflow
 /// nor underflow (the Lanczos basis's and its residuals): `√(v · v)`.
+#[multiversion(targets = "simd")]
 fn norm(v: &[f64]) -> f64 {
     dot(v, v).sqrt()
 }
 
 /// The inner product of `x` and `w` (of equal lengths), its products summed
-/// in eight lanes, then the lanes and the remainder in order.
+/// in eight lanes, then the lanes and the remainder in order. Inlined into
+/// [`project_out`] and [`norm`], which are compiled for the widest
+/// instruction set the CPU has: each lane is a multiply then an add (never
+/// fused), so the bits do not depend on which one runs.
+#[inline(always)]
 fn dot(x: &[f64], w: &[f64]) -> f64 {
     let ((xs, x_rest), (ws, w_rest)) = (x.as_chunks::<8>(), w.as_chunks::<8>());
     let mut lanes = [0.0; 8];

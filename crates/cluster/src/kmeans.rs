@@ -72,6 +72,14 @@ pub fn kmeans<R: Rng>(
             6 => lloyd_in::<6, R>(points, k, rng),
             7 => lloyd_in::<7, R>(points, k, rng),
             8 => lloyd_in::<8, R>(points, k, rng),
+            9 => lloyd_in::<9, R>(points, k, rng),
+            10 => lloyd_in::<10, R>(points, k, rng),
+            11 => lloyd_in::<11, R>(points, k, rng),
+            12 => lloyd_in::<12, R>(points, k, rng),
+            13 => lloyd_in::<13, R>(points, k, rng),
+            14 => lloyd_in::<14, R>(points, k, rng),
+            15 => lloyd_in::<15, R>(points, k, rng),
+            16 => lloyd_in::<16, R>(points, k, rng),
             _ => lloyd(points, dim, k, rng),
         };
         if best.as_ref().is_none_or(|b| run.1 < b.1) {
@@ -282,6 +290,21 @@ mod tests {
         let expected: Vec<usize> = (0..30).map(|i| i / 10).collect();
         assert_eq!(result.labels, expected);
         assert_eq!(result.k, 3);
+    }
+
+    #[test]
+    fn constant_dimensions_give_the_bits_of_any_dimension() {
+        // Every dimension with a constant form (2 to 16) and around it.
+        let mut stream = rng();
+        for dim in 1..=17 {
+            let points: Vec<f64> = (0..90 * dim)
+                .map(|_| stream.random_range(-1.0..1.0))
+                .collect();
+            let result = kmeans(&points, dim, 5, 1, &mut rng());
+            let (labels, inertia) = lloyd(&points, dim, 5, &mut rng());
+            assert_eq!(result.labels, canonical(&labels).0, "dim {dim}");
+            assert_eq!(result.inertia.to_bits(), inertia.to_bits(), "dim {dim}");
+        }
     }
 
     #[test]

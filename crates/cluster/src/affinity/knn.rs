@@ -41,6 +41,7 @@
 
 use super::validation::asymmetric;
 use crate::ClusterError;
+use multiversion::multiversion;
 use rayon::prelude::*;
 use sprs::CsMat;
 use std::cmp::Ordering;
@@ -79,12 +80,12 @@ pub fn knn_similarity(
     let nearest: Vec<Result<Vec<(usize, f64)>, ClusterError>> = (0..n)
         .into_par_iter()
         .map_init(
-            || (vec![0.0; n], Vec::with_capacity(2 * keep)),
-            |(values, candidates), i| {
+            || (vec![0.0; n], Selection::new(keep)),
+            |(values, selection), i| {
                 values.fill(0.0);
                 row(i, values);
                 check_row(i, values)?;
-                Ok(nearest_neighbours(i, keep, values, candidates))
+                Ok(nearest_neighbours(i, keep, values, selection))
             },
         )
         .collect();
@@ -125,9 +126,9 @@ pub fn knn_ranked<'a, T: Copy + PartialOrd + Default + Send + Sync + 'a>(
     let nearest: Vec<Vec<(usize, f64)>> = (0..n)
         .into_par_iter()
         .map_init(
-            || Vec::with_capacity(2 * keep),
-            |candidates, i| {
-                let ranks = nearest_neighbours(i, keep, row(i), candidates);
+            || Selection::new(keep),
+            |selection, i| {
+                let ranks = nearest_neighbours(i, keep, row(i), selection);
                 ranks.into_iter().map(|(j, r)| (j, value(r))).collect()
             },
         )
@@ -167,60 +168,165 @@ fn check_row(i: usize, values: &[f64]) -> Result<(), ClusterError> {
 }
 
 /// Values a row is scanned by at a time: a chunk none of whose values
-/// reaches the floor is passed over after one (vectorised) maximum.
+/// reaches the threshold is passed over after one (vectorised) maximum.
 const CHUNK: usize = 32;
 
+/// A thread's buffers for [`nearest_neighbours`], reused from row to row.
+struct Selection<T> {
+    /// The largest values seen, at most `2 · keep` ([`threshold`]).
+    top: Vec<T>,
+    /// The tied columns of least key so far, `(tie key, column)`.
+    ties: Vec<(u64, usize)>,
+}
+
+impl<T> Selection<T> {
+    fn new(keep: usize) -> Self {
+        Self {
+            top: Vec::with_capacity(2 * keep),
+            ties: Vec::with_capacity(2 * keep),
+        }
+    }
+}
+
 /// The `keep` largest positive off-diagonal values of row `i` (ties: the
-/// lesser [`tie_key`] first), as `(column, value)` sorted by column. The
-/// values are finite and non-negative (or ranks: any `T` whose zero is
-/// [`Default`] and whose order is total on the row's values).
+/// lesser [`tie_key`], then the lower column), as `(column, value)` sorted by
+/// column. The values are finite and non-negative (or ranks: any `T` whose
+/// zero is [`Default`] and whose order is total on the row's values).
 ///
-/// One pass over the row, holding at most `2 · keep` candidates: when the
-/// buffer fills, its `keep` best are kept and the worst of them becomes a
-/// floor, since a later value that does not beat it (in value, then tie key,
-/// then column) can never be among the `keep` best. Most of a row of C (its
-/// weak pairs) falls below the floor's value: the row is read in chunks of
-/// [`CHUNK`] values, and a chunk whose largest value is below the floor's
-/// (or zero) is passed over whole. Values tied with the floor (C has few
-/// distinct values) pass only with a lesser tie key, ever fewer as the floor
-/// rises. The selection is the whole row's, the order being total.
+/// Two passes over the row. The first finds the threshold `t`, the
+/// `keep`-th largest value ([`threshold`]): every value above it is kept,
+/// and of those equal to it (C has few distinct values: a background row
+/// ties thousands of counts at a low one) the `keep − above` of least
+/// `(tie key, column)`. The second pass collects both, reading the row in
+/// chunks of [`CHUNK`] values and passing over a chunk whose largest value
+/// is below `t`. A chunk's values above and tied with `t` become bit masks,
+/// without a branch per value; the keys of its columns are computed in one
+/// run, and a tied column joins the selection only when its key beats the
+/// worst of the `2 · (keep − above)` held (most do not, ever fewer as that
+/// floor falls). The selection is that of the whole row in the order value,
+/// tie key, column. Compiled for the widest instruction set the CPU has
+/// (the keys vectorise; integer arithmetic and comparisons give the same
+/// result on each).
+#[multiversion(targets = "simd")]
 fn nearest_neighbours<T: Copy + PartialOrd + Default>(
     i: usize,
     keep: usize,
     values: &[T],
-    candidates: &mut Vec<(T, u64, usize)>,
+    selection: &mut Selection<T>,
 ) -> Vec<(usize, T)> {
-    candidates.clear();
     let zero = T::default();
-    // Worse than any positive value.
-    let mut floor = (zero, u64::MAX, usize::MAX);
+    let (t, above) = threshold(i, keep, values, &mut selection.top);
+    // With fewer than `keep` positive values, `t` is zero: all are above it.
+    let need = if t > zero { keep - above } else { 0 };
+    let ties = &mut selection.ties;
+    ties.clear();
+    let mut floor = (u64::MAX, usize::MAX);
+    let mut nearest = Vec::with_capacity(keep);
     for (start, chunk) in (0..).step_by(CHUNK).zip(values.chunks(CHUNK)) {
         let largest = chunk.iter().fold(zero, |m, &v| if v > m { v } else { m });
-        if largest < floor.0 || largest <= zero {
+        if largest < t || largest <= zero {
             continue;
         }
-        for (col, &value) in (start..).zip(chunk) {
-            if value >= floor.0 && value > zero && col != i {
-                // `closer(candidate, floor)`, the key computed once the values tie.
-                let key = tie_key(i, col);
-                if value > floor.0 || (key, col) < (floor.1, floor.2) {
-                    candidates.push((value, key, col));
-                    if candidates.len() == 2 * keep {
-                        candidates.select_nth_unstable_by(keep - 1, closer);
-                        candidates.truncate(keep);
-                        floor = candidates[keep - 1];
-                    }
+        // The chunk's values above and tied with `t`, as bits; never the diagonal.
+        let (mut higher, mut tied) = (0u32, 0u32);
+        for (k, &value) in chunk.iter().enumerate() {
+            higher |= u32::from(value > t) << k;
+            tied |= u32::from(value == t) << k;
+        }
+        if let Some(k) = i.checked_sub(start).filter(|&k| k < chunk.len()) {
+            (higher, tied) = (higher & !(1 << k), tied & !(1 << k));
+        }
+        for k in bits(higher) {
+            nearest.push((start + k, chunk[k]));
+        }
+        if need == 0 || tied == 0 {
+            continue;
+        }
+        // Every key of the chunk at once (a loop that vectorises), then the
+        // tied columns' that may beat the floor.
+        let mut keys = [0u64; CHUNK];
+        for (key, col) in keys.iter_mut().zip(start..start + chunk.len()) {
+            *key = tie_key(i, col);
+        }
+        let mut below = 0u32;
+        for (k, &key) in keys.iter().enumerate() {
+            below |= u32::from(key <= floor.0) << k;
+        }
+        for k in bits(tied & below) {
+            let key = (keys[k], start + k);
+            if key < floor {
+                ties.push(key);
+                if ties.len() == 2 * need {
+                    ties.select_nth_unstable(need - 1);
+                    ties.truncate(need);
+                    floor = ties[need - 1];
                 }
             }
         }
     }
-    if candidates.len() > keep {
-        candidates.select_nth_unstable_by(keep - 1, closer);
-        candidates.truncate(keep);
+    if ties.len() > need {
+        ties.select_nth_unstable(need - 1);
+        ties.truncate(need);
     }
-    let mut nearest: Vec<(usize, T)> = candidates.iter().map(|&(v, _, col)| (col, v)).collect();
+    nearest.extend(ties.iter().map(|&(_, col)| (col, t)));
     nearest.sort_unstable_by_key(|&(col, _)| col);
     nearest
+}
+
+/// The positions of the set bits of `mask`, lowest first.
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        let k = mask.trailing_zeros() as usize;
+        mask &= mask.wrapping_sub(1);
+        (k < 32).then_some(k)
+    })
+}
+
+/// The `keep`-th largest positive off-diagonal value `t` of row `i` and the
+/// number of values above it, or zero and the number of positive values
+/// when there are fewer than `keep`.
+///
+/// One pass holding at most `2 · keep` values in `top`: when it fills, its
+/// `keep` largest are kept and the least of them becomes a floor, since a
+/// later value no larger than it cannot change the `keep`-th largest. So only
+/// values above the floor are held (a chunk whose largest value does not
+/// exceed it is passed over), and `top` ends holding every value above `t`.
+/// Inlined into [`nearest_neighbours`], so compiled for the same instruction
+/// set.
+#[inline(always)]
+fn threshold<T: Copy + PartialOrd + Default>(
+    i: usize,
+    keep: usize,
+    values: &[T],
+    top: &mut Vec<T>,
+) -> (T, usize) {
+    // Larger first; the values are never NaN, so always ordered.
+    let descending = |a: &T, b: &T| b.partial_cmp(a).unwrap_or(Ordering::Equal);
+    top.clear();
+    let mut floor = T::default();
+    for (start, chunk) in (0..).step_by(CHUNK).zip(values.chunks(CHUNK)) {
+        let largest = chunk.iter().fold(floor, |m, &v| if v > m { v } else { m });
+        if largest <= floor {
+            continue;
+        }
+        for (col, &value) in (start..).zip(chunk) {
+            if value > floor && col != i {
+                top.push(value);
+                if top.len() == 2 * keep {
+                    top.select_nth_unstable_by(keep - 1, descending);
+                    top.truncate(keep);
+                    floor = top[keep - 1];
+                }
+            }
+        }
+    }
+    // (`keep` is 0 only for a single entry, whose row holds no candidate.)
+    let Some(last) = keep.checked_sub(1).filter(|&last| last < top.len()) else {
+        return (T::default(), top.len());
+    };
+    top.select_nth_unstable_by(last, descending);
+    let t = top[last];
+    (t, top.iter().filter(|&&v| v > t).count())
 }
 
 /// Whether every value may be finite and non-negative: their least value is
@@ -241,19 +347,11 @@ fn plausibly_valid(values: &[f64]) -> bool {
     sum.is_finite() && low >= 0.0
 }
 
-/// The neighbour order of a row's candidates `(value, tie key, column)`: the
-/// larger value first, then the lesser [`tie_key`], then the lower column (a
-/// total order, the columns being distinct).
-fn closer<T: PartialOrd>(a: &(T, u64, usize), b: &(T, u64, usize)) -> Ordering {
-    // Candidates are positive: never NaN, so always ordered.
-    let value = b.0.partial_cmp(&a.0).unwrap_or(Ordering::Equal);
-    value.then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
-}
-
 /// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
 /// `min << 32 | max`), which spreads a row's tied neighbours over the whole
 /// matrix. Broken by column index, ties would favour the first entries of
 /// the memory: the entries of the first scenes, often an object's.
+#[inline]
 fn tie_key(i: usize, j: usize) -> u64 {
     let (lo, hi) = (i.min(j) as u64, i.max(j) as u64);
     let mut z = (lo << 32 | hi).wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -409,6 +507,63 @@ mod tests {
             let bits = |m: &CsMat<f64>| m.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&ranked), bits(&rows));
             prop_assert_eq!(ranked.to_dense(), literal(&c, neighbours));
+        }
+    }
+
+    /// The literal selection of row `i`: its positive off-diagonal values,
+    /// larger first, then the lesser tie key, then the lower column; the
+    /// first `keep`, by column.
+    fn literal_row<T: Copy + PartialOrd + Default>(
+        i: usize,
+        keep: usize,
+        values: &[T],
+    ) -> Vec<(usize, T)> {
+        let mut order: Vec<usize> = (0..values.len())
+            .filter(|&j| j != i && values[j] > T::default())
+            .collect();
+        order.sort_by(|&a, &b| {
+            values[b]
+                .partial_cmp(&values[a])
+                .unwrap()
+                .then(tie_key(i, a).cmp(&tie_key(i, b)))
+                .then(a.cmp(&b))
+        });
+        order.truncate(keep);
+        order.sort_unstable();
+        order.into_iter().map(|j| (j, values[j])).collect()
+    }
+
+    proptest! {
+        /// A row's selection (a threshold, then the tied values of least
+        /// key) is the literal one, on rows of many chunks where most values
+        /// tie at one count (as a background row of C does), with a few
+        /// larger ones, zeros and the diagonal anywhere, for counts and for
+        /// their values.
+        #[test]
+        fn selection_is_the_literal_one(
+            n in 1usize..400,
+            diagonal in 0.0f64..1.0,
+            cells in proptest::collection::vec(0u16..24, 400),
+            common in 1u16..4,
+            keep in 1usize..48,
+        ) {
+            let i = (diagonal * n as f64) as usize;
+            // Mostly the common count, some zeros, a few larger counts.
+            let counts: Vec<u16> = cells[..n]
+                .iter()
+                .map(|&c| match c {
+                    0..=15 => common,
+                    16..=19 => 0,
+                    c => c - 16 + common,
+                })
+                .collect();
+            let mut selection = Selection::new(keep);
+            let selected = nearest_neighbours(i, keep, &counts, &mut selection);
+            prop_assert_eq!(&selected, &literal_row(i, keep, &counts));
+            let values: Vec<f64> = counts.iter().map(|&c| f64::from(c) / 7.0).collect();
+            let mut selection = Selection::new(keep);
+            let selected_values = nearest_neighbours(i, keep, &values, &mut selection);
+            prop_assert_eq!(selected_values, literal_row(i, keep, &values));
         }
     }
 

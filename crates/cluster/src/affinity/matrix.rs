@@ -9,6 +9,7 @@
 //! crate-private; [`NormalisedAffinity`](super::NormalisedAffinity) is built
 //! on them.
 
+use faer::dyn_stack::{MemStack, StackReq};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use multiversion::multiversion;
@@ -45,28 +46,37 @@ impl SymmetricCsr {
         (&self.indices[row.clone()], &self.values[row])
     }
 
+    /// The scratch memory of [`SymmetricCsr::apply`] for a block of `b`
+    /// vectors: the row-major copies of the block and of its product.
+    pub(super) fn apply_scratch(&self, b: usize) -> StackReq {
+        let copy = StackReq::new::<f64>(self.n() * b.next_multiple_of(LANES));
+        copy.and(copy)
+    }
+
     /// `out = M X` for a block of column vectors `X`. The block is processed
     /// row by row (row-major copies of `X` and of the result, each row padded
-    /// to a whole number of [`LANES`]), so the matrix is read once per block
-    /// rather than once per vector and the inner loop is a fixed-width
+    /// to a whole number of [`LANES`], in `stack`, which holds
+    /// [`SymmetricCsr::apply_scratch`]: an eigensolver reuses one buffer
+    /// rather than fresh pages per product), so the matrix is read once per
+    /// block rather than once per vector and the inner loop is a fixed-width
     /// vector operation, compiled for the widest instruction set the CPU
     /// has ([`row_product`]). Large products split their rows over rayon's
     /// threads. Each entry of the result is summed by one thread over its
     /// row's stored values in order, `v · x` then `+` as written, so its bits
     /// depend neither on the padding nor on the number of threads.
-    pub(super) fn apply(&self, mut out: MatMut<'_, f64>, x: MatRef<'_, f64>) {
+    pub(super) fn apply(&self, mut out: MatMut<'_, f64>, x: MatRef<'_, f64>, stack: &mut MemStack) {
         let (n, b) = (x.nrows(), x.ncols());
         if b == 0 {
             return;
         }
         let width = b.next_multiple_of(LANES);
-        let mut rows = vec![0.0; n * width];
+        let (mut rows, stack) = stack.make_with(n * width, |_| 0.0);
         for j in 0..b {
             for (i, &v) in x.col(j).iter().enumerate() {
                 rows[i * width + j] = v;
             }
         }
-        let mut product = vec![0.0; n * width];
+        let (mut product, _) = stack.make_with(n * width, |_| 0.0);
         // At least `PARALLEL_WORK` multiply-adds per task.
         let work = (self.values.len() / n.max(1)).max(1) * width;
         let min_rows = (PARALLEL_WORK / work).max(1);
@@ -140,19 +150,46 @@ impl SymmetricCsr {
 /// row `j` of the row-major block `rows` (rows as long as `acc`, a whole
 /// number of [`LANES`]): each lane is the literal sum, a multiply then an add
 /// (never fused), so its bits do not depend on the instruction set
-/// `multiversion` picks at run time (AVX-512, AVX2, SSE or NEON).
+/// `multiversion` picks at run time (AVX-512, AVX2, SSE or NEON). Up to
+/// [`GROUPS`] groups of lanes are summed over the whole row at a time, held
+/// in registers rather than read and written back per stored value (a block
+/// of up to 32 vectors in one pass over the row).
 #[multiversion(targets = "simd")]
 fn row_product(acc: &mut [f64], columns: &[usize], values: &[f64], rows: &[f64]) {
     let width = acc.len();
     let (acc, _) = acc.as_chunks_mut::<LANES>();
+    for (part, offset) in acc.chunks_mut(GROUPS).zip((0..).step_by(GROUPS * LANES)) {
+        let row = (columns, values, rows, width, offset);
+        match part.len() {
+            1 => group_product::<1>(part, row),
+            2 => group_product::<2>(part, row),
+            3 => group_product::<3>(part, row),
+            _ => group_product::<GROUPS>(part, row),
+        }
+    }
+}
+
+/// Groups of lanes [`row_product`] holds at a time (eight AVX2 registers).
+const GROUPS: usize = 4;
+
+/// [`row_product`] on `G` groups of lanes, starting at lane `offset` of each
+/// row of the block (`(columns, values, rows, width, offset)`).
+#[inline(always)]
+fn group_product<const G: usize>(
+    part: &mut [[f64; LANES]],
+    (columns, values, rows, width, offset): (&[usize], &[f64], &[f64], usize, usize),
+) {
+    let mut lanes: [[f64; LANES]; G] = std::array::from_fn(|g| part[g]);
     for (&v, &j) in values.iter().zip(columns) {
-        let (x, _) = rows[j * width..(j + 1) * width].as_chunks::<LANES>();
-        for (a, x) in acc.iter_mut().zip(x) {
+        let start = j * width + offset;
+        let (x, _) = rows[start..start + G * LANES].as_chunks::<LANES>();
+        for (a, x) in lanes.iter_mut().zip(x) {
             for (a, x) in a.iter_mut().zip(x) {
                 *a += v * x;
             }
         }
     }
+    part.copy_from_slice(&lanes);
 }
 
 /// A symmetric matrix with an empty diagonal as a dense `n × n` array,
@@ -245,6 +282,7 @@ fn scale_row(row: &mut [f64], si: f64, scale: &[f64]) {
 mod tests {
     use super::*;
     use faer::Mat;
+    use faer::dyn_stack::MemBuffer;
 
     /// A path 0 - 1 - 2 (weights 1, 2) and a pair 3 - 4 (weight 3), as CSR.
     fn two_components() -> SymmetricCsr {
@@ -264,7 +302,8 @@ mod tests {
         let x = Mat::from_fn(5, 3, |i, j| (i + 5 * j) as f64 - 6.0);
         let expected = dense.view() * &x;
         let (mut from_csr, mut from_dense) = (Mat::zeros(5, 3), Mat::zeros(5, 3));
-        csr.apply(from_csr.as_mut(), x.as_ref());
+        let mut scratch = MemBuffer::new(csr.apply_scratch(3));
+        csr.apply(from_csr.as_mut(), x.as_ref(), MemStack::new(&mut scratch));
         dense.apply(from_dense.as_mut(), x.as_ref(), Par::Seq);
         assert_eq!(from_csr, expected);
         assert_eq!(from_dense, expected);
@@ -273,7 +312,8 @@ mod tests {
     #[test]
     fn sparse_products_are_the_literal_sums_for_any_thread_count() {
         // A banded matrix large enough to split over threads, with values that
-        // round, and blocks of widths around the padding.
+        // round, and blocks of widths around the padding and the groups of
+        // lanes summed at a time (one to four, and four then two).
         let n: usize = 3000;
         let mut indptr = vec![0];
         let (mut indices, mut values) = (Vec::new(), Vec::new());
@@ -289,7 +329,7 @@ mod tests {
             indices,
             values,
         };
-        for b in [1, 7, 8, 9, 29] {
+        for b in [1, 7, 8, 9, 17, 29, 41] {
             let x = Mat::from_fn(n, b, |i, j| ((i * 31 + j * 17) % 101) as f64 / 7.0 - 6.0);
             // The literal sum of each entry, over the row's stored values in order.
             let literal = Mat::from_fn(n, b, |i, c| {
@@ -306,7 +346,9 @@ mod tests {
                     .build()
                     .unwrap();
                 let mut out = Mat::zeros(n, b);
-                pool.install(|| csr.apply(out.as_mut(), x.as_ref()));
+                let mut scratch = MemBuffer::new(csr.apply_scratch(b));
+                let stack = MemStack::new(&mut scratch);
+                pool.install(|| csr.apply(out.as_mut(), x.as_ref(), stack));
                 assert!(out == literal, "b = {b}, {threads} threads");
             }
         }

@@ -4,8 +4,9 @@
 //! matrix-free solvers (the tests' oracle) apply the same products.
 //!
 //! The operator is real and symmetric: its conjugate is itself, and
-//! [`LinOp::conj_apply`] is [`LinOp::apply`]. Neither needs scratch memory
-//! from faer's stack.
+//! [`LinOp::conj_apply`] is [`LinOp::apply`]. The CSR form takes its
+//! row-major copies of the block from faer's stack ([`LinOp::apply_scratch`]),
+//! the dense form needs none.
 
 use super::matrix::{SymmetricCsr, SymmetricDense};
 use faer::dyn_stack::{MemStack, StackReq};
@@ -50,8 +51,13 @@ impl Operator {
 }
 
 impl LinOp<f64> for Operator {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
+    /// The CSR form's row-major copies ([`SymmetricCsr::apply_scratch`]);
+    /// the dense form needs none.
+    fn apply_scratch(&self, rhs_ncols: usize, _par: Par) -> StackReq {
+        match self {
+            Operator::Sparse(a) => a.apply_scratch(rhs_ncols),
+            Operator::Dense(_) => StackReq::EMPTY,
+        }
     }
 
     fn nrows(&self) -> usize {
@@ -63,9 +69,9 @@ impl LinOp<f64> for Operator {
     }
 
     /// `out = L X`; the CSR form ignores `par` (it runs sequentially).
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, _stack: &mut MemStack) {
+    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
         match self {
-            Operator::Sparse(a) => a.apply(out, rhs),
+            Operator::Sparse(a) => a.apply(out, rhs, stack),
             Operator::Dense(a) => a.apply(out, rhs, par),
         }
     }
@@ -85,6 +91,7 @@ impl LinOp<f64> for Operator {
 mod tests {
     use super::*;
     use faer::Mat;
+    use faer::dyn_stack::MemBuffer;
 
     #[test]
     fn both_forms_apply_the_matrix_and_are_their_own_conjugate() {
@@ -106,7 +113,8 @@ mod tests {
         ] {
             assert_eq!((op.nrows(), op.ncols()), (4, 4));
             assert_eq!(*op.to_dense(), dense);
-            let stack = &mut MemStack::new(&mut []);
+            let mut scratch = MemBuffer::new(op.apply_scratch(2, Par::Seq));
+            let stack = MemStack::new(&mut scratch);
             let (mut out, mut conj) = (Mat::zeros(4, 2), Mat::zeros(4, 2));
             op.apply(out.as_mut(), x.as_ref(), Par::Seq, stack);
             op.conj_apply(conj.as_mut(), x.as_ref(), Par::Seq, stack);
