@@ -12,7 +12,12 @@
 //! bit plane `k`, so adding a scene costs one word operation per plane per 64
 //! transitions instead of one addition per valid transition, and only for the
 //! non-zero words of the validity's non-empty rows (in sim2, about 2.9 of 6
-//! words in each of about 110 of 327 rows).
+//! words in each of about 110 of 327 rows). The counters have two levels: a
+//! scene ripples through 3 low planes only, and a row's low planes are added
+//! into its high ones (as many as the capacity needs, 9 for sim2's 351
+//! scenes) every 7 scenes of that row and when the tally is drained; a row
+//! never flushed is drained from its low planes, so the high planes' pages of
+//! rows seen in fewer than 7 scenes are never touched.
 //!
 //! ```
 //! use umwelt_explore::{Counts, Tally, Validity};
@@ -414,7 +419,7 @@ impl Counts {
         let scenes = f64::from(self.scenes.max(1));
         if columns.len() > self.scenes as usize {
             // As `probability_row`: a table of the quotients, the same bits.
-            let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
+            let quotients = self.quotients();
             each!(&self.valid, a => {
                 let row = a.row(i);
                 columns
@@ -429,6 +434,15 @@ impl Counts {
                     .fold(init, |acc, &j| f(acc, j, f64::from(row[j].wide()) / scenes))
             })
         }
+    }
+
+    /// The values C takes for the paper's memory ([`Counts::uniform`]):
+    /// `c / scenes` for each count `c` in `0..=scenes`, the division
+    /// [`Counts::probability`] makes, so a count's quotient read from the
+    /// table has the same bits.
+    pub fn quotients(&self) -> Vec<f64> {
+        let scenes = f64::from(self.scenes.max(1));
+        (0..=self.scenes).map(|c| f64::from(c) / scenes).collect()
     }
 
     /// Row `i` of C into `out` (length `n`): the same values as
@@ -452,7 +466,7 @@ impl Counts {
         }
         let scenes = f64::from(self.scenes.max(1));
         if self.len() > self.scenes as usize {
-            let quotients: Vec<f64> = (0..=self.scenes).map(|c| f64::from(c) / scenes).collect();
+            let quotients = self.quotients();
             each!(&self.valid, a => {
                 for (o, &c) in out.iter_mut().zip(a.row(i)) {
                     *o = quotients[c.wide() as usize];
@@ -468,16 +482,36 @@ impl Counts {
     }
 }
 
-/// Bit-sliced counters for up to `2^planes − 1` scenes of an `n`-entry memory.
+/// Bit-sliced counters for up to `2^planes − 1` scenes of an `n`-entry memory,
+/// in two levels: each scene is added into 3 low planes, and a row's low
+/// counters are added into its `planes` high ones every 7 scenes of that row,
+/// and when the tally is drained: `n²·(planes + 3)/8` bytes.
 #[derive(Clone, Debug)]
 pub struct Tally {
     n: usize,
     words: usize,
+    /// High planes: enough for the capacity.
     planes: usize,
     scenes: u32,
-    /// `[row][word][plane]`: the planes of one word of counters are adjacent.
-    bits: Vec<u64>,
+    /// `[row][word][plane]`: the [`LOW`] low planes of each word of counters.
+    low: Vec<[u64; LOW]>,
+    /// `[row][word][plane]`: the `planes` high planes of each word of counters.
+    high: Vec<u64>,
+    /// Per row, the scenes since the tally was last drained in which it held
+    /// a valid transition: its low planes hold the last `seen % FLUSH`, and
+    /// a row not seen holds no count at all.
+    seen: Vec<u32>,
 }
+
+/// Low planes of a [`Tally`]: a scene ripples through these only, and every
+/// [`FLUSH`] scenes of a row they are added into its high planes (a sim2
+/// row's non-zero word thus costs 3 planes per scene and a 3-plane addition
+/// into 9 every 7 scenes, rather than up to 9 planes per scene).
+const LOW: usize = 3;
+
+/// The scenes of a row between two flushes of its low planes: as many as
+/// they hold.
+const FLUSH: u32 = (1 << LOW) - 1;
 
 impl Tally {
     /// Counters for an `n`-entry memory and at most `capacity` scenes.
@@ -489,7 +523,9 @@ impl Tally {
             words,
             planes,
             scenes: 0,
-            bits: vec![0; n * words * planes],
+            low: vec![[0; LOW]; n * words],
+            high: vec![0; n * words * planes],
+            seen: vec![0; n],
         }
     }
 
@@ -497,17 +533,22 @@ impl Tally {
     /// memory it already holds where that suffices: a tally made for the
     /// largest capacity first and drained ([`Tally::drain_into`]) is reused
     /// for each later one without touching a page it has not used, so it
-    /// costs no fresh pages (and their faults) and no clearing pass.
+    /// costs no fresh pages (and their faults); one that is not drained has
+    /// only the rows it saw cleared.
     pub fn reset(&mut self, capacity: u32) {
-        if self.scenes > 0 {
-            self.bits.fill(0);
-            self.scenes = 0;
+        let (words, stride) = (self.words, self.words * self.planes);
+        for (i, seen) in self.seen.iter_mut().enumerate() {
+            if std::mem::take(seen) > 0 {
+                self.low[i * words..][..words].fill([0; LOW]);
+                self.high[i * stride..][..stride].fill(0);
+            }
         }
+        self.scenes = 0;
         // Counters that are all zero read as zero in any number of planes.
         self.planes = planes_for(capacity);
         let len = self.n * self.words * self.planes;
-        if self.bits.len() < len {
-            self.bits.resize(len, 0);
+        if self.high.len() < len {
+            self.high.resize(len, 0);
         }
     }
 
@@ -519,11 +560,9 @@ impl Tally {
     /// Adds one scene: every valid transition's counter goes up by one.
     ///
     /// Only the validity's non-empty rows are visited, and only their non-zero
-    /// words; each of those is added through the planes that the tally's
-    /// scenes can reach (a count of `s` scenes needs `⌈log₂(s + 1)⌉`: higher
-    /// planes are still zero, and no carry reaches them), without a branch per
-    /// plane (in sim2, a branch on where the carry dies costs more than
-    /// finishing the ripple).
+    /// words; each of those is added through the 3 low planes, without a
+    /// branch per plane. A row in its 7th scene since its last flush then has
+    /// its low planes added into its high ones, while it is in cache.
     ///
     /// # Panics
     /// If more scenes are added than the capacity given to [`Tally::new`].
@@ -533,26 +572,29 @@ impl Tally {
             "tally capacity exceeded"
         );
         debug_assert_eq!(validity.len(), self.n);
-        let stride = self.words * self.planes;
+        let (words, planes) = (self.words, self.planes);
+        let stride = words * planes;
         self.scenes += 1;
         let reached = planes_for(self.scenes);
         for &i in validity.nonempty_rows() {
             let i = i as usize;
-            let counters = &mut self.bits[i * stride..(i + 1) * stride];
-            for (&valid, planes) in validity
-                .listed_row(i)
-                .iter()
-                .zip(counters.chunks_exact_mut(self.planes))
-            {
+            let low = &mut self.low[i * words..][..words];
+            for (&valid, planes) in validity.listed_row(i).iter().zip(low.iter_mut()) {
                 if valid == 0 {
                     continue;
                 }
                 let mut carry = valid;
-                for plane in &mut planes[..reached] {
+                for plane in planes {
                     let next = *plane & carry;
                     *plane ^= carry;
                     carry = next;
                 }
+            }
+            let seen = &mut self.seen[i];
+            *seen += 1;
+            if seen.is_multiple_of(FLUSH) {
+                let high = &mut self.high[i * stride..][..stride];
+                flush_row(low, high, planes, reached);
             }
         }
     }
@@ -572,10 +614,10 @@ impl Tally {
 
     /// Adds the counts accumulated so far into `counts` (of the same memory,
     /// every entry known in every scene: [`Counts::since`] applies after) and
-    /// empties the tally, without an `n × n` matrix of its own: only the words
-    /// that held a count are cleared, so the pages of rows that never held
-    /// one are never touched. Rows are spread over rayon's threads when the
-    /// memory is large.
+    /// empties the tally, without an `n × n` matrix of its own: only the rows
+    /// seen since the last drain are read (flushed, then drained, their
+    /// words that held a count cleared), so the pages of the others are not
+    /// touched. Rows are spread over rayon's threads when the memory is large.
     ///
     /// # Panics
     /// If the memories differ, `counts` are not [`Counts::uniform`], or
@@ -585,16 +627,37 @@ impl Tally {
         assert!(counts.uniform(), "a tally adds into uniform counts");
         counts.reserve(self.scenes);
         if self.n > 0 {
-            let (n, planes, stride) = (self.n, self.planes, self.words * self.planes);
-            let bits = &mut self.bits[..n * stride];
+            let (n, words, planes) = (self.n, self.words, self.planes);
+            let reached = planes_for(self.scenes);
+            let high = &mut self.high[..n * words * planes];
             // At least 64 Ki pairs per task: small memories stay on one thread.
             let min_rows = (1 << 16) / n + 1;
             each!(&mut counts.valid, a => {
                 let rows = a.as_slice_mut().expect("standard layout");
                 rows.par_chunks_mut(n)
-                    .zip(bits.par_chunks_mut(stride))
+                    .zip(self.low.par_chunks_mut(words))
+                    .zip(high.par_chunks_mut(words * planes))
+                    .zip(self.seen.par_iter_mut())
                     .with_min_len(min_rows)
-                    .for_each(|(row, counters)| drain_row(row, counters, planes));
+                    .for_each(|(((row, low), high), seen)| {
+                        let seen = std::mem::take(seen);
+                        if seen == 0 {
+                            return;
+                        }
+                        if seen < FLUSH {
+                            // Never flushed: the counts are the low planes'.
+                            let low = low.as_flattened_mut();
+                            return drain_row::<_, u16>(row, low, LOW, LOW.min(reached));
+                        }
+                        if !seen.is_multiple_of(FLUSH) {
+                            flush_row(low, high, planes, reached);
+                        }
+                        if reached <= 16 {
+                            drain_row::<_, u16>(row, high, planes, reached);
+                        } else {
+                            drain_row::<_, u32>(row, high, planes, reached);
+                        }
+                    });
             });
         }
         counts.scenes += std::mem::take(&mut self.scenes);
@@ -606,45 +669,119 @@ fn planes_for(capacity: u32) -> usize {
     (u32::BITS - capacity.leading_zeros()).max(1) as usize
 }
 
-/// `BITS[b]`: bit `b` of a `u32`.
-const BITS: [u32; 32] = {
-    let mut bits = [0; 32];
-    let mut b = 0;
-    while b < 32 {
-        bits[b] = 1 << b;
-        b += 1;
+/// Adds the low counters of one row of a [`Tally`] into its high ones
+/// (`[word][plane]`) and clears them: a bit-sliced addition of the [`LOW`]
+/// low planes into the first `reached` high planes (those the counts so far
+/// can reach: no carry leaves the last), skipping words whose low planes are
+/// all zero.
+fn flush_row(low: &mut [[u64; LOW]], high: &mut [u64], planes: usize, reached: usize) {
+    for (low, high) in low.iter_mut().zip(high.chunks_exact_mut(planes)) {
+        if *low == [0; LOW] {
+            continue;
+        }
+        let (added, rippled) = high[..reached].split_at_mut(LOW.min(reached));
+        let mut carry = 0;
+        for (h, &l) in added.iter_mut().zip(&*low) {
+            let sum = *h ^ l;
+            let next = (*h & l) | (sum & carry);
+            *h = sum ^ carry;
+            carry = next;
+        }
+        for h in rippled {
+            let next = *h & carry;
+            *h ^= carry;
+            carry = next;
+        }
+        *low = [0; LOW];
     }
-    bits
-};
+}
 
-/// Adds one row of bit-sliced counters (`[word][plane]`) into `row` and
-/// clears them: for each word of 64 counters, the planes are summed lane by
-/// lane (`bit b of plane k` is worth `2^k` to counter `b`), each half of a
-/// plane tested against [`BITS`] in a loop the compiler vectorises with no
-/// per-lane shift; words whose planes are all zero are skipped, neither read
-/// further nor written.
+/// The lanes in which [`drain_row`] sums a word's planes: `u16` for counts
+/// of up to 16 planes (twice the lanes of a vector of `u32`), `u32` beyond.
+trait Lane:
+    Count + Default + Eq + std::ops::BitAnd<Output = Self> + std::ops::AddAssign + 'static
+{
+    /// `BITS[b]`: bit `b` alone.
+    const BITS: &'static [Self];
+    /// Bits `w·p .. w·(p + 1)` of `plane`, `w` the lane's width.
+    fn piece(plane: u64, p: usize) -> Self;
+    /// `2^k` if `bit`, else zero.
+    fn weight(bit: bool, k: usize) -> Self;
+}
+
+/// Bit `b` alone, for each bit `b` of a `$t`.
+macro_rules! bits {
+    ($t:ty) => {{
+        let mut bits = [0; <$t>::BITS as usize];
+        let mut b = 0;
+        while b < bits.len() {
+            bits[b] = 1 << b;
+            b += 1;
+        }
+        bits
+    }};
+}
+
+impl Lane for u16 {
+    const BITS: &'static [u16] = &bits!(u16);
+    fn piece(plane: u64, p: usize) -> Self {
+        (plane >> (16 * p)) as u16
+    }
+    fn weight(bit: bool, k: usize) -> Self {
+        u16::from(bit) << k
+    }
+}
+impl Lane for u32 {
+    const BITS: &'static [u32] = &bits!(u32);
+    fn piece(plane: u64, p: usize) -> Self {
+        (plane >> (32 * p)) as u32
+    }
+    fn weight(bit: bool, k: usize) -> Self {
+        u32::from(bit) << k
+    }
+}
+
+/// Adds one row of a [`Tally`]'s counters (`[word][plane]`, `planes` planes
+/// per word: its high planes, or its low ones if it was never flushed) into
+/// `row` and clears them: for each word of 64 counters, the first `reached`
+/// planes (the others are zero) are summed lane by lane in lanes of `S`
+/// (`bit b of plane k` is worth `2^k` to counter `b`), each piece of a plane
+/// as wide as a lane tested against [`Lane::BITS`] in a loop the compiler
+/// vectorises across lanes. Words whose planes are all zero are skipped,
+/// neither read further nor written, and so are planes that are zero (which
+/// also keeps the compiler from vectorising across planes instead: `u16`
+/// lanes took 2.8× the instructions of `u32` ones that way).
 ///
 /// Compiled for several instruction sets, the best one the CPU has chosen at
 /// run time.
 #[multiversion(targets = "simd")]
-fn drain_row<T: Count>(row: &mut [T], counters: &mut [u64], planes: usize) {
+fn drain_row<T: Count, S: Lane>(
+    row: &mut [T],
+    counters: &mut [u64],
+    planes: usize,
+    reached: usize,
+) {
     for (chunk, planes) in row.chunks_mut(64).zip(counters.chunks_exact_mut(planes)) {
+        let planes = &mut planes[..reached];
         if planes.iter().all(|&plane| plane == 0) {
             continue;
         }
-        let mut sums = [0u32; 64];
+        let mut sums = [S::default(); 64];
         for (k, &plane) in planes.iter().enumerate() {
-            for (half, sums) in sums.chunks_exact_mut(32).enumerate() {
-                let bits = (plane >> (32 * half)) as u32;
-                for (sum, &bit) in sums.iter_mut().zip(&BITS) {
-                    *sum += u32::from(bits & bit != 0) << k;
+            if plane == 0 {
+                continue;
+            }
+            for (p, sums) in sums.chunks_exact_mut(S::BITS.len()).enumerate() {
+                let bits = S::piece(plane, p);
+                for (sum, &bit) in sums.iter_mut().zip(S::BITS) {
+                    *sum += S::weight(bits & bit != S::default(), k);
                 }
             }
         }
         planes.fill(0);
         // Bits past the memory's last entry are never set: the last chunk may be short.
         for (count, &sum) in chunk.iter_mut().zip(&sums) {
-            *count = T::narrow(count.wide() + sum);
+            *count = T::narrow(count.wide() + sum.wide());
         }
     }
 }

@@ -225,77 +225,95 @@ impl<'a, const D: usize> Explorer<'a, D> {
         scenes: Range<usize>,
         observe: impl FnMut(Observation<'_, D>),
     ) -> (Counts, Stages) {
-        let mut tally = Tally::new(self.memory.len(), scenes.len() as u32);
-        let mut stages = self.tally(scenes.clone(), &mut tally, observe);
         let mut lap = Lap::start();
-        let counts = tally.drain().since(&[scenes], self.memory);
+        let mut worker = self.worker(scenes.len() as u32);
+        let mut stages = Stages {
+            matching: lap.next(),
+            ..Stages::default()
+        };
+        stages += self.tally(scenes.clone(), &mut worker, observe);
+        let mut lap = Lap::start();
+        let counts = worker.tally.drain().since(&[scenes], self.memory);
         stages.count += lap.next();
         (counts, stages)
     }
 
-    /// Explores `scenes` in order on this thread into `tally`, returning the
-    /// thread time per stage.
+    /// A worker for this explorer's scenes, with a tally for `capacity` scenes.
+    fn worker(&self, capacity: u32) -> Worker<'a, D> {
+        Worker {
+            tally: Tally::new(self.memory.len(), capacity),
+            buffer: SceneBuffer::new(self.world),
+            validity: Validity::new(self.memory.len()),
+            matcher: match self.algorithm {
+                Algorithm::Fast => Some(TurnMatcher::new(
+                    self.memory,
+                    self.world.sensor(),
+                    self.tolerance,
+                    self.rotations,
+                )),
+                Algorithm::Literal => None,
+            },
+            scan: ScanBuffer::default(),
+            sensed: Vec::new(),
+        }
+    }
+
+    /// Explores `scenes` in order on this thread into `worker`'s tally,
+    /// returning the thread time per stage.
     fn tally(
         &self,
         scenes: Range<usize>,
-        tally: &mut Tally,
+        worker: &mut Worker<'a, D>,
         mut observe: impl FnMut(Observation<'_, D>),
     ) -> Stages {
         let mut lap = Lap::start();
         let mut stages = Stages::default();
-        let n = self.memory.len();
         let (sensor, saliency) = (self.world.sensor(), self.world.saliency());
-        let mut buffer = SceneBuffer::new(self.world);
-        let mut validity = Validity::new(n);
-        let mut matcher = match self.algorithm {
-            Algorithm::Fast => Some(TurnMatcher::new(
-                self.memory,
-                sensor,
-                self.tolerance,
-                self.rotations,
-            )),
-            Algorithm::Literal => None,
-        };
-        // The literal form senses each scene for its observer only.
-        let (mut scan, mut sensed) = (ScanBuffer::default(), Vec::new());
-        stages.matching += lap.next();
+        let Worker {
+            tally,
+            buffer,
+            validity,
+            matcher,
+            scan,
+            sensed,
+        } = worker;
         for index in scenes {
             let scene = buffer.render(&self.plan[index]);
             let noise = self.noise.scene(index);
             stages.world += lap.next();
-            match &mut matcher {
+            match matcher {
                 Some(m) => {
                     m.sense_through(sensor, saliency, noise, scene);
                     stages.scan += lap.next();
-                    m.check_at(self.memory, index, &mut validity);
+                    m.check_at(self.memory, index, validity);
                 }
                 None => {
                     let (memory, tolerance) = (self.memory, self.tolerance);
                     let reading = (noise, tolerance);
                     let rotations = self.rotations;
-                    validity = literal_rotating(
+                    *validity = literal_rotating(
                         memory, sensor, saliency, reading, rotations, scene, index,
                     );
                 }
             }
             stages.matching += lap.next();
-            tally.add(&validity);
+            tally.add(validity);
             stages.count += lap.next();
-            let sensed = match &matcher {
+            let observed = match matcher {
                 Some(m) => m.sensed(),
                 None => {
                     sensed.clear();
-                    noise.scan(sensor, scene, saliency, &mut scan, |p, state| {
+                    noise.scan(sensor, scene, saliency, scan, |p, state| {
                         sensed.push((p as u32, state));
                     });
-                    &sensed
+                    &*sensed
                 }
             };
             observe(Observation {
                 index,
                 scene,
-                validity: &validity,
-                sensed,
+                validity,
+                sensed: observed,
             });
             stages.record += lap.next();
         }
@@ -320,7 +338,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
     /// the batch's thread (e.g. a recorder encoding the scene's messages).
     ///
     /// The scenes up to each end are explored together: each thread adds its
-    /// batches into a [`Tally`] of its own (bit-sliced, `n²·⌈log₂(s+1)⌉/8`
+    /// batches into a [`Tally`] of its own (bit-sliced, `n²·(⌈log₂(s+1)⌉ + 3)/8`
     /// bytes for the `s` scenes of the longest segment between two ends: the
     /// pool's tallies are drained at each end and reused), and the tallies are
     /// added into one total, in any order (integer sums are exact). The counts after an end are a copy of
@@ -398,19 +416,20 @@ impl<'a, const D: usize> Explorer<'a, D> {
             rest = later;
         }
         assert!(rest.is_empty(), "a batch lies beyond the last end");
-        // One pool of tallies for every segment, each made for the largest
-        // segment, drained into the total at each end and reset for the next:
-        // a thread's counters are paged in once, and never cleared whole.
+        // One pool of workers for every segment, each with a tally made for
+        // the largest segment, drained into the total at each end and reset
+        // for the next: a thread's counters and scratch are paged in once,
+        // and never cleared whole.
         let largest = segments
             .iter()
             .map(|&(_, scenes)| scenes)
             .max()
             .unwrap_or(0);
-        let pool = Mutex::new(Vec::<Tally>::new());
+        let pool = Mutex::new(Vec::<Worker<'a, D>>::new());
         let mut done = 0;
         for (e, &(segment, capacity)) in segments.iter().enumerate() {
-            for tally in pool.lock().expect("no panic holding the pool").iter_mut() {
-                tally.reset(capacity);
+            for worker in pool.lock().expect("no panic holding the pool").iter_mut() {
+                worker.tally.reset(capacity);
             }
             explored.stages += segment
                 .par_iter()
@@ -418,14 +437,19 @@ impl<'a, const D: usize> Explorer<'a, D> {
                     let _span =
                         tracing::info_span!("batch", first = range.start, scenes = range.len())
                             .entered();
+                    let mut lap = Lap::start();
                     let taken = pool.lock().expect("no panic holding the pool").pop();
-                    let mut tally = taken.unwrap_or_else(|| {
-                        let mut tally = Tally::new(n, largest);
-                        tally.reset(capacity);
-                        tally
+                    let mut worker = taken.unwrap_or_else(|| {
+                        let mut worker = self.worker(largest);
+                        worker.tally.reset(capacity);
+                        worker
                     });
-                    let stages = self.tally(range.clone(), &mut tally, observer(range));
-                    pool.lock().expect("no panic holding the pool").push(tally);
+                    let mut stages = Stages {
+                        matching: lap.next(),
+                        ..Stages::default()
+                    };
+                    stages += self.tally(range.clone(), &mut worker, observer(range));
+                    pool.lock().expect("no panic holding the pool").push(worker);
                     progress(range.len());
                     stages
                 })
@@ -434,7 +458,11 @@ impl<'a, const D: usize> Explorer<'a, D> {
             let _span = tracing::info_span!("merge").entered();
             let clock = Instant::now();
             let mut tallies = pool.lock().expect("no panic holding the pool");
-            for tally in tallies.iter_mut().filter(|t| t.scenes() > 0) {
+            for tally in tallies
+                .iter_mut()
+                .map(|w| &mut w.tally)
+                .filter(|t| t.scenes() > 0)
+            {
                 tally.drain_into(&mut total);
             }
             if e + 1 < ends.len() {
@@ -447,6 +475,21 @@ impl<'a, const D: usize> Explorer<'a, D> {
         }
         (explored, snapshots)
     }
+}
+
+/// What one thread explores scenes with, kept from one batch to the next (a
+/// batch's scenes need not follow the last one's): the tally its batches add
+/// into, and the scratch of every scene (the scene buffer and its cached
+/// environment, the validity, the matcher), each sized for the memory once.
+struct Worker<'a, const D: usize> {
+    tally: Tally,
+    buffer: SceneBuffer<'a, D>,
+    validity: Validity,
+    /// The fast form's matcher (none for the literal form).
+    matcher: Option<TurnMatcher<D>>,
+    /// The literal form's scan of each scene, for its observer.
+    scan: ScanBuffer,
+    sensed: Vec<(u32, State)>,
 }
 
 /// What [`Explorer::explore`] returns.
@@ -464,7 +507,10 @@ pub struct Explored {
 
 /// Splits scenes `0..scenes` into consecutive batches of at most `batch` scenes,
 /// none straddling one of `ends`, so that the counts after each end are sums of
-/// whole batches (see [`Explorer::explore`]).
+/// whole batches (see [`Explorer::explore`]): each stretch between two ends
+/// in as few batches as that allows, of sizes that differ by at most one
+/// (45 scenes in batches of at most 44 are 23 and 22, not 44 and 1: the
+/// threads share a stretch evenly).
 pub fn split(scenes: usize, ends: &[usize], batch: usize) -> Vec<Range<usize>> {
     let mut cuts: Vec<usize> = ends
         .iter()
@@ -477,11 +523,58 @@ pub fn split(scenes: usize, ends: &[usize], batch: usize) -> Vec<Range<usize>> {
     let mut start = 0;
     let mut batches = Vec::new();
     for cut in cuts {
-        while start < cut {
-            let end = (start + batch.max(1)).min(cut);
+        let (len, parts) = (cut - start, (cut - start).div_ceil(batch.max(1)));
+        // The first `len % parts` batches hold one scene more.
+        for part in 0..parts {
+            let end = start + len / parts + usize::from(part < len % parts);
             batches.push(start..end);
             start = end;
         }
     }
     batches
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split;
+
+    #[test]
+    fn batches_cover_each_stretch_evenly_in_as_few_as_fit() {
+        assert_eq!(split(45, &[], 44), [0..23, 23..45]);
+        assert_eq!(split(0, &[1], 8), []);
+        for scenes in 0..60 {
+            for batch in 1..20 {
+                let ends = [1, 5, 50, scenes];
+                let batches = split(scenes, &ends, batch);
+                // Consecutive, covering every scene.
+                let mut next = 0;
+                for b in &batches {
+                    assert_eq!(b.start, next);
+                    assert!(!b.is_empty() && b.len() <= batch);
+                    assert!(
+                        !ends.iter().any(|&e| b.start < e && e < b.end),
+                        "{b:?} straddles"
+                    );
+                    next = b.end;
+                }
+                assert_eq!(next, scenes);
+                // Within a stretch: ⌈len / batch⌉ batches, sizes within one.
+                let mut cuts: Vec<usize> = ends.iter().copied().filter(|&e| e < scenes).collect();
+                cuts.push(scenes);
+                cuts.dedup();
+                let mut start = 0;
+                for cut in cuts {
+                    let stretch: Vec<_> = batches
+                        .iter()
+                        .filter(|b| b.start >= start && b.end <= cut)
+                        .collect();
+                    assert_eq!(stretch.len(), (cut - start).div_ceil(batch));
+                    let sizes = stretch.iter().map(|b| b.len());
+                    let (lo, hi) = (sizes.clone().min(), sizes.max());
+                    assert!(hi.zip(lo).is_none_or(|(hi, lo)| hi - lo <= 1));
+                    start = cut;
+                }
+            }
+        }
+    }
 }
