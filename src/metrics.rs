@@ -4,7 +4,9 @@
 //! The means are taken over `C = counts / scenes`, read from the counts at
 //! the group's columns only (`Counts::fold_probability_columns`, each value
 //! added as it is read): no `n × n` matrix of C is built, nor a row of it,
-//! and a group of `m` entries costs `m²` reads, not `m·n`.
+//! and a group of `m` entries costs `m²` reads, not `m·n`. A large group's
+//! sum runs in integers ([`sequential::SequentialSum`]): the same bits, not
+//! at the pace of one `f64` addition after another.
 //!
 //! ```
 //! use ndarray::arr2;
@@ -17,9 +19,14 @@
 //! assert_eq!(b.background_block, None); // one background entry: no off-diagonal pair
 //! ```
 
+pub mod sequential;
+
+use ndarray::Array2;
 use serde::Serialize;
-use umwelt_explore::Counts;
+use umwelt_explore::{CountMatrix, Counts};
 use umwelt_world::Truth;
+
+use sequential::SequentialSum;
 
 /// Mean of C over each true block's off-diagonal pairs.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -37,6 +44,19 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
     let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == *label).collect();
     let pairs = members.len() * members.len().saturating_sub(1);
     (pairs > 0).then(|| {
+        // Groups larger than their quotient table many times over are summed
+        // in integers: the same bits as the loop below.
+        let scenes = counts.scenes();
+        if counts.uniform() && scenes <= u32::from(u16::MAX) && pairs >= 32 * (scenes as usize + 1)
+        {
+            let quotients = counts.quotients();
+            let sum = match counts.valid() {
+                CountMatrix::U8(a) => quotient_sum(a, &members, &quotients),
+                CountMatrix::U16(a) => quotient_sum(a, &members, &quotients),
+                CountMatrix::U32(a) => quotient_sum(a, &members, &quotients),
+            };
+            return sum / pairs as f64;
+        }
         // The diagonal adds +0.0, which changes no sum of non-negative values
         // begun at +0.0: the sum of the off-diagonal ones, with the choice
         // off the chain of additions.
@@ -47,6 +67,31 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
         });
         sum / pairs as f64
     })
+}
+
+/// `Σ_i Σ_j C[i][j]` over `members` (`i ≠ j`), row by row, added in order:
+/// `C = counts / scenes` read as `quotients[count]`, the diagonal as
+/// `quotients[0] = +0.0`.
+fn quotient_sum<T: Copy + Into<u32>>(
+    counts: &Array2<T>,
+    members: &[usize],
+    quotients: &[f64],
+) -> f64 {
+    let mut sum = SequentialSum::new(quotients);
+    for &i in members {
+        let row = counts.row(i);
+        let row = row
+            .to_slice()
+            .expect("count matrices are in standard layout");
+        for chunk in members.chunks(64) {
+            sum.add(
+                chunk
+                    .iter()
+                    .map(|&j| if j == i { 0 } else { row[j].into() as usize }),
+            );
+        }
+    }
+    sum.value()
 }
 
 /// Block means of C for `objects` objects under `truth`.

@@ -28,21 +28,6 @@ pub(crate) fn save(path: &Path, png: Result<Vec<u8>, FigureError>) -> Result<()>
     write_bytes(path, &png)
 }
 
-/// Row `i` of `counts` into `out`, its columns in the order `columns`.
-fn count_row(counts: &CountMatrix, i: usize, columns: &[usize], out: &mut [i64]) {
-    fn copy<T: Copy + Into<i64>>(row: &[T], columns: &[usize], out: &mut [i64]) {
-        out.iter_mut()
-            .zip(columns)
-            .for_each(|(o, &j)| *o = row[j].into());
-    }
-    let standard = "count matrices are in standard layout";
-    match counts {
-        CountMatrix::U8(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
-        CountMatrix::U16(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
-        CountMatrix::U32(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
-    }
-}
-
 /// A D-dimensional array of extent `shape` as a 2D view for drawing: 1D as one
 /// row, 2D as is; `None` beyond.
 fn as_image<T: Clone>(shape: &[usize], values: Vec<T>) -> Option<Array2<T>> {
@@ -72,23 +57,38 @@ pub struct Snapshot {
 impl Snapshot {
     /// The block sums of `counts` (one read of every count, rows of blocks in parallel).
     pub fn of(counts: &Counts) -> Self {
+        Self::sums(counts, None)
+    }
+
+    /// The block sums of `counts` with rows and columns in the order
+    /// `order` (a permutation: entry `(r, s)` is count `(order[r],
+    /// order[s])`), read as [`Snapshot::of`] reads them, each row once and
+    /// each block's columns gathered from it: no reordered copy.
+    pub fn reordered(counts: &Counts, order: &[usize]) -> Self {
+        assert_eq!(order.len(), counts.len(), "an order of every entry");
+        Self::sums(counts, Some(order))
+    }
+
+    /// The block sums of `counts`, in `order` if given.
+    fn sums(counts: &Counts, order: Option<&[usize]>) -> Self {
         /// Adds rows `rows` of `counts` to the sums of their row of blocks.
         fn add<T: Copy + Into<i64>>(
             counts: &Array2<T>,
             rows: std::ops::Range<usize>,
-            starts: &[usize],
+            (starts, order): (&[usize], Option<&[usize]>),
             sums: &mut [i64],
         ) {
-            for i in rows {
-                let row = counts.row(i);
+            for r in rows {
+                let row = counts.row(order.map_or(r, |order| order[r]));
                 let row = row
                     .to_slice()
                     .expect("count matrices are in standard layout");
                 for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
-                    *sum += row[block[0]..block[1]]
-                        .iter()
-                        .map(|&c| c.into())
-                        .sum::<i64>();
+                    let block = block[0]..block[1];
+                    *sum += match order {
+                        None => row[block].iter().map(|&c| c.into()).sum::<i64>(),
+                        Some(order) => order[block].iter().map(|&j| row[j].into()).sum::<i64>(),
+                    };
                 }
             }
         }
@@ -100,10 +100,11 @@ impl Snapshot {
             .enumerate()
             .for_each(|(r, sums)| {
                 let rows = starts[r]..starts[r + 1];
+                let axes = (&starts[..], order);
                 match counts.valid() {
-                    CountMatrix::U8(a) => add(a, rows, &starts, sums),
-                    CountMatrix::U16(a) => add(a, rows, &starts, sums),
-                    CountMatrix::U32(a) => add(a, rows, &starts, sums),
+                    CountMatrix::U8(a) => add(a, rows, axes, sums),
+                    CountMatrix::U16(a) => add(a, rows, axes, sums),
+                    CountMatrix::U32(a) => add(a, rows, axes, sums),
                 }
             });
         Self {
@@ -233,7 +234,8 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
 
     // Every matrix panel is reduced to exact block sums of integers (C =
     // counts / scenes, T = m_j − m_i) and drawn from their means: no n × n
-    // matrix is built, and only the last counts (and, reordered, C) are read.
+    // matrix is built, and only the last counts are read (twice: as they
+    // are, and in the cluster order).
     let n = agent.memory.len();
     let (last_end, last) = panels.counts;
     let last_sums = Snapshot::of(last);
@@ -309,19 +311,13 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
         }),
     )?;
 
-    let order = panels.order;
-    let reordered = |i: usize, row: &mut [i64]| count_row(last.valid(), order[i], order, row);
+    let reordered = Snapshot::reordered(last, panels.order);
     save(
         &dir.join("C_reordered.png"),
         heatmap(&Heatmap {
             panels: &[HeatmapPanel {
                 boundaries: panels.boundaries,
-                ..HeatmapPanel::new(Matrix::Integers {
-                    rows: n,
-                    cols: n,
-                    divisor: f64::from(last.scenes().max(1)),
-                    fill: &reordered,
-                })
+                ..HeatmapPanel::new(reordered.matrix())
             }],
             title: &format!("C reordered by spectral clustering (k = {})", panels.k),
             x_label: "memory entry j (by cluster)",
@@ -339,6 +335,21 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
 mod tests {
     use super::*;
     use umwelt_figures::block_means;
+
+    /// Row `i` of `counts` into `out`, its columns in the order `columns`.
+    fn count_row(counts: &CountMatrix, i: usize, columns: &[usize], out: &mut [i64]) {
+        fn copy<T: Copy + Into<i64>>(row: &[T], columns: &[usize], out: &mut [i64]) {
+            out.iter_mut()
+                .zip(columns)
+                .for_each(|(o, &j)| *o = row[j].into());
+        }
+        let standard = "count matrices are in standard layout";
+        match counts {
+            CountMatrix::U8(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
+            CountMatrix::U16(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
+            CountMatrix::U32(a) => copy(a.row(i).to_slice().expect(standard), columns, out),
+        }
+    }
 
     /// `n × n` integers whose row `i` `fill` writes, over `divisor`.
     fn integers<'a>(
@@ -359,14 +370,19 @@ mod tests {
         a.dim() == b.dim() && a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
+    /// `n × n` counts of 51 scenes, pseudo-random in `0..52`.
+    fn hashed_counts(n: usize) -> Counts {
+        let valid = Array2::from_shape_fn((n, n), |(i, j)| {
+            (umwelt_world::mix((i * n + j) as u64) % 52) as u32
+        });
+        Counts::from_parts(51, valid)
+    }
+
     #[test]
     fn a_snapshot_has_the_block_means_of_its_counts_bit_for_bit() {
         // One entry per block up to MAX_BLOCKS, uneven blocks beyond.
         for n in [1, 5, 640, 700, 1_337] {
-            let valid = Array2::from_shape_fn((n, n), |(i, j)| {
-                (umwelt_world::mix((i * n + j) as u64) % 52) as u32
-            });
-            let counts = Counts::from_parts(51, valid);
+            let counts = hashed_counts(n);
             let snapshot = Snapshot::of(&counts);
             let every: Vec<usize> = (0..n).collect();
             let full = |i: usize, row: &mut [i64]| count_row(counts.valid(), i, &every, row);
@@ -377,6 +393,24 @@ mod tests {
             assert!(same_bits(&drawn, &kept), "n = {n}");
             assert_eq!(snapshot.sums.len(), blocks * blocks);
             assert_eq!(snapshot.scenes, 51);
+        }
+    }
+
+    #[test]
+    fn reordered_block_sums_have_the_block_means_of_the_reordered_counts_bit_for_bit() {
+        for n in [1, 5, 640, 700, 1_337] {
+            let counts = hashed_counts(n);
+            // A permutation far from the identity: entries by a hash of their index.
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by_key(|&i| umwelt_world::mix(i as u64 ^ 0x5eed));
+            let reordered =
+                |i: usize, row: &mut [i64]| count_row(counts.valid(), order[i], &order, row);
+            let drawn = block_means(integers(n, 51.0, &reordered), MAX_BLOCKS);
+            let kept = block_means(Snapshot::reordered(&counts, &order).matrix(), MAX_BLOCKS);
+            assert!(same_bits(&drawn, &kept), "n = {n}");
+            // The identity order is the snapshot.
+            let every: Vec<usize> = (0..n).collect();
+            assert_eq!(Snapshot::reordered(&counts, &every), Snapshot::of(&counts));
         }
     }
 
