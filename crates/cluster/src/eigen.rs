@@ -14,7 +14,8 @@
 //!   narrower blocks to a higher Krylov degree). It stops when every pair
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
-//!   [`VALUE_TOLERANCE`]. A block wider than the wanted pairs finds repeated
+//!   [`VALUE_TOLERANCE`] ([`gap_eigenvalues`], for an eigengap search's
+//!   doubled ceilings, stops once the search's verdict is certain). A block wider than the wanted pairs finds repeated
 //!   eigenvalues; the random starting block has a fixed seed. A component
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
 //!   dense matrix, one GEMM per block (a connected affinity built by
@@ -56,6 +57,7 @@
 
 use crate::ClusterError;
 use crate::affinity::{NormalisedAffinity, Operator};
+use crate::spectral::eigengap;
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
@@ -235,7 +237,65 @@ pub fn leading_eigenpairs(
     vectors: usize,
     solver: Solver,
 ) -> Result<Eigenpairs, ClusterError> {
-    solve(affinity, count, vectors, solver, None)
+    solve(affinity, count, vectors, solver, None, Rest::Values)
+}
+
+/// The `min(count, n)` leading eigenvalues of `affinity`, converged only as
+/// far as their eigengap ([`eigengap`]) reads them: the values on both
+/// sides of the largest gap to [`VALUE_TOLERANCE`], the rest only until
+/// they lie too low to hold a larger gap or to leave the search truncated
+/// ([`truncated`](crate::spectral::truncated)). Those later values are the
+/// solver's Ritz values then, lower bounds of the true ones, not converged.
+///
+/// This is how [`K::Auto`](crate::K::Auto)'s search reads a doubled
+/// ceiling: a large world's 21 or 41 leading values reach into the dense
+/// bulk of its spectrum, where converging every value costs most of the
+/// restarts (a 300² world: 15 restarts, 0.80 s, against 2). The sparse
+/// solver settles the gap so when the affinity has at most one connected
+/// component of two or more entries (a gap between components' spectra is
+/// not known until each is converged); otherwise, and with the dense solver,
+/// every value is converged as [`leading_eigenpairs`] converges them.
+///
+/// ```
+/// use umwelt_cluster::affinity::NormalisedAffinity;
+/// use umwelt_cluster::eigen::{gap_eigenvalues, leading_eigenpairs, Solver};
+/// use umwelt_cluster::eigengap;
+/// use umwelt_cluster::synthetic::PlantedBlocks;
+/// let similarity = PlantedBlocks::dense(vec![90, 80, 100], vec![0.8, 0.6, 0.7], 0.01).sample(1);
+/// let affinity = NormalisedAffinity::new(&similarity).unwrap();
+/// let settled = gap_eigenvalues(&affinity, 21, Solver::Sparse, None).unwrap();
+/// let converged = leading_eigenpairs(&affinity, 21, 0, Solver::Sparse).unwrap();
+/// assert_eq!(eigengap(&settled.values), eigengap(&converged.values));
+/// assert_eq!(eigengap(&settled.values), 3);
+/// for (s, c) in settled.values.iter().zip(&converged.values).take(4) {
+///     assert!((s - c).abs() < 1e-3);
+/// }
+/// ```
+///
+/// [`eigengap`]: crate::eigengap
+pub fn gap_eigenvalues(
+    affinity: &NormalisedAffinity,
+    count: usize,
+    solver: Solver,
+    earlier: Option<&Eigenpairs>,
+) -> Result<Eigenpairs, ClusterError> {
+    let pairs = affinity.components().iter().filter(|c| c.len() > 1).count();
+    let rest = if pairs <= 1 && count < affinity.n() {
+        Rest::Gap
+    } else {
+        Rest::Values
+    };
+    solve(affinity, count, 0, solver, earlier, rest)
+}
+
+/// How far the sparse solver converges the pairs beyond those whose
+/// eigenvectors are wanted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Rest {
+    /// Every eigenvalue to [`VALUE_TOLERANCE`].
+    Values,
+    /// As far as the eigengap reads them ([`gap_eigenvalues`]).
+    Gap,
 }
 
 /// [`leading_eigenpairs`] again, from an earlier solve of the same affinity
@@ -270,7 +330,14 @@ pub fn refine_eigenpairs(
     vectors: usize,
     solver: Solver,
 ) -> Result<Eigenpairs, ClusterError> {
-    solve(affinity, count, vectors, solver, Some(earlier))
+    solve(
+        affinity,
+        count,
+        vectors,
+        solver,
+        Some(earlier),
+        Rest::Values,
+    )
 }
 
 /// [`leading_eigenpairs`], the sparse solver starting from `warm`'s vectors
@@ -281,6 +348,7 @@ fn solve(
     vectors: usize,
     solver: Solver,
     warm: Option<&Eigenpairs>,
+    rest: Rest,
 ) -> Result<Eigenpairs, ClusterError> {
     let n = affinity.n();
     let count = count.min(n);
@@ -308,7 +376,7 @@ fn solve(
                         let columns = warm.values.len();
                         Mat::from_fn(members.len(), columns, |l, j| warm.vector(j)[members[l]])
                     });
-                    block_lanczos(&op, wanted, vectors.min(wanted), start.as_ref())
+                    block_lanczos(&op, wanted, vectors.min(wanted), start.as_ref(), rest)
                 }
             };
             let mut spectrum = solved.ok_or(ClusterError::NoConvergence {
@@ -402,6 +470,7 @@ fn block_lanczos(
     count: usize,
     tight: usize,
     start: Option<&Mat<f64>>,
+    rest: Rest,
 ) -> Option<Spectrum> {
     let n = op.n();
     let block = n.min(count + OVERSAMPLING);
@@ -486,13 +555,17 @@ fn block_lanczos(
         let norms: Vec<f64> = (0..count)
             .map(|j| norm(residuals.col_as_slice(j)))
             .collect();
-        let converged = norms.iter().enumerate().all(|(j, &r)| {
-            r <= if j < tight {
+        let tolerance = |j: usize| {
+            if j < tight {
                 RESIDUAL_TOLERANCE
             } else {
                 VALUE_TOLERANCE
             }
-        });
+        };
+        let converged = match rest {
+            Rest::Values => norms.iter().enumerate().all(|(j, &r)| r <= tolerance(j)),
+            Rest::Gap => gap_settled(&theta[..count], &norms, tolerance),
+        };
         if converged || invariant || d == n {
             let accurate = norms
                 .iter()
@@ -522,6 +595,46 @@ fn block_lanczos(
         d = ritz;
     }
     None
+}
+
+/// Whether the Ritz values `theta` (descending, with residual norms
+/// `norms`) settle what an eigengap search reads from them: every pair meets
+/// `tolerance` (as [`Rest::Values`] asks); or, the pairs `tolerance` holds
+/// tighter than [`VALUE_TOLERANCE`] meeting it, the search's verdict is
+/// certain already.
+///
+/// A Ritz value is at most the true eigenvalue of its rank (Cauchy
+/// interlacing), and in practice each true one is at most the least of
+/// `θ_i + ‖r_i‖` over the ranks `i` up to its own. So the gap after rank `j`
+/// is at most `upper_j − θ_{j+1}`. The search is truncated for certain when
+/// the last value exceeds every such bound; it is complete for certain, at
+/// the largest gap `k` of `theta`, when the values up to the one after the
+/// gap meet `tolerance` and every later gap's bound and the last value's
+/// upper bound stay below the gap's least (`θ_{k−1} − upper_k`).
+fn gap_settled(theta: &[f64], norms: &[f64], tolerance: impl Fn(usize) -> f64) -> bool {
+    let within = |j: usize| norms[j] <= tolerance(j);
+    let m = theta.len();
+    if (0..m).all(within) {
+        return true;
+    }
+    if m < 2 || !(0..m).all(|j| tolerance(j) >= VALUE_TOLERANCE || within(j)) {
+        return false;
+    }
+    let upper: Vec<f64> = theta
+        .iter()
+        .zip(norms)
+        .scan(f64::INFINITY, |least, (&t, &r)| {
+            *least = least.min(t + r);
+            Some(*least)
+        })
+        .collect();
+    let gap_bound = |j: usize| upper[j] - theta[j + 1];
+    if (0..m - 1).all(|j| gap_bound(j) < theta[m - 1]) {
+        return true;
+    }
+    let k = eigengap(theta);
+    let least = theta[k - 1] - upper[k];
+    (0..=k).all(within) && (k..m - 1).all(|j| gap_bound(j) < least) && upper[m - 1] <= least
 }
 
 /// One round of block Gram–Schmidt: projects `block` off the orthonormal
@@ -767,7 +880,7 @@ mod tests {
                 .unwrap();
             let op = affinity.component_operator(largest);
             prop_assume!(op.n() > 64);
-            let lanczos = block_lanczos(&op, count, count, None).unwrap();
+            let lanczos = block_lanczos(&op, count, count, None, Rest::Values).unwrap();
             prop_assert_eq!(lanczos.accurate, count);
             let oracle = faer_leading(&op, count);
             for (j, (b, f)) in lanczos.values.iter().zip(&oracle).enumerate() {

@@ -8,7 +8,10 @@
 //!    grows with the problem**: while a larger gap may lie beyond the values
 //!    computed ([`truncated`]: the last value exceeds the gap chosen, so the
 //!    fall from it could be larger), `max_k` doubles (10, 20, 40, …, at most
-//!    `n − 1`) and the eigenvalues are computed again. A C of 12 objects and
+//!    `n − 1`) and the eigenvalues are computed again, from the last
+//!    search's vectors and only as far as the gap and the verdict need them
+//!    ([`gap_eigenvalues`]: the first search alone converges every value, as
+//!    it always has). A C of 12 objects and
 //!    a background gives `k = 13` after searching 21 values, one of 23
 //!    objects `k = 24` after 41 (`tests/spectral.rs`); no fixed ceiling
 //!    silently caps `k`.
@@ -42,7 +45,7 @@
 
 use crate::ClusterError;
 use crate::affinity::NormalisedAffinity;
-use crate::eigen::{Solver, leading_eigenpairs, refine_eigenpairs};
+use crate::eigen::{Eigenpairs, Solver, gap_eigenvalues, leading_eigenpairs, refine_eigenpairs};
 use crate::kmeans::kmeans;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -106,7 +109,9 @@ pub struct Clustering {
     /// used with [`K::Fixed`], the `min(max_k + 1, n)` the eigengap was read
     /// from with [`K::Auto`] (those beyond the `k` leading ones accurate to
     /// [`VALUE_TOLERANCE`](crate::eigen::VALUE_TOLERANCE) with the sparse
-    /// solver).
+    /// solver; after a doubled search, those beyond the value after the gap
+    /// are Ritz values, lower bounds of the true ones, settled only as far as
+    /// [`gap_eigenvalues`] needs).
     pub eigenvalues: Vec<f64>,
     /// k-means inertia in the embedding (sum of squared distances of the
     /// unit rows to their cluster means).
@@ -175,15 +180,22 @@ pub fn spectral_affinity(
             // solver already made enough of them accurate, by a solve that
             // starts from the first one's vectors. The search grows
             // while it looks truncated (see [`truncated`]): its ceiling
-            // doubles, up to n - 1.
+            // doubles, up to n - 1, each later search starting from the
+            // last one's vectors and settled as far as its verdict needs.
             let mut max_k = opts.max_k;
+            let mut earlier: Option<Eigenpairs> = None;
             let (k, pairs) = loop {
-                let pairs = leading_eigenpairs(affinity, max_k.saturating_add(1), 0, solver)?;
+                let count = max_k.saturating_add(1);
+                let pairs = match &earlier {
+                    None => leading_eigenpairs(affinity, count, 0, solver)?,
+                    Some(e) => gap_eigenvalues(affinity, count, solver, Some(e))?,
+                };
                 let k = eigengap(&pairs.values);
                 if !truncated(&pairs.values, k) || max_k.saturating_add(1) >= n {
                     break (k, pairs);
                 }
                 max_k = max_k.saturating_mul(2).min(n - 1);
+                earlier = Some(pairs);
             };
             let eigenvalues = pairs.values.clone();
             let pairs = if pairs.accurate >= k {

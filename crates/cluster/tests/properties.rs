@@ -5,12 +5,13 @@ use proptest::prelude::*;
 use sprs::{CsMat, TriMat};
 use umwelt_cluster::affinity::{NormalisedAffinity, sparse_from_dense};
 use umwelt_cluster::eigen::{
-    RESIDUAL_TOLERANCE, VALUE_TOLERANCE, leading_eigenpairs, refine_eigenpairs,
+    RESIDUAL_TOLERANCE, VALUE_TOLERANCE, gap_eigenvalues, leading_eigenpairs, refine_eigenpairs,
 };
+use umwelt_cluster::spectral::truncated;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{
     ClusterError, Clustering, K, Solver, SpectralOptions, adjusted_rand_index, cluster_means,
-    objects_recovered, order_by_cluster, permute, spectral, spectral_affinity,
+    eigengap, objects_recovered, order_by_cluster, permute, spectral, spectral_affinity,
 };
 
 /// The options of a property test: `k` clusters (`K::Auto` for 0), three
@@ -190,7 +191,7 @@ proptest! {
             // stops complete or at n eigenvalues.
             prop_assert!(c.k <= 10 || c.eigenvalues.len() > 11);
             prop_assert!(
-                !spectral::truncated(&c.eigenvalues, c.k) || c.eigenvalues.len() >= n
+                !truncated(&c.eigenvalues, c.k) || c.eigenvalues.len() >= n
             );
         }
         prop_assert_eq!(&spectral(&s, &opts).unwrap(), &c);
@@ -305,5 +306,53 @@ proptest! {
             let tolerance = if j < exact.k { RESIDUAL_TOLERANCE } else { VALUE_TOLERANCE };
             prop_assert!((l - e).abs() <= tolerance, "eigenvalue {}: {} against {}", j, l, e);
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 12,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6a9),
+        ..ProptestConfig::default()
+    })]
+
+    /// Eigenvalues settled only as far as the eigengap reads them
+    /// (`gap_eigenvalues`, `K::Auto`'s doubled searches) read as the fully
+    /// converged ones (`leading_eigenpairs`) on planted blocks with more
+    /// clusters than the first ceiling: the same gap, the same truncation
+    /// verdict, the values on both sides of the gap within twice
+    /// `VALUE_TOLERANCE`, and the later ones, lower bounds, at most the
+    /// converged ones.
+    /// On a disconnected affinity it converges every value, bit for bit
+    /// `leading_eigenpairs`.
+    #[test]
+    fn settled_eigenvalues_read_as_converged_ones(
+        objects in 11usize..24,
+        size in 16usize..30,
+        inter in 0.002f64..0.01,
+        count in prop::sample::select(vec![21usize, 41]),
+        seed in any::<u64>(),
+    ) {
+        let mut sizes = vec![size; objects];
+        sizes.push(150);
+        let mut intra = vec![0.65; objects];
+        intra.push(0.03);
+        let affinity = NormalisedAffinity::new(&PlantedBlocks::dense(sizes.clone(), intra.clone(), inter).sample(seed)).unwrap();
+        let settled = gap_eigenvalues(&affinity, count, Solver::Sparse, None).unwrap();
+        let converged = leading_eigenpairs(&affinity, count, 0, Solver::Sparse).unwrap();
+        let k = eigengap(&converged.values);
+        prop_assert_eq!(eigengap(&settled.values), k, "{:?} against {:?}", settled.values, converged.values);
+        prop_assert_eq!(truncated(&settled.values, k), truncated(&converged.values, k));
+        for (s, c) in settled.values.iter().zip(&converged.values).take(k + 1) {
+            prop_assert!((s - c).abs() <= 2.0 * VALUE_TOLERANCE, "{} against {}", s, c);
+        }
+        for (s, c) in settled.values.iter().zip(&converged.values).skip(k + 1) {
+            prop_assert!(s <= &(c + VALUE_TOLERANCE), "{} against {}", s, c);
+        }
+        let apart = NormalisedAffinity::new(&PlantedBlocks::dense(sizes, intra, 0.0).sample(seed)).unwrap();
+        prop_assert_eq!(
+            gap_eigenvalues(&apart, count, Solver::Sparse, None).unwrap(),
+            leading_eigenpairs(&apart, count, 0, Solver::Sparse).unwrap()
+        );
     }
 }
