@@ -102,7 +102,7 @@ fn whole_call(c: &mut Criterion) {
         };
         group.bench_function(name, |b| {
             b.iter(|| {
-                let affinity = dense_affinity(black_box(&counts)).expect("valid");
+                let affinity = dense_affinity(black_box(&counts), None).expect("valid");
                 spectral_affinity(&affinity, &options).expect("clustering")
             });
         });

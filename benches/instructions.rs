@@ -237,7 +237,7 @@ fn sim2_counts_setup(k: K) -> (Counts, K) {
 #[bench::sim2_auto(args = (K::Auto), setup = sim2_counts_setup)]
 fn spectral_counts((counts, k): (Counts, K)) -> (Clustering, Counts) {
     // As `umwelt` clusters C: the affinity from the integer counts.
-    let affinity = dense_affinity(&counts).unwrap();
+    let affinity = dense_affinity(&counts, None).unwrap();
     black_box((spectral_affinity(&affinity, &options(k)).unwrap(), counts))
 }
 

@@ -13,7 +13,7 @@
 //! let mut run = AgentRun::<1>::new(&config, 0).unwrap();
 //! let scenes = run.agent.plan.len();
 //! let history = run.explore(&[0..scenes], &[scenes], Algorithm::Fast, &|_| {}, None);
-//! let found = run.cluster(&config, &history[0].1).unwrap();
+//! let found = run.cluster(&config, &history[0].1, None).unwrap();
 //! assert_eq!(found.memory_size, run.agent.memory.len());
 //! assert_eq!(found.scenes, 21);
 //! ```
@@ -22,6 +22,7 @@ use std::ops::Range;
 use std::time::Instant;
 
 use anyhow::Result;
+use ndarray::Array2;
 use rayon::prelude::*;
 use serde::Serialize;
 use umwelt_cluster::affinity::NormalisedAffinity;
@@ -209,11 +210,18 @@ impl<const D: usize> AgentRun<D> {
     }
     /// Clusters C from `counts` (`config.cluster`, seeded by `config.seed`)
     /// and measures the clusters against the truth (stage `cluster`).
-    pub fn cluster(&mut self, config: &Config, counts: &Counts) -> Result<Findings> {
+    /// `probability` is C when the caller holds it already (a learning
+    /// memory's, which is not `counts / scenes`): it is not built again.
+    pub fn cluster(
+        &mut self,
+        config: &Config,
+        counts: &Counts,
+        probability: Option<&Array2<f64>>,
+    ) -> Result<Findings> {
         let (truth, objects) = (&self.truth, self.agent.world.objects().len());
         let scenes = self.agent.plan.len();
         self.timing.time(Stage::Cluster, || {
-            let (clustering, metrics) = cluster(config, counts, truth, objects)?;
+            let (clustering, metrics) = cluster(config, counts, probability, truth, objects)?;
             Ok(Findings {
                 memory_size: truth.len(),
                 scenes,
@@ -242,7 +250,7 @@ pub fn dense(cluster: &ClusterConfig, n: usize) -> bool {
 /// integer counts in place ([`knn_ranked`]), otherwise on the rows of C.
 fn knn(counts: &Counts, neighbours: usize) -> Result<sprs::CsMat<f64>, ClusterError> {
     fn ranked<T: Copy + PartialOrd + Default + Into<f64> + Send + Sync>(
-        counts: &ndarray::Array2<T>,
+        counts: &Array2<T>,
         neighbours: usize,
         scenes: f64,
     ) -> Result<sprs::CsMat<f64>, ClusterError> {
@@ -269,10 +277,17 @@ fn knn(counts: &Counts, neighbours: usize) -> Result<sprs::CsMat<f64>, ClusterEr
 
 /// The normalised affinity of C as a dense matrix: for the paper's memory
 /// (`C = counts / scenes`) built from the integer counts in place
-/// ([`NormalisedAffinity::from_dense_map`]), otherwise from C.
-pub fn dense_affinity(counts: &Counts) -> Result<NormalisedAffinity, ClusterError> {
+/// ([`NormalisedAffinity::from_dense_map`]), otherwise from C (`probability`
+/// if given, else built from the counts).
+pub fn dense_affinity(
+    counts: &Counts,
+    probability: Option<&Array2<f64>>,
+) -> Result<NormalisedAffinity, ClusterError> {
     if !counts.uniform() {
-        return NormalisedAffinity::from_dense(counts.probability().view());
+        return match probability {
+            Some(c) => NormalisedAffinity::from_dense(c.view()),
+            None => NormalisedAffinity::from_dense(counts.probability().view()),
+        };
     }
     let scenes = f64::from(counts.scenes().max(1));
     match counts.valid() {
@@ -288,12 +303,13 @@ pub fn dense_affinity(counts: &Counts) -> Result<NormalisedAffinity, ClusterErro
     }
 }
 
-/// Clusters C (`config.cluster`, seeded by `config.seed`) and measures the
-/// clustering against the truth of
-/// a world with `objects` objects.
+/// Clusters C (`config.cluster`, seeded by `config.seed`; `probability` is
+/// C if the caller holds it) and measures the clustering against the truth
+/// of a world with `objects` objects.
 pub fn cluster(
     config: &Config,
     counts: &Counts,
+    probability: Option<&Array2<f64>>,
     truth: &[Truth],
     objects: usize,
 ) -> Result<(umwelt_cluster::Clustering, Metrics)> {
@@ -309,7 +325,7 @@ pub fn cluster(
     };
     let n = counts.len();
     let affinity = if dense(&config.cluster, n) {
-        dense_affinity(counts)
+        dense_affinity(counts, probability)
     } else {
         knn(counts, config.cluster.neighbours).and_then(|knn| NormalisedAffinity::new(&knn))
     };

@@ -263,7 +263,11 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
     // arithmetic. The output stage times what is left once clustering is done.
     let (findings, timing) = std::thread::scope(|scope| -> Result<_> {
         let writer = scope.spawn(|| write_counts(&dir.join("counts.npy"), counts.valid()));
-        let findings = run.cluster(&config, counts)?;
+        // A learning memory's C (not `counts / scenes`) is built once, for
+        // the clustering and for C.npy.
+        let probability = (!counts.uniform() && n < LARGE)
+            .then(|| run.timing.time(Stage::Cluster, || counts.probability()));
+        let findings = run.cluster(&config, counts, probability.as_ref())?;
         let labels = &findings.labels;
         let order = order_by_means(labels, &findings.metrics.cluster_means);
         let AgentRun {
@@ -318,7 +322,10 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             }
             // C and T follow from the counts and the memory: written below `LARGE` entries only.
             if n < LARGE {
-                write_npy(&dir.join("C.npy"), &counts.probability())?;
+                match &probability {
+                    Some(c) => write_npy(&dir.join("C.npy"), c)?,
+                    None => write_npy(&dir.join("C.npy"), &counts.probability())?,
+                }
                 write_npy(
                     &dir.join("T.npy"),
                     &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),

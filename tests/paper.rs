@@ -25,7 +25,7 @@ fn clustered<const D: usize>(config: &Config, seed: u64) -> (usize, f64, usize) 
     let mut config = config.clone();
     config.seed = seed;
     let (clustering, metrics) =
-        umwelt::agent::cluster(&config, &counts, &agent.truth(), objects).unwrap();
+        umwelt::agent::cluster(&config, &counts, None, &agent.truth(), objects).unwrap();
     (clustering.k, metrics.ari, metrics.objects_recovered)
 }
 
@@ -206,7 +206,7 @@ fn labels<const D: usize>(preset: &str, affinity: &str, seed: u64) -> (Vec<usize
         .explorer(Algorithm::Fast)
         .batch(0..agent.plan.len(), |_| {});
     let truth = agent.truth();
-    let (clustering, _) = umwelt::agent::cluster(&config, &counts, &truth, objects).unwrap();
+    let (clustering, _) = umwelt::agent::cluster(&config, &counts, None, &truth, objects).unwrap();
     let mixed = truth.iter().map(|&t| t == Truth::Mixed).collect();
     (clustering.labels, mixed)
 }

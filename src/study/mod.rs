@@ -188,7 +188,7 @@ impl ForDimension for Analysis<'_> {
             recorder.as_ref(),
         );
         let counts = &history.last().expect("every scene").1;
-        let findings = run.cluster(config, counts)?;
+        let findings = run.cluster(config, counts, None)?;
         if let Some(recorder) = recorder {
             let json = serde_json::to_string(&findings)?;
             run.timing
