@@ -21,7 +21,7 @@
 
 use anyhow::{Result, anyhow, bail};
 
-use umwelt_explore::CountMatrix;
+use umwelt_explore::{CountMatrix, Tally};
 use umwelt_figures::MAX_BLOCKS;
 
 use crate::agent::LARGE;
@@ -199,8 +199,9 @@ pub fn world_bytes(
 ///
 /// Per memory pair: the total counts, in the type that holds the scenes (1,
 /// 2 or 4 bytes), and the largest of what the stages add in turn: the
-/// exploration one bit-sliced tally per thread (`⌈log₂(s+1)⌉` bits per pair
-/// for `s` scenes) and its scene's validity (1 bit per pair), the dense clustering C and its affinity (`f64` each), the
+/// exploration one bit-sliced tally per thread ([`Tally::bits_per_pair`]:
+/// `⌈log₂(s+1)⌉ + 3` bits per pair for `s` scenes) and its scene's validity
+/// (1 bit per pair), the dense clustering C and its affinity (`f64` each), the
 /// outputs below [`LARGE`] entries C (`f64`) then T (`i32` per axis). Per
 /// snapshot, its block sums ([`crate::panels::Snapshot`]: an `i64` per block,
 /// at most [`MAX_BLOCKS`]² blocks). The kNN affinity and the downsampled
@@ -214,7 +215,7 @@ pub fn peak_bytes(
     dimension: Option<usize>,
 ) -> u64 {
     let kept = CountMatrix::element_bytes_for(saturate(scenes)) as u64 * 8;
-    let exploring = threads as u64 * (u64::from(u32::BITS - saturate(scenes).leading_zeros()) + 1);
+    let exploring = threads as u64 * (u64::from(Tally::bits_per_pair(saturate(scenes))) + 1);
     let clustering = if dense { 16 * 8 } else { 0 };
     let output = match dimension {
         Some(d) if n < LARGE => 8u64.max(4 * d as u64) * 8,
@@ -255,14 +256,14 @@ mod tests {
         // i64 per entry.
         let small = peak_bytes(327, 351, snapshots, 2, true, Some(2));
         assert_eq!(small, 327 * 327 * (2 + 16) + 3 * 327 * 327 * 8);
-        // 300²: no dense matrix; two threads' 9-bit tallies and validity bits
-        // while exploring; snapshots of 640² blocks.
+        // 300²: no dense matrix; two threads' tallies (9 high and 3 low bit
+        // planes) and validity bits while exploring; snapshots of 640² blocks.
         let n = 12_857u64;
         let large = peak_bytes(n as usize, 351, snapshots, 2, false, Some(2));
-        assert_eq!(large, n * n * (16 + 20) / 8 + 3 * 640 * 640 * 8);
+        assert_eq!(large, n * n * (16 + 2 * (12 + 1)) / 8 + 3 * 640 * 640 * 8);
         // Over MPI, rank 0 also holds u16 counts twice while it reduces.
         assert_eq!(mpi_reduction_bytes(n as usize, 351), n * n * 2 * 2);
-        assert!(large <= 5 * n * n);
+        assert!(large <= 6 * n * n);
         // A study agent keeps no snapshot and writes nothing.
         assert_eq!(peak_bytes(327, 351, 0, 1, true, None), 327 * 327 * 18);
     }

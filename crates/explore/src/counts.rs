@@ -514,6 +514,17 @@ const LOW: usize = 3;
 const FLUSH: u32 = (1 << LOW) - 1;
 
 impl Tally {
+    /// Bits a tally holds per memory pair for at most `capacity` scenes: its
+    /// high planes and its [`LOW`] low ones.
+    ///
+    /// ```
+    /// use umwelt_explore::Tally;
+    /// assert_eq!(Tally::bits_per_pair(351), 9 + 3);
+    /// ```
+    pub fn bits_per_pair(capacity: u32) -> u32 {
+        (planes_for(capacity) + LOW) as u32
+    }
+
     /// Counters for an `n`-entry memory and at most `capacity` scenes.
     pub fn new(n: usize, capacity: u32) -> Self {
         let words = n.div_ceil(64);
