@@ -370,6 +370,7 @@ impl Matcher {
                 stamp: 0,
                 cliques: Vec::new(),
                 used: 0,
+                last: (usize::MAX, 0),
             },
             members: vec![0; memory.len().div_ceil(64)],
             scan: ScanBuffer::default(),
@@ -511,6 +512,10 @@ struct Cliques {
     stamp: u64,
     cliques: Vec<Vec<u32>>,
     used: usize,
+    /// The offset last joined and its clique: a scene's readings come in
+    /// scan order, so an object's entries meet the same offset run after
+    /// run, and these skip its slot.
+    last: (usize, usize),
 }
 
 impl Cliques {
@@ -522,6 +527,7 @@ impl Cliques {
         }
         self.stamp += 1;
         self.used = 0;
+        self.last = (usize::MAX, 0);
     }
 
     /// Entries `members`, sensed at the position of offset key `position`
@@ -530,17 +536,24 @@ impl Cliques {
     #[inline(always)]
     fn join(&mut self, position: usize, entry_keys: &[usize], members: &[u32]) {
         for &i in members {
-            let slot = &mut self.slots[position - entry_keys[i as usize]];
-            let clique = if *slot >> 32 == self.stamp {
-                *slot as u32 as usize
+            let offset = position - entry_keys[i as usize];
+            let clique = if offset == self.last.0 {
+                self.last.1
             } else {
-                *slot = self.stamp << 32 | self.used as u64;
-                if self.used == self.cliques.len() {
-                    self.cliques.push(Vec::new());
-                }
-                self.cliques[self.used].clear();
-                self.used += 1;
-                self.used - 1
+                let slot = &mut self.slots[offset];
+                let clique = if *slot >> 32 == self.stamp {
+                    *slot as u32 as usize
+                } else {
+                    *slot = self.stamp << 32 | self.used as u64;
+                    if self.used == self.cliques.len() {
+                        self.cliques.push(Vec::new());
+                    }
+                    self.cliques[self.used].clear();
+                    self.used += 1;
+                    self.used - 1
+                };
+                self.last = (offset, clique);
+                clique
             };
             self.cliques[clique].push(i);
         }
