@@ -66,11 +66,11 @@ pub enum MemoryMode {
 #[derive(Clone, Debug)]
 pub struct Memory<const D: usize> {
     entries: Vec<Entry<D>>,
-    members: Vec<Vec<u32>>,
-    /// The scene in which each class was acquired (that of its entries).
-    acquired: Vec<u32>,
-    /// The state of each class.
-    states: Vec<State>,
+    /// The classes, in the order of their first entry.
+    classes: Vec<Class>,
+    /// The entries of every class, class after class: class `c`'s are
+    /// `members[classes[c].members]`.
+    members: Vec<u32>,
     /// The classes, an open-addressing table: a state's class + 1
     /// lies in slot [`Memory::bucket`] or the first slot after it (cyclically)
     /// that is not another class's; 0 marks a free slot. With at least 8
@@ -79,6 +79,17 @@ pub struct Memory<const D: usize> {
     slots: Vec<u32>,
     /// `64 − log2(slots)`.
     shift: u32,
+}
+
+/// What a lookup reads of a class, side by side: its state, the range of
+/// its entries in [`Memory`]'s `members`, and the scene in which it was
+/// acquired (that of its entries).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Class {
+    state: State,
+    first: u32,
+    end: u32,
+    acquired: u32,
 }
 
 impl<const D: usize> Memory<D> {
@@ -237,29 +248,38 @@ impl<const D: usize> Memory<D> {
         let slots = (8 * entries.len()).next_power_of_two().max(64);
         let mut memory = Self {
             entries,
+            classes: Vec::new(),
             members: Vec::new(),
-            acquired: Vec::new(),
-            states: Vec::new(),
             slots: vec![0; slots],
             shift: 64 - slots.trailing_zeros(),
         };
+        let mut members: Vec<Vec<u32>> = Vec::new();
         for i in 0..memory.entries.len() {
             let entry = memory.entries[i];
             let class = match memory.probe(entry.state) {
                 Ok(class) => class,
                 Err(slot) => {
-                    memory.members.push(Vec::new());
-                    memory.acquired.push(entry.scene);
-                    memory.states.push(entry.state);
-                    memory.slots[slot] = memory.states.len() as u32;
-                    memory.states.len() - 1
+                    members.push(Vec::new());
+                    memory.classes.push(Class {
+                        state: entry.state,
+                        first: 0,
+                        end: 0,
+                        acquired: entry.scene,
+                    });
+                    memory.slots[slot] = memory.classes.len() as u32;
+                    memory.classes.len() - 1
                 }
             };
             assert_eq!(
-                memory.acquired[class], entry.scene,
+                memory.classes[class].acquired, entry.scene,
                 "a state acquired in two scenes"
             );
-            memory.members[class].push(i as u32);
+            members[class].push(i as u32);
+        }
+        for (class, entries) in memory.classes.iter_mut().zip(&members) {
+            class.first = memory.members.len() as u32;
+            memory.members.extend_from_slice(entries);
+            class.end = memory.members.len() as u32;
         }
         memory
     }
@@ -279,7 +299,7 @@ impl<const D: usize> Memory<D> {
         loop {
             match self.slots[slot] {
                 0 => return Err(slot),
-                c if self.class_state(c as usize - 1) == state => return Ok(c as usize - 1),
+                c if self.classes[c as usize - 1].state == state => return Ok(c as usize - 1),
                 _ => slot = (slot + 1) & (self.slots.len() - 1),
             }
         }
@@ -303,18 +323,18 @@ impl<const D: usize> Memory<D> {
     /// The entries whose state is `state`, if any.
     #[inline]
     pub fn members(&self, state: State) -> Option<&[u32]> {
-        self.class(state).map(|c| self.members[c].as_slice())
+        self.class(state).map(|c| self.class_members(c))
     }
 
     /// The scene in which class `class` was acquired.
     #[inline]
     pub fn class_scene(&self, class: usize) -> usize {
-        self.acquired[class] as usize
+        self.classes[class].acquired as usize
     }
 
     /// Whether every entry comes from the first scene (the paper's memory).
     pub fn is_first_scene(&self) -> bool {
-        self.acquired.iter().all(|&s| s == 0)
+        self.classes.iter().all(|c| c.acquired == 0)
     }
 
     /// The scene in which each entry was acquired, in entry order.
@@ -330,19 +350,20 @@ impl<const D: usize> Memory<D> {
 
     /// Number of distinct states.
     pub fn classes(&self) -> usize {
-        self.members.len()
+        self.classes.len()
     }
 
     /// The entries of class `class` (classes are numbered `0..classes()`
     /// in the order of their first entry).
     #[inline]
     pub fn class_members(&self, class: usize) -> &[u32] {
-        &self.members[class]
+        let Class { first, end, .. } = self.classes[class];
+        &self.members[first as usize..end as usize]
     }
 
     /// The state of class `class`.
     pub fn class_state(&self, class: usize) -> State {
-        self.states[class]
+        self.classes[class].state
     }
 
     /// `Δm_ij = m_j − m_i`.
