@@ -34,12 +34,18 @@
 //! entry of largest magnitude is positive.
 //!
 //! Everything runs sequentially (faer with `Par::Seq`, own loops elsewhere)
-//! except a large sparse operator's products, whose rows are split over
-//! rayon's threads, each entry summed by one thread in a fixed order; so
-//! results are bit-identical whatever the number of threads. Callers get
-//! their parallelism across independent clusterings (agents, sweeps), and a
-//! single large clustering (a large world's kNN graph) its products on every
-//! core.
+//! except a large component's products: the sparse operator's, whose rows
+//! are split over rayon's threads, each entry summed by one thread in a
+//! fixed order; and, from `PARALLEL_ROWS` (4 096) entries on, the sparse
+//! solver's dense products with its basis (Rayleigh–Ritz's `Qᵀ L Q`, `Q S`
+//! and `L Q S`, Gram–Schmidt's `Qᵀ X` and `X − Q H`), whose rows are cut
+//! into chunks of a fixed 2 048, each chunk one sequential faer `matmul` on
+//! some thread and the chunks' partial `Qᵀ X` added in chunk order. So
+//! results are bit-identical whatever the number of threads; below the
+//! threshold (the paper's presets, n = 327) each product is one sequential
+//! `matmul`, as before the split. Callers get their parallelism across
+//! independent clusterings (agents, sweeps), and a single large clustering
+//! (a large world's kNN graph) its products on every core.
 //!
 //! ```
 //! use umwelt_cluster::affinity::NormalisedAffinity;
@@ -61,13 +67,15 @@ use crate::spectral::eigengap;
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
-use faer::linalg::matmul::matmul;
 use faer::matrix_free::LinOp;
 use faer::{Accum, ColMut, Mat, MatRef, Par};
 use multiversion::multiversion;
+use products::{row_product, transposed_product};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::fmt;
+
+mod products;
 
 /// Largest connected component (in entries) that [`Solver::for_affinity`]
 /// still hands to the dense solver; larger ones go to the sparse solver.
@@ -125,7 +133,10 @@ pub const OVERSAMPLING: usize = 2;
 /// operator): a block gains about 50× in residual per product on a C, whose
 /// spectrum beyond the clusters is small, and short cycles spend less on
 /// Rayleigh–Ritz (its `d × d` eigendecomposition and `d² n` projection)
-/// than a long basis saves in restarts.
+/// than a long basis saves in restarts. (Measured with sequential basis
+/// products; on a component of `PARALLEL_ROWS` entries or more they are
+/// split over threads, which makes the projection cheaper there; not
+/// re-measured.)
 const KRYLOV_BLOCKS: usize = 2;
 
 /// Smallest Krylov basis of the sparse solver before a restart, with a
@@ -465,6 +476,11 @@ fn dense_leading(a: MatRef<'_, f64>, count: usize) -> Option<(Vec<f64>, Mat<f64>
 ///
 /// The starting block is random, or `start`'s leading columns (those that
 /// are not zero on the component) padded with random ones, up to `block`.
+///
+/// The products with the basis (here and in [`orthonormalise`]) are
+/// [`transposed_product`] and [`row_product`]: one sequential faer `matmul`
+/// each on a small component, split over rayon's threads in fixed chunks of
+/// rows on a large one, bit-identical whatever the number of threads.
 fn block_lanczos(
     op: &Operator,
     count: usize,
@@ -519,15 +535,7 @@ fn block_lanczos(
         }
         // Rayleigh–Ritz on the basis.
         let (basis, images) = (q.as_ref().subcols(0, d), aq.as_ref().subcols(0, d));
-        let mut t = Mat::<f64>::zeros(d, d);
-        matmul(
-            t.as_mut(),
-            Accum::Replace,
-            basis.transpose(),
-            images,
-            1.0,
-            Par::Seq,
-        );
+        let t = transposed_product(basis, images);
         let t = Mat::from_fn(d, d, |i, j| 0.5 * (t[(i, j)] + t[(j, i)]));
         let ritz = block.min(d);
         if ritz < count {
@@ -536,15 +544,8 @@ fn block_lanczos(
         let (theta, s) = dense_leading(t.as_ref(), ritz)?;
         let mut y = Mat::<f64>::zeros(n, ritz);
         let mut ay = Mat::<f64>::zeros(n, ritz);
-        matmul(y.as_mut(), Accum::Replace, basis, s.as_ref(), 1.0, Par::Seq);
-        matmul(
-            ay.as_mut(),
-            Accum::Replace,
-            images,
-            s.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+        row_product(y.as_mut(), Accum::Replace, basis, s.as_ref(), 1.0);
+        row_product(ay.as_mut(), Accum::Replace, images, s.as_ref(), 1.0);
         let mut residuals = ay.clone();
         for (j, &t) in theta.iter().enumerate().take(ritz) {
             let yj = y.col_as_slice(j);
@@ -652,23 +653,8 @@ fn orthonormalise(basis: MatRef<'_, f64>, mut block: Mat<f64>) -> Mat<f64> {
         .map(|j| norm(block.col_as_slice(j)))
         .collect();
     if basis.ncols() > 0 {
-        let mut h = Mat::<f64>::zeros(basis.ncols(), block.ncols());
-        matmul(
-            h.as_mut(),
-            Accum::Replace,
-            basis.transpose(),
-            block.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            block.as_mut(),
-            Accum::Add,
-            basis,
-            h.as_ref(),
-            -1.0,
-            Par::Seq,
-        );
+        let h = transposed_product(basis, block.as_ref());
+        row_product(block.as_mut(), Accum::Add, basis, h.as_ref(), -1.0);
     }
     let mut kept: Vec<usize> = Vec::with_capacity(block.ncols());
     for (j, &before) in before.iter().enumerate() {
@@ -964,6 +950,53 @@ mod tests {
         let affinity = NormalisedAffinity::new(&large).unwrap();
         assert_eq!(Solver::for_affinity(&affinity), Solver::Sparse);
         assert_eq!(Solver::Sparse.to_string(), "sparse");
+    }
+
+    #[test]
+    fn a_solve_with_split_products_does_not_depend_on_the_number_of_threads() {
+        let blocks = PlantedBlocks {
+            intra_degree: Some(30),
+            inter_degree: Some(3),
+            ..PlantedBlocks::dense(vec![1600, 1800, 1500, 1700], vec![0.6, 0.5, 0.6, 0.4], 0.02)
+        };
+        let affinity = NormalisedAffinity::new(&blocks.sample(3)).unwrap();
+        // One component, applied as CSR, large enough for split products.
+        assert_eq!(affinity.components().len(), 1);
+        assert!(matches!(
+            *affinity.component_operator(0),
+            Operator::Sparse(_)
+        ));
+        assert!(affinity.n() >= products::PARALLEL_ROWS + products::ROW_CHUNK);
+        let solve = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| leading_eigenpairs(&affinity, 11, 4, Solver::Sparse).unwrap())
+        };
+        let bits = |pairs: &Eigenpairs| -> Vec<u64> {
+            let vectors = (0..pairs.values.len()).flat_map(|j| pairs.vector(j).to_vec());
+            pairs
+                .values
+                .iter()
+                .copied()
+                .chain(vectors)
+                .map(f64::to_bits)
+                .collect()
+        };
+        let one = solve(1);
+        assert!(one.accurate >= 4);
+        // The four planted blocks: four eigenvalues near 1, then a gap.
+        assert!(
+            one.values[3] > 0.9 && one.values[4] < 0.5,
+            "{:?}",
+            one.values
+        );
+        for threads in [2, 3] {
+            let many = solve(threads);
+            assert_eq!(many.accurate, one.accurate, "{threads} threads");
+            assert_eq!(bits(&many), bits(&one), "{threads} threads");
+        }
     }
 
     #[test]
