@@ -126,7 +126,9 @@ pub struct Clustering {
 /// Errors: an invalid matrix (see [`NormalisedAffinity::new`]), `k = 0`,
 /// `k > n`, `max_k = 0` with [`K::Auto`], `restarts = 0`, or a sparse
 /// eigensolver that does not converge. The same inputs give the same result,
-/// whatever the number of threads: everything runs sequentially.
+/// whatever the number of threads: what runs in parallel (a large
+/// component's products, see [`crate::eigen`]) sums each value in an order
+/// that does not depend on them.
 pub fn spectral(
     similarity: &CsMat<f64>,
     opts: &SpectralOptions,
