@@ -22,6 +22,7 @@
 pub mod sequential;
 
 use ndarray::Array2;
+use rayon::prelude::*;
 use serde::Serialize;
 use umwelt_explore::{CountMatrix, Counts};
 use umwelt_world::Truth;
@@ -69,29 +70,90 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
     })
 }
 
+/// Pairs from which [`quotient_sum`] sums groups of rows in parallel.
+const PARALLEL_PAIRS: usize = 1 << 20;
+
+/// Rows of one task's group.
+const GROUP_ROWS: usize = 16;
+
+/// Most groups summed ahead of the sequential sum at once.
+const WAVE: usize = 64;
+
 /// `Σ_i Σ_j C[i][j]` over `members` (`i ≠ j`), row by row, added in order:
 /// `C = counts / scenes` read as `quotients[count]`, the diagonal as
 /// `quotients[0] = +0.0`.
-fn quotient_sum<T: Copy + Into<u32>>(
+///
+/// From [`PARALLEL_PAIRS`] pairs, while the sum is in a binade, groups of
+/// rows ahead of it are summed in that binade's units on rayon's threads
+/// (integers: the same totals on any thread), as many as the binade is
+/// likely to hold; they are taken up in order while the sum stays in the
+/// binade ([`SequentialSum::add_units`]), and the group that would leave it
+/// is added value by value, the groups after it summed again in the next
+/// binade's units. Every value is thus added as [`SequentialSum::add`]
+/// would add it: the loop's bits on any number of threads.
+fn quotient_sum<T: Copy + Into<u32> + Sync>(
     counts: &Array2<T>,
     members: &[usize],
     quotients: &[f64],
 ) -> f64 {
+    let codes = |i, chunk| row_codes(counts, i, chunk);
+    let add_rows = |sum: &mut SequentialSum, rows: &[usize]| {
+        for &i in rows {
+            for chunk in members.chunks(64) {
+                sum.add(codes(i, chunk));
+            }
+        }
+    };
     let mut sum = SequentialSum::new(quotients);
-    for &i in members {
-        let row = counts.row(i);
-        let row = row
-            .to_slice()
-            .expect("count matrices are in standard layout");
-        for chunk in members.chunks(64) {
-            sum.add(
-                chunk
+    if members.len() * members.len() < PARALLEL_PAIRS {
+        add_rows(&mut sum, members);
+        return sum.value();
+    }
+    let groups: Vec<&[usize]> = members.chunks(GROUP_ROWS).collect();
+    let mut next = 0;
+    while next < groups.len() {
+        let (Some(increments), Some(room)) = (sum.increments(), sum.room()) else {
+            add_rows(&mut sum, groups[next]);
+            next += 1;
+            continue;
+        };
+        // Each group done added about the sum over `next`.
+        let wave = ((room * next as f64) as usize).clamp(1, WAVE);
+        let totals: Vec<u64> = groups[next..groups.len().min(next + wave)]
+            .par_iter()
+            .map(|group| {
+                let chunk_units = |(i, chunk)| codes(i, chunk).map(|c| increments[c]).sum::<u64>();
+                group
                     .iter()
-                    .map(|&j| if j == i { 0 } else { row[j].into() as usize }),
-            );
+                    .flat_map(|&i| members.chunks(64).map(move |chunk| (i, chunk)))
+                    .map(chunk_units)
+                    .fold(0, u64::saturating_add)
+            })
+            .collect();
+        for total in totals {
+            next += 1;
+            if !sum.add_units(total) {
+                add_rows(&mut sum, groups[next - 1]);
+                break;
+            }
         }
     }
     sum.value()
+}
+
+/// The codes (counts) of row `i` at the columns `chunk`, the diagonal's 0.
+fn row_codes<'a, T: Copy + Into<u32>>(
+    counts: &'a Array2<T>,
+    i: usize,
+    chunk: &'a [usize],
+) -> impl Iterator<Item = usize> + Clone + 'a {
+    let row = counts.row(i);
+    let row = row
+        .to_slice()
+        .expect("count matrices are in standard layout");
+    chunk
+        .iter()
+        .map(move |&j| if j == i { 0 } else { row[j].into() as usize })
 }
 
 /// Block means of C for `objects` objects under `truth`.
@@ -101,5 +163,55 @@ pub fn blocks(counts: &Counts, truth: &[Truth], objects: usize) -> Blocks {
             .map(|k| group_mean(counts, truth, &Truth::Object(k)))
             .collect(),
         background_block: group_mean(counts, truth, &Truth::Background),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The definition: C's off-diagonal values over the group, row by row,
+    /// added one after another.
+    fn literal(counts: &Counts, members: &[usize]) -> f64 {
+        let c = counts.probability();
+        members.iter().fold(0.0, |sum, &i| {
+            members
+                .iter()
+                .fold(sum, |sum, &j| sum + if j != i { c[[i, j]] } else { 0.0 })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+
+        /// A group large enough for the parallel sum gives the loop's bits
+        /// on one thread and on three, over scene counts with and without
+        /// ties (powers of two) and counts spread or clustered near 0.
+        #[test]
+        fn large_group_sums_are_the_loops_on_any_threads(
+            scenes in prop_oneof![1u32..400, Just(256u32), Just(64u32)],
+            spread in prop_oneof![Just(1.0f64), Just(0.05)],
+            extra in 0usize..80,
+            seed in any::<u64>(),
+        ) {
+            let n = 1_100 + extra;
+            let values = Array2::from_shape_fn((n, n), |(i, j)| {
+                let (a, b) = (i.min(j) as u64, i.max(j) as u64);
+                let x = umwelt_world::mix(seed ^ (a << 32 | b)) % 1_000_000;
+                ((x as f64 / 1e6).powf(1.0 / spread) * f64::from(scenes)).round() as u32
+            });
+            let counts = Counts::from_parts(scenes, values);
+            let members: Vec<usize> = (0..n).filter(|&i| i % 17 != 3).collect();
+            prop_assert!(members.len() * members.len() >= PARALLEL_PAIRS);
+            let labels: Vec<bool> = (0..n).map(|i| i % 17 != 3).collect();
+            let pairs = (members.len() * (members.len() - 1)) as f64;
+            let expected = literal(&counts, &members) / pairs;
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mean = pool.install(|| group_mean(&counts, &labels, &true)).unwrap();
+                prop_assert_eq!(mean.to_bits(), expected.to_bits(), "{} threads", threads);
+            }
+        }
     }
 }

@@ -102,6 +102,50 @@ impl<'a> SequentialSum<'a> {
         }
     }
 
+    /// The whole units each code adds while the sum stays in the binade it
+    /// is in, if it is in one (a tie, or a value too large for the binade,
+    /// adds `2^53`: more than [`add_units`](Self::add_units) takes). Codes'
+    /// increments add as integers, in any order and on any thread.
+    pub fn increments(&self) -> Option<&[u64]> {
+        self.binade.as_ref().map(|b| b.increments.as_slice())
+    }
+
+    /// Adds `units`, a sum of [`increments`](Self::increments) of codes, if
+    /// the sum stays in its binade: bit for bit those codes' values added in
+    /// order. Returns whether it added them (nothing is added otherwise:
+    /// add the values with [`add`](Self::add)).
+    ///
+    /// ```
+    /// use umwelt::metrics::sequential::SequentialSum;
+    /// let table: Vec<f64> = (0..=7).map(|c| f64::from(c) / 7.0).collect();
+    /// let codes: Vec<usize> = (0..10_000).map(|k| (k * 5 + k / 3) % 8).collect();
+    /// let mut sum = SequentialSum::new(&table);
+    /// for chunk in codes.chunks(64) {
+    ///     sum.add(chunk.iter().copied());
+    /// }
+    /// let units: u64 = codes[..640].iter().map(|&c| sum.increments().unwrap()[c]).sum();
+    /// assert!(sum.add_units(units));
+    /// let literal = codes.iter().chain(&codes[..640]).fold(0.0, |s, &c| s + table[c]);
+    /// assert_eq!(sum.value().to_bits(), literal.to_bits());
+    /// ```
+    pub fn add_units(&mut self, units: u64) -> bool {
+        match &mut self.binade {
+            Some(binade) if binade.units.saturating_add(units) < LIMIT => {
+                binade.units += units;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// How many times over the sum can still grow by before it leaves its
+    /// binade, if it is in one.
+    pub fn room(&self) -> Option<f64> {
+        self.binade
+            .as_ref()
+            .map(|b| (LIMIT - b.units) as f64 / b.units as f64)
+    }
+
     /// The sum so far.
     pub fn value(&self) -> f64 {
         match &self.binade {
