@@ -6,7 +6,8 @@
 //! added as it is read): no `n × n` matrix of C is built, nor a row of it,
 //! and a group of `m` entries costs `m²` reads, not `m·n`. A large group's
 //! sum runs in integers ([`sequential::SequentialSum`]): the same bits, not
-//! at the pace of one `f64` addition after another.
+//! at the pace of one `f64` addition after another; from 2^20 pairs its rows
+//! are summed in groups on rayon's threads, still with the loop's bits.
 //!
 //! ```
 //! use ndarray::arr2;
