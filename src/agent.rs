@@ -18,6 +18,7 @@
 //! assert_eq!(found.scenes, 21);
 //! ```
 
+use std::borrow::Cow;
 use std::ops::Range;
 use std::time::Instant;
 
@@ -284,10 +285,8 @@ pub fn dense_affinity(
     probability: Option<&Array2<f64>>,
 ) -> Result<NormalisedAffinity, ClusterError> {
     if !counts.uniform() {
-        return match probability {
-            Some(c) => NormalisedAffinity::from_dense(c.view()),
-            None => NormalisedAffinity::from_dense(counts.probability().view()),
-        };
+        let c = probability.map_or_else(|| Cow::Owned(counts.probability()), Cow::Borrowed);
+        return NormalisedAffinity::from_dense(c.view());
     }
     let scenes = f64::from(counts.scenes().max(1));
     match counts.valid() {

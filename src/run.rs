@@ -322,10 +322,10 @@ fn run_in<const D: usize>(pipeline: Pipeline<'_>, config: Config) -> Result<Summ
             }
             // C and T follow from the counts and the memory: written below `LARGE` entries only.
             if n < LARGE {
-                match &probability {
-                    Some(c) => write_npy(&dir.join("C.npy"), c)?,
-                    None => write_npy(&dir.join("C.npy"), &counts.probability())?,
-                }
+                // C is let go before T is built: one n × n matrix at a time.
+                let c = probability.unwrap_or_else(|| counts.probability());
+                write_npy(&dir.join("C.npy"), &c)?;
+                drop(c);
                 write_npy(
                     &dir.join("T.npy"),
                     &Array3::from_shape_fn((n, n, D), |(i, j, k)| memory.transition(i, j)[k]),

@@ -15,8 +15,9 @@
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
 //!   [`VALUE_TOLERANCE`] ([`gap_eigenvalues`], for an eigengap search's
-//!   doubled ceilings, stops once the search's verdict is certain). A block wider than the wanted pairs finds repeated
-//!   eigenvalues; the random starting block has a fixed seed. A component
+//!   doubled ceilings, stops once the search's verdict is certain). A block
+//!   wider than the wanted pairs finds repeated eigenvalues; the random
+//!   starting block has a fixed seed. A component
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
 //!   dense matrix, one GEMM per block (a connected affinity built by
 //!   [`NormalisedAffinity::from_dense`] is used as it is, without a copy).

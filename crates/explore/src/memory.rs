@@ -69,7 +69,7 @@ pub struct Memory<const D: usize> {
     /// The classes, in the order of their first entry.
     classes: Vec<Class>,
     /// The entries of every class, class after class: class `c`'s are
-    /// `members[classes[c].members]`.
+    /// `members[first..end]` of `classes[c]`.
     members: Vec<u32>,
     /// The classes, an open-addressing table: a state's class + 1
     /// lies in slot [`Memory::bucket`] or the first slot after it (cyclically)

@@ -68,7 +68,8 @@ impl LinOp<f64> for Operator {
         self.n()
     }
 
-    /// `out = L X`; the CSR form ignores `par` (it runs sequentially).
+    /// `out = L X`; the CSR form ignores `par` (it splits a large product's
+    /// rows over rayon's threads, bit-identical for any number of them).
     fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
         match self {
             Operator::Sparse(a) => a.apply(out, rhs, stack),

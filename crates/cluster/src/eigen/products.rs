@@ -78,8 +78,8 @@ pub(super) fn row_product(
 /// fixed sequential sum. So the bits depend only on the chunk size, not on
 /// the number of threads.
 pub(super) fn transposed_product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
-    let mut product = Mat::<f64>::zeros(lhs.ncols(), rhs.ncols());
-    if lhs.nrows() < PARALLEL_ROWS {
+    let product = |lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>| {
+        let mut product = Mat::<f64>::zeros(lhs.ncols(), rhs.ncols());
         matmul(
             product.as_mut(),
             Accum::Replace,
@@ -88,27 +88,20 @@ pub(super) fn transposed_product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> 
             1.0,
             Par::Seq,
         );
-        return product;
+        product
+    };
+    if lhs.nrows() < PARALLEL_ROWS {
+        return product(lhs, rhs);
     }
     let partials: Vec<Mat<f64>> = lhs
         .par_row_chunks(ROW_CHUNK)
         .zip(rhs.par_row_chunks(ROW_CHUNK))
-        .map(|(lhs, rhs)| {
-            let mut partial = Mat::<f64>::zeros(lhs.ncols(), rhs.ncols());
-            matmul(
-                partial.as_mut(),
-                Accum::Replace,
-                lhs.transpose(),
-                rhs,
-                1.0,
-                Par::Seq,
-            );
-            partial
-        })
+        .map(|(lhs, rhs)| product(lhs, rhs))
         .collect();
+    let mut sum = Mat::<f64>::zeros(lhs.ncols(), rhs.ncols());
     for partial in &partials {
-        for j in 0..product.ncols() {
-            for (p, &q) in product
+        for j in 0..sum.ncols() {
+            for (p, &q) in sum
                 .col_as_slice_mut(j)
                 .iter_mut()
                 .zip(partial.col_as_slice(j))
@@ -117,7 +110,7 @@ pub(super) fn transposed_product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> 
             }
         }
     }
-    product
+    sum
 }
 
 #[cfg(test)]
