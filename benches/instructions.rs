@@ -28,6 +28,8 @@
 //!   outcomes' buffer that the setup's observer grew on scene 0, as a batch
 //!   takes up an earlier batch's: no buffer grows while it is measured, so
 //!   the count does not depend on where `realloc` finds room.
+//!   `record::sim2_scene_200_lean` is scene 200 in a lean log
+//!   (`record.images = false`: scene, stats and outcomes only).
 //!
 //! Each setup runs outside the measurement and warms the scratch buffers on an
 //! earlier scene, so the counts are those of the steady state; a benchmark
@@ -47,9 +49,11 @@ use umwelt::config::Config;
 use umwelt_cluster::affinity::NormalisedAffinity;
 use umwelt_cluster::synthetic::PlantedBlocks;
 use umwelt_cluster::{Clustering, K, SpectralOptions, spectral_affinity};
-use umwelt_explore::{Agent, Algorithm, Counts, Matcher, Observation, Tally, Validity};
-use umwelt_record::Recorder;
-use umwelt_world::{Grid, ScanBuffer, SceneBuffer, State};
+use umwelt_explore::{
+    Agent, Algorithm, Counts, Matcher, Observation, Tally, Tolerance, TurnMatcher, Validity,
+};
+use umwelt_record::{RecordOptions, Recorder};
+use umwelt_world::{Grid, Noise, ScanBuffer, SceneBuffer};
 
 /// A simulation-2 agent (the preset, seed 1).
 fn sim2() -> Agent<2> {
@@ -248,36 +252,45 @@ struct Log {
     recorder: Recorder<2>,
     scene: Grid<2>,
     validity: Validity,
-    /// The scene's salient readings, as the explorer hands them to its observer.
-    sensed: Vec<(u32, State)>,
+    /// The matcher that checked the scene: its salient readings and offset
+    /// cliques, as the explorer hands them to its observer.
+    matcher: TurnMatcher<2>,
 }
 
-fn record_setup(index: usize) -> Log {
+fn record_setup((index, images): (usize, bool)) -> Log {
     let agent = sim2();
     let path =
         std::env::temp_dir().join(format!("umwelt-instructions-{}.mcap", std::process::id()));
-    let recorder = Recorder::create(&path, "{}", 1, &agent).unwrap();
+    let options = RecordOptions {
+        images,
+        ..RecordOptions::default()
+    };
+    let recorder = Recorder::with_options(&path, "{}", 1, &agent, options).unwrap();
     let (sensor, saliency) = (agent.world.sensor(), agent.world.saliency());
     let mut validity = Validity::new(agent.memory.len());
-    let mut matcher = Matcher::new(&agent.memory, sensor);
+    let mut matcher = TurnMatcher::new(&agent.memory, sensor, Tolerance::EXACT, false);
+    let mut check = |matcher: &mut TurnMatcher<2>, scene: &Grid<2>, validity: &mut Validity| {
+        matcher.sense_through(sensor, saliency, Noise::none().scene(0), scene);
+        matcher.check(&agent.memory, validity);
+    };
     let first = scene(&agent, 0);
-    matcher.validity(&agent.memory, sensor, saliency, &first, &mut validity);
+    check(&mut matcher, &first, &mut validity);
     recorder.observer(&(0..1))(Observation {
         index: 0,
         scene: &first,
         validity: &validity,
         sensed: matcher.sensed(),
+        matcher: Some(&matcher),
     });
     let scene = scene(&agent, index);
-    matcher.validity(&agent.memory, sensor, saliency, &scene, &mut validity);
-    let sensed = matcher.sensed().to_vec();
+    check(&mut matcher, &scene, &mut validity);
     Log {
         agent,
         index,
         recorder,
         scene,
         validity,
-        sensed,
+        matcher,
     }
 }
 
@@ -288,15 +301,17 @@ fn record_teardown(log: Log) {
 }
 
 #[library_benchmark]
-#[bench::sim2_scene(args = (1), setup = record_setup, teardown = record_teardown)]
-#[bench::sim2_scene_200(args = (200), setup = record_setup, teardown = record_teardown)]
+#[bench::sim2_scene(args = ((1, true)), setup = record_setup, teardown = record_teardown)]
+#[bench::sim2_scene_200(args = ((200, true)), setup = record_setup, teardown = record_teardown)]
+#[bench::sim2_scene_200_lean(args = ((200, false)), setup = record_setup, teardown = record_teardown)]
 fn record(log: Log) -> Log {
     let index = log.index;
     log.recorder.observer(&(index..index + 1))(Observation {
         index,
         scene: &log.scene,
         validity: &log.validity,
-        sensed: &log.sensed,
+        sensed: log.matcher.sensed(),
+        matcher: Some(&log.matcher),
     });
     log
 }

@@ -12,7 +12,8 @@
 //! `record` stage plus the exploration's, thread time summed over the
 //! batches, as `umwelt run --profile` shows them), medians. It does so for
 //! each lever: the default LZ4, zstd (with 0, 1 or 2 worker threads beside
-//! the writer thread), no compression, and smaller chunks. Then it compares
+//! the writer thread), no compression, a lean log without the scenes' images
+//! (`record.images = false`), and smaller chunks. Then it compares
 //! the whole `umwelt run sim2` (world, exploration, clustering, figures and
 //! outputs) with and without `--record`.
 //!
@@ -199,6 +200,21 @@ fn main() {
             },
         ),
         (
+            "no images",
+            RecordOptions {
+                images: false,
+                ..RecordOptions::default()
+            },
+        ),
+        (
+            "no images, uncompressed",
+            RecordOptions {
+                images: false,
+                compression: Compression::None,
+                ..RecordOptions::default()
+            },
+        ),
+        (
             "256 KiB chunks",
             RecordOptions {
                 chunk_size: 256 << 10,
@@ -231,6 +247,17 @@ fn main() {
                     pool.install(|| explore_and_record(&agent, &path, RecordOptions::default()).0),
                 )
             },
+            BatchSize::PerIteration,
+        );
+    });
+    let lean = RecordOptions {
+        images: false,
+        ..RecordOptions::default()
+    };
+    group.bench_function("explore+record-lean", |b| {
+        b.iter_batched(
+            || fresh(&path),
+            |()| black_box(pool.install(|| explore_and_record(&agent, &path, lean).0)),
             BatchSize::PerIteration,
         );
     });

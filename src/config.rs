@@ -218,6 +218,9 @@ pub struct RecordConfig {
     /// How the log's chunks are compressed: `"lz4"` (the default), `"zstd"` or `"none"`.
     #[serde(default)]
     pub compression: umwelt_record::Compression,
+    /// Whether each scene is also logged as `/scene/image` and `/scene/annotations`, for viewers.
+    #[serde(default = "default_images")]
+    pub images: bool,
 }
 
 impl Default for RecordConfig {
@@ -225,6 +228,7 @@ impl Default for RecordConfig {
         Self {
             scene_period: default_scene_period(),
             compression: umwelt_record::Compression::default(),
+            images: default_images(),
         }
     }
 }
@@ -233,18 +237,24 @@ fn default_scene_period() -> f64 {
     umwelt_record::DEFAULT_SCENE_PERIOD.as_secs_f64()
 }
 
+fn default_images() -> bool {
+    umwelt_record::RecordOptions::default().images
+}
+
 impl RecordConfig {
     fn is_default(&self) -> bool {
         *self == Self::default()
     }
 
-    /// The recorder's options: `scene_period` as a duration, and the chunks' compression.
+    /// The recorder's options: `scene_period` as a duration, the chunks'
+    /// compression, and whether scenes are logged as images too.
     pub fn options(&self) -> Result<umwelt_record::RecordOptions> {
         let scene_period = std::time::Duration::try_from_secs_f64(self.scene_period)
             .map_err(|e| key_error("record.scene_period", e))?;
         Ok(umwelt_record::RecordOptions {
             scene_period,
             compression: self.compression,
+            images: self.images,
             ..umwelt_record::RecordOptions::default()
         })
     }

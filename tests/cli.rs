@@ -223,6 +223,78 @@ fn a_recorded_run_replays_to_the_same_counts() {
 }
 
 #[test]
+fn record_images_false_writes_a_lean_log_that_replays_the_same() {
+    let set = ["--set", "scenes.changes=15"];
+    let mut logs = Vec::new();
+    for images in ["true", "false"] {
+        let (recorded, replayed) = (
+            tmp(&format!("img-{images}")),
+            tmp(&format!("img-rep-{images}")),
+        );
+        let log = recorded.with_extension("mcap");
+        let key = format!("record.images={images}");
+        succeed(&[
+            "run",
+            "sim2",
+            "--out",
+            recorded.to_str().unwrap(),
+            set[0],
+            set[1],
+            "--set",
+            &key,
+            "--record",
+            log.to_str().unwrap(),
+        ]);
+        succeed(&[
+            "replay",
+            log.to_str().unwrap(),
+            "--out",
+            replayed.to_str().unwrap(),
+        ]);
+        let bytes = std::fs::read(&log).unwrap();
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
+        let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+        let per_topic = |topic: &str| {
+            let stats = summary.stats.as_ref().expect("statistics");
+            summary
+                .channels
+                .iter()
+                .find(|(_, c)| c.topic == topic)
+                .map_or(0, |(id, _)| stats.channel_message_counts[id])
+        };
+        logs.push((
+            topics.contains(&"/scene/image".to_string()),
+            topics.contains(&"/scene/annotations".to_string()),
+            per_topic("/scene/image"),
+            per_topic("/outcomes"),
+            std::fs::read(replayed.join("counts.npy")).unwrap(),
+            bytes.len(),
+        ));
+    }
+    let (watchable, lean) = (&logs[0], &logs[1]);
+    assert_eq!((watchable.0, watchable.1, watchable.2), (true, true, 16));
+    assert_eq!(
+        (lean.0, lean.1, lean.2),
+        (false, false, 0),
+        "no image channel in a lean log"
+    );
+    assert_eq!(
+        (watchable.3, lean.3),
+        (16, 16),
+        "every scene's outcomes in both"
+    );
+    assert_eq!(watchable.4, lean.4, "both replay to the same counts");
+    assert!(
+        lean.5 < watchable.5,
+        "{} bytes against {}",
+        lean.5,
+        watchable.5
+    );
+}
+
+#[test]
 fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
     let plain = tmp("compression-plain");
     let set = ["--set", "scenes.changes=15"];

@@ -78,6 +78,10 @@ pub struct Observation<'a, const D: usize> {
     /// The salient positions of the agent's reading of the scene (through its
     /// sensor noise), ascending, with their states.
     pub sensed: &'a [(u32, State)],
+    /// The fast matcher that found `validity` (`None` on the literal path):
+    /// [`TurnMatcher::cliques`] lists the offset cliques whose squares' union
+    /// is `validity`.
+    pub matcher: Option<&'a TurnMatcher<D>>,
 }
 
 /// One agent: its world, its scene plan, and its memory.
@@ -299,7 +303,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
             stages.matching += lap.next();
             tally.add(validity);
             stages.count += lap.next();
-            let observed = match matcher {
+            let observed = match &*matcher {
                 Some(m) => m.sensed(),
                 None => {
                     sensed.clear();
@@ -314,6 +318,7 @@ impl<'a, const D: usize> Explorer<'a, D> {
                 scene,
                 validity,
                 sensed: observed,
+                matcher: matcher.as_ref(),
             });
             stages.record += lap.next();
         }

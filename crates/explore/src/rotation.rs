@@ -178,6 +178,14 @@ impl<const D: usize> TurnMatcher<D> {
         self.matcher.sensed()
     }
 
+    /// The offset cliques of the scene last checked, under every turn
+    /// ([`Matcher::cliques`]): the validity [`TurnMatcher::check`] wrote is
+    /// the union of their squares.
+    pub fn cliques(&self) -> impl Iterator<Item = &[u32]> + Clone + '_ {
+        let turned = self.turned.iter().flat_map(|(_, m)| m.cliques());
+        self.matcher.cliques().chain(turned)
+    }
+
     /// Writes into `out` the validity of every transition of `memory` (the
     /// memory this matcher was made for) in the scene last sensed: valid
     /// under one of the turns.

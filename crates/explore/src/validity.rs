@@ -38,6 +38,7 @@
 //! assert_eq!(fast, Validity::new(memory.len()));
 //! ```
 
+use multiversion::multiversion;
 use umwelt_world::{
     Grid, Noise, Saliency, ScanBuffer, SceneNoise, Sensor, State, Turn, strides, volume,
 };
@@ -155,6 +156,23 @@ impl Validity {
         }
     }
 
+    /// Marks valid `(i, j)` for every `i` and `j` of `clique` (entries below
+    /// `n`, not empty), with `scratch` as the clique's row of bits on the way
+    /// (`⌈n/64⌉` words, all zero, and zero again on return).
+    #[inline]
+    pub fn add_square(&mut self, clique: &[u32], scratch: &mut [u64]) {
+        for &i in clique {
+            scratch[i as usize / 64] |= 1 << (i % 64);
+        }
+        for &i in clique {
+            self.set_row(i as usize, scratch);
+        }
+        // Every set bit is a member's: clearing their words clears them all.
+        for &i in clique {
+            scratch[i as usize / 64] = 0;
+        }
+    }
+
     /// Whether row `i` is listed among the non-empty rows.
     #[inline]
     fn is_listed(&self, i: usize) -> bool {
@@ -222,12 +240,24 @@ impl Validity {
 
     /// Number of valid transitions.
     pub fn count(&self) -> usize {
-        self.rows
-            .iter()
-            .flat_map(|&i| self.listed_row(i as usize))
-            .map(|w| w.count_ones() as usize)
-            .sum()
+        popcount(&self.rows, &self.bits, self.words)
     }
+}
+
+/// The set bits of the `words`-word rows `rows` of `bits`: compiled for
+/// several instruction sets, so that a CPU with `popcnt` counts a word in one
+/// instruction (the baseline x86-64 has none, and counts a word in a dozen).
+#[multiversion(targets("x86_64+popcnt+avx2", "x86_64+popcnt"))]
+fn popcount(rows: &[u32], bits: &[u64], words: usize) -> usize {
+    let row = |i: u32| &bits[i as usize * words..(i as usize + 1) * words];
+    rows.iter()
+        .map(|&i| {
+            row(i)
+                .iter()
+                .map(|w| w.count_ones() as usize)
+                .sum::<usize>()
+        })
+        .sum()
 }
 
 /// The paper's active checking, literally: for every position `p` and every
@@ -445,6 +475,18 @@ impl Matcher {
         &self.sensed
     }
 
+    /// The offset cliques of the scene last checked: for each offset `d`
+    /// some entry was sensed at (`p − m_i = d` for a salient position `p`
+    /// whose reading matches `s_i`), the entries sensed at `d`, in the order
+    /// they were met, each once. The validity [`Matcher::check`] wrote is
+    /// the union of their squares: `(i, j)` holds iff `i` and `j` share a
+    /// clique.
+    pub fn cliques(&self) -> impl Iterator<Item = &[u32]> + Clone + '_ {
+        self.cliques.cliques[..self.cliques.used]
+            .iter()
+            .map(Vec::as_slice)
+    }
+
     /// Writes into `out` the validity of every transition of `memory` (the
     /// memory this matcher was made for) given the salient positions and
     /// readings `sensed` of scene `scene` (the entries acquired by then).
@@ -489,16 +531,7 @@ impl Matcher {
         }
         out.clear();
         for clique in &self.cliques.cliques[..self.cliques.used] {
-            for &i in clique {
-                self.members[i as usize / 64] |= 1 << (i % 64);
-            }
-            for &i in clique {
-                out.set_row(i as usize, &self.members);
-            }
-            // Every set bit is a member's: clearing their words clears them all.
-            for &i in clique {
-                self.members[i as usize / 64] = 0;
-            }
+            out.add_square(clique, &mut self.members);
         }
     }
 }

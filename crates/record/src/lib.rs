@@ -18,9 +18,11 @@
 //! - [`Recorder`] writes a log while the explorer runs: each batch's observer
 //!   encodes its scenes on the batch's thread, one writer thread compresses
 //!   ([`Compression`]: LZ4 by default) and writes, to a temporary name renamed to the log's path when
-//!   the recording is finished. Recording changes no result. Since validity
-//!   is symmetric, a scene's outcomes are stored as the upper triangle of its
-//!   bit matrix, diagonal included, and only its non-zero 64-bit words.
+//!   the recording is finished. Recording changes no result. A scene's
+//!   outcomes are stored as its offset cliques (the entries sensed at a common
+//!   offset: a transition holds iff its two entries share one), or, from the
+//!   literal algorithm, as the non-zero 64-bit words of the upper triangle of
+//!   its symmetric bit matrix, diagonal included.
 //! - [`replay`] reads a log and rebuilds the counts three ways (from the logged
 //!   outcomes, by re-checking the logged scenes, and as logged); a cut,
 //!   corrupt, inconsistent or foreign log is an error naming the damage and
@@ -74,7 +76,7 @@ pub mod schema;
 
 pub use read::Damage;
 pub use recorder::{
-    Compression, DEFAULT_SCENE_PERIOD, RecordError, RecordOptions, RecordStats, Recorder,
-    SCENES_PER_SEND, partial_path,
+    BYTES_PER_SEND, Compression, DEFAULT_SCENE_PERIOD, RecordError, RecordOptions, RecordStats,
+    Recorder, partial_path,
 };
 pub use replay::{Replay, ReplayError, replay};

@@ -14,7 +14,7 @@ use std::time::Duration;
 use mcap::records::MessageHeader;
 use prost::Message as _;
 use thiserror::Error;
-use umwelt_explore::{Agent, Counts, MemoryMode, Observation};
+use umwelt_explore::{Agent, Counts, MemoryMode, Observation, TurnMatcher};
 use umwelt_world::{Layout, Noise, NoiseKind, World};
 
 use crate::foxglove;
@@ -28,10 +28,13 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 /// killed run loses.
 const ZSTD_LEVEL: u32 = 1;
 
-/// Scenes an observer encodes before it hands them to the writer thread in one
-/// go (and at the end of its batch): one wake-up of the writer per group
-/// rather than per scene.
-pub const SCENES_PER_SEND: usize = 8;
+/// The message bytes an observer gathers before it hands its scenes to the
+/// writer thread in one go (and at the end of its batch): one wake-up of the
+/// writer per group rather than per scene. A sim2 scene with its images is
+/// about 12 kB (some 20 scenes a group), without them about 200 bytes (a
+/// whole batch): on two cores a wake-up that preempts a batch thread costs
+/// more than encoding a lean scene.
+pub const BYTES_PER_SEND: usize = 256 << 10;
 
 /// The default target size of a chunk, before compression.
 const DEFAULT_CHUNK_SIZE: u64 = mcap::WriteOptions::DEFAULT_CHUNK_SIZE;
@@ -129,10 +132,10 @@ impl RecordError {
 pub struct RecordOptions {
     /// Target uncompressed size of an MCAP chunk, in bytes.
     pub chunk_size: u64,
-    /// Groups of up to [`SCENES_PER_SEND`] encoded scenes (a `/scene` and an
-    /// `/outcomes` message each) that may wait for the writer thread: the
-    /// recorder's memory is bounded by this times the group's encoded size,
-    /// plus one group per batch being explored, plus one chunk.
+    /// Groups of encoded scenes (of about [`BYTES_PER_SEND`] each, and one
+    /// scene more) that may wait for the writer thread: the recorder's memory
+    /// is bounded by this times the group's size, plus one group per thread,
+    /// plus one chunk.
     pub capacity: usize,
     /// Log time between two scenes: scene `k` is logged at `k × scene_period`
     /// (the config's `record.scene_period`).
@@ -147,6 +150,13 @@ pub struct RecordOptions {
     pub compression_threads: u32,
     /// How the chunks are compressed ([`Compression`] tells the choice).
     pub compression: Compression,
+    /// Whether each scene is also logged for viewers, as `/scene/image` and
+    /// `/scene/annotations` (the config's `record.images`, on by default).
+    /// They are derived data, three quarters of a sim2 log's bytes before
+    /// compression and most of what recording costs; without them the log
+    /// still holds every element's value of every scene and every triplet's
+    /// outcome, and replays the same.
+    pub images: bool,
 }
 
 /// How a log's chunks are compressed: every MCAP reader reads all three.
@@ -190,6 +200,7 @@ impl Default for RecordOptions {
             scene_period: DEFAULT_SCENE_PERIOD,
             compression_threads: 0,
             compression: Compression::default(),
+            images: true,
         }
     }
 }
@@ -255,8 +266,8 @@ struct Channels {
     scene: u16,
     stats: u16,
     outcomes: u16,
-    image: u16,
-    annotations: u16,
+    /// `/scene/image` and `/scene/annotations`, unless [`RecordOptions::images`] is off.
+    images: Option<(u16, u16)>,
     counts: u16,
     summary: u16,
 }
@@ -287,8 +298,8 @@ impl Sink for BufWriter<File> {
 /// [`Recorder::create`] writes `/config`, `/world` and `/memory` at once; the
 /// per-batch [`Recorder::observer`] encodes each scene's messages (`/scene`,
 /// `/scene/stats`, `/outcomes`, the Foxglove image `/scene/image` and its
-/// annotations `/scene/annotations`, and `/environment` at the scene where an
-/// environment is drawn) on the batch's own thread and hands the bytes to a
+/// annotations `/scene/annotations` unless [`RecordOptions::images`] is off,
+/// and `/environment` at the scene where an environment is drawn) on the batch's own thread and hands the bytes to a
 /// single writer thread through a bounded channel; [`Recorder::finish`] adds
 /// `/counts` and `/summary`, writes the MCAP summary and footer, and reports
 /// every error met on the way.
@@ -299,14 +310,18 @@ impl Sink for BufWriter<File> {
 /// handing it to [`RecordOptions::compression_threads`] zstd workers. Each
 /// observer encodes its scenes' outcomes and images straight into their
 /// message bytes, with no message built, and hands
-/// over its scenes [`SCENES_PER_SEND`] at a time, so the writer wakes once per
-/// group. Memory stays bounded by the channel's capacity and one group per
-/// batch, plus one chunk. A finished observer hands its outcomes' buffer on
-/// to the next batch's, so that it is grown once per thread, not per batch.
+/// over its scenes in groups of about [`BYTES_PER_SEND`], so the writer wakes
+/// once per group. Memory stays bounded by the channel's capacity and one group per
+/// thread, plus one chunk. A finished observer hands its buffers and the
+/// scenes it has not handed over yet on to the next batch's, so that buffers
+/// grow once per thread and a lean log's writer does not wake while the batch
+/// threads explore: [`Recorder::finish`] hands over what is left.
 ///
 /// The batch threads hand the writer as few bytes as the log's layout allows:
-/// each scene's outcomes are only the non-zero words of the upper triangle of
-/// its symmetric validity matrix ([`schema::Outcomes::of`]), and its element
+/// each scene's outcomes are its offset cliques
+/// ([`schema::Outcomes::encode_cliques`]; on the literal path, which has
+/// none, the non-zero words of the upper triangle of its symmetric validity
+/// matrix, [`schema::Outcomes::of`]), and its element
 /// values are not logged as such: a scene is its environment (logged once, on
 /// `/environment`) with the objects of `/world` pasted at its placements. The
 /// scene's image carries its values once more, for viewers.
@@ -362,9 +377,10 @@ pub struct Recorder<const D: usize> {
     failure: Mutex<Option<RecordError>>,
     failed: AtomicBool,
     recorded: AtomicUsize,
-    /// The outcomes' word buffers of finished observers, which the next
-    /// batches' observers take up already grown.
-    scratch: Mutex<Vec<Vec<(u32, u64)>>>,
+    /// What finished observers leave: their grown buffers and the scenes
+    /// they encoded but did not hand over yet, which the next batches'
+    /// observers take up (and [`Recorder::finish`] hands over).
+    pending: Mutex<Vec<Pending>>,
     plan: Vec<Layout<D>>,
     world: World<D>,
     /// The encoded image point of each sensor position ([`foxglove::centre_bytes`]).
@@ -375,6 +391,20 @@ pub struct Recorder<const D: usize> {
     /// Scene period in nanoseconds.
     period: u64,
     channels: Channels,
+}
+
+/// What an observer works with, kept from one batch to the next: the
+/// outcomes' words on their way (a buffer grown once per thread), and the
+/// scenes encoded but not yet handed to the writer thread, which go once
+/// they hold [`BYTES_PER_SEND`] (a lean log's scenes stay until
+/// [`Recorder::finish`], so that the writer does not wake while the batch
+/// threads explore).
+#[derive(Debug, Default)]
+struct Pending {
+    words: Vec<(u32, u64)>,
+    group: Vec<Encoded>,
+    scenes: usize,
+    bytes: usize,
 }
 
 /// An item of a pool, which it goes back to when dropped.
@@ -666,18 +696,23 @@ impl<const D: usize> Recorder<D> {
             scene,
             stats,
             outcomes,
-            image: add_channel(
-                &mut writer,
-                ("foxglove.RawImage", foxglove::IMAGE_TOPIC),
-                foxglove::RAW_IMAGE_DESCRIPTOR,
-            )
-            .map_err(failed)?,
-            annotations: add_channel(
-                &mut writer,
-                ("foxglove.ImageAnnotations", foxglove::ANNOTATIONS_TOPIC),
-                foxglove::IMAGE_ANNOTATIONS_DESCRIPTOR,
-            )
-            .map_err(failed)?,
+            images: match options.images {
+                false => None,
+                true => Some((
+                    add_channel(
+                        &mut writer,
+                        ("foxglove.RawImage", foxglove::IMAGE_TOPIC),
+                        foxglove::RAW_IMAGE_DESCRIPTOR,
+                    )
+                    .map_err(failed)?,
+                    add_channel(
+                        &mut writer,
+                        ("foxglove.ImageAnnotations", foxglove::ANNOTATIONS_TOPIC),
+                        foxglove::IMAGE_ANNOTATIONS_DESCRIPTOR,
+                    )
+                    .map_err(failed)?,
+                )),
+            },
             counts,
             summary,
         };
@@ -714,7 +749,7 @@ impl<const D: usize> Recorder<D> {
             failure: Mutex::new(None),
             failed: AtomicBool::new(false),
             recorded: AtomicUsize::new(0),
-            scratch: Mutex::new(Vec::new()),
+            pending: Mutex::new(Vec::new()),
             plan: agent.plan.clone(),
             world: agent.world.clone(),
             centres: foxglove::centre_bytes(agent.world.sensor()),
@@ -736,38 +771,54 @@ impl<const D: usize> Recorder<D> {
     ) -> impl FnMut(Observation<'_, D>) + use<'a, D> {
         let range = range.clone();
         let taken = self
-            .scratch
+            .pending
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .pop();
-        let mut scratch = Pooled {
-            pool: &self.scratch,
+        let mut pending = Pooled {
+            pool: &self.pending,
             item: taken.unwrap_or_default(),
         };
-        let mut group = Vec::new();
-        let mut scenes = 0;
         move |seen| {
             if self.failed.load(Ordering::Acquire) {
                 return;
             }
-            let index = seen.index;
-            let encoded = self.encode(&range, seen, &mut scratch.item, &mut group);
+            let pending = &mut pending.item;
+            let first = pending.group.len();
+            let encoded = self.encode(&range, seen, &mut pending.words, &mut pending.group);
             let recorded = encoded.and_then(|()| {
-                scenes += 1;
-                if scenes < SCENES_PER_SEND && index + 1 < range.end {
-                    return Ok(());
+                pending.scenes += 1;
+                let group = &pending.group[first..];
+                pending.bytes += group.iter().map(|m| m.data.len()).sum::<usize>();
+                match pending.bytes < BYTES_PER_SEND {
+                    true => Ok(()),
+                    false => self.hand_over(pending),
                 }
-                let capacity = group.len();
-                let full = std::mem::replace(&mut group, Vec::with_capacity(capacity));
-                self.send(Command::Write(full))?;
-                self.recorded
-                    .fetch_add(std::mem::take(&mut scenes), Ordering::Relaxed);
-                Ok(())
             });
             if let Err(error) = recorded {
                 self.fail(error);
             }
         }
+    }
+
+    /// Hands the scenes of `pending` to the writer thread.
+    fn hand_over(&self, pending: &mut Pending) -> Result<(), RecordError> {
+        let capacity = pending.group.len();
+        let group = std::mem::replace(&mut pending.group, Vec::with_capacity(capacity));
+        pending.bytes = 0;
+        self.send(Command::Write(group))?;
+        self.recorded
+            .fetch_add(std::mem::take(&mut pending.scenes), Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Hands to the writer thread every scene that finished observers left.
+    fn hand_over_pending(&self) -> Result<(), RecordError> {
+        let mut pool = self.pending.lock().unwrap_or_else(PoisonError::into_inner);
+        for pending in pool.iter_mut().filter(|p| p.scenes > 0) {
+            self.hand_over(pending)?;
+        }
+        Ok(())
     }
 
     fn fail(&self, error: RecordError) {
@@ -798,6 +849,7 @@ impl<const D: usize> Recorder<D> {
             scene,
             validity,
             sensed,
+            matcher,
         } = seen;
         let layout = self
             .plan
@@ -836,7 +888,15 @@ impl<const D: usize> Recorder<D> {
         }
         let (sensor, spec) = (self.world.sensor(), self.world.spec());
         let mut outcomes = Vec::new();
-        let valid_triplets = schema::Outcomes::encode_of(index, validity, scratch, &mut outcomes);
+        // The offset cliques, unless they would hold more entries than the
+        // matrix has words (many cliques of many entries: words are shorter).
+        let members = |m: &TurnMatcher<D>| m.cliques().map(<[u32]>::len).sum::<usize>();
+        let valid_triplets = match matcher {
+            Some(m) if members(m) <= validity.len() * validity.words() => {
+                schema::Outcomes::encode_cliques(index, validity, m.cliques(), &mut outcomes)
+            }
+            _ => schema::Outcomes::encode_of(index, validity, scratch, &mut outcomes),
+        };
         let stats = schema::SceneStats {
             index: index as u32,
             valid_triplets,
@@ -860,9 +920,12 @@ impl<const D: usize> Recorder<D> {
         push(channels.scene, layout_message.encode_to_vec());
         push(channels.stats, stats.encode_to_vec());
         push(channels.outcomes, outcomes);
+        let Some((image_channel, annotations_channel)) = channels.images else {
+            return Ok(());
+        };
         let mut image = Vec::new();
         foxglove::encode_raw_image(scene, &self.pixels, time, &mut image);
-        push(channels.image, image);
+        push(image_channel, image);
         let mut annotations = Vec::new();
         let (centres, world) = (&self.centres, foxglove::sensor_world(sensor));
         let objects = &spec.objects;
@@ -875,7 +938,7 @@ impl<const D: usize> Recorder<D> {
             time,
             &mut annotations,
         );
-        push(channels.annotations, annotations);
+        push(annotations_channel, annotations);
         Ok(())
     }
 
@@ -933,6 +996,7 @@ impl<const D: usize> Recorder<D> {
             return Err(error);
         }
         check_json("summary", summary_json)?;
+        self.hand_over_pending()?;
         let recorded = self.recorded.load(Ordering::Acquire);
         if counts.len() != self.entries || counts.scenes() as usize != recorded {
             return Err(RecordError::Mismatch(format!(
@@ -943,11 +1007,8 @@ impl<const D: usize> Recorder<D> {
                 self.entries
             )));
         }
-        let counts = schema::Counts {
-            scenes: counts.scenes(),
-            entries: self.entries as u32,
-            valid: counts.valid().to_u32().into_iter().collect(),
-        };
+        let mut counts_message = Vec::new();
+        schema::Counts::encode_of(counts, &mut counts_message);
         let summary = schema::Summary {
             summary_json: summary_json.to_string(),
         };
@@ -960,7 +1021,7 @@ impl<const D: usize> Recorder<D> {
             data,
         };
         self.send(Command::Write(vec![
-            encoded(self.channels.counts, counts.encode_to_vec()),
+            encoded(self.channels.counts, counts_message),
             encoded(self.channels.summary, summary.encode_to_vec()),
         ]))?;
         self.send(Command::Finish)
@@ -971,6 +1032,10 @@ impl<const D: usize> Drop for Recorder<D> {
     /// Closes the log without a summary, under its temporary name, if
     /// [`Recorder::finish`] was not called.
     fn drop(&mut self) {
+        // The scenes encoded go to the partial log: nobody is left to report an error to.
+        if !self.failed.load(Ordering::Acquire) {
+            let _ = self.hand_over_pending();
+        }
         self.sender = None;
         if let Some(writer) = self.writer.take() {
             // Nobody is left to report an error to.

@@ -621,8 +621,8 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             .flatten()
             .ok_or_else(|| {
                 invalid(format!(
-                    "/outcomes of scene {index} is not the upper triangle of a {n} × {n} bit \
-                     matrix with {} valid triplets",
+                    "/outcomes of scene {index} is not the upper triangle or the cliques of a \
+                     {n} × {n} bit matrix with {} valid triplets",
                     outcomes.valid_count
                 ))
             })?;

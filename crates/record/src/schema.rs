@@ -342,8 +342,10 @@ messages! {
         objects_moved: single uint32 = 4,
     }
 
-    /// Every triplet's outcome in one scene: the upper triangle (j >= i) of the symmetric validity
-    /// bit matrix, as its non-zero 64-bit words; every triplet not set in them is invalid.
+    /// Every triplet's outcome in one scene, in either of two forms (or both): the upper triangle
+    /// (j >= i) of the symmetric validity bit matrix as its non-zero 64-bit words, and the
+    /// scene's offset cliques, sets of entries sensed at a common offset p - m_i, where (i, j) is
+    /// valid for every i and j of a clique. Every triplet set by neither is invalid.
     Outcomes on "/outcomes" {
         /// Scene index.
         index: single uint32 = 1,
@@ -357,6 +359,11 @@ messages! {
         /// The words: bit b (LSB first) of word i*W + k is (i, 64k + b), set only for
         /// i <= 64k + b < n; (j, i) is (i, j).
         words: repeated fixed64 = 5,
+        /// The number of entries of each offset clique.
+        clique_sizes: repeated uint32 = 6,
+        /// The cliques' entries, clique after clique: each entry minus the one before it in its
+        /// clique (the first one as it is).
+        clique_steps: repeated sint32 = 7,
     }
 
     /// The run's final counts: in how many scenes each triplet was valid.
@@ -446,6 +453,55 @@ pub fn proto_source() -> String {
     out
 }
 
+impl Counts {
+    /// Appends to `out` the encoded `/counts` message of `counts` (the bytes
+    /// of the message with `valid` the counts as `u32`, row-major), writing
+    /// each count once, straight from its matrix: a large memory's `n²`
+    /// counts are neither widened into a matrix nor collected into a list
+    /// on the way.
+    ///
+    /// ```
+    /// use prost::Message;
+    /// use umwelt_record::schema::Counts;
+    /// let counts = umwelt_explore::Counts::from_parts(2, ndarray::array![[0, 2], [0, 0]]);
+    /// let mut out = Vec::new();
+    /// Counts::encode_of(&counts, &mut out);
+    /// let decoded = Counts::decode(out.as_slice()).unwrap();
+    /// assert_eq!((decoded.scenes, decoded.entries), (2, 2));
+    /// assert_eq!(decoded.valid, [0, 2, 0, 0]);
+    /// ```
+    pub fn encode_of(counts: &umwelt_explore::Counts, out: &mut Vec<u8>) {
+        use prost::encoding::{WireType, encode_key, encode_varint, uint32};
+        use umwelt_explore::CountMatrix;
+        let n = counts.len();
+        for (tag, value) in [(1, counts.scenes()), (2, n as u32)] {
+            if value != 0 {
+                uint32::encode(tag, &value, out);
+            }
+        }
+        if n == 0 {
+            return;
+        }
+        encode_key(3, WireType::LengthDelimited, out);
+        encode_varint(4 * (n * n) as u64, out);
+        let start = out.len();
+        out.resize(start + 4 * n * n, 0);
+        let bytes = out[start..].chunks_exact_mut(4);
+        match counts.valid() {
+            CountMatrix::U8(a) => fixed32(bytes, a.iter().map(|&c| u32::from(c))),
+            CountMatrix::U16(a) => fixed32(bytes, a.iter().map(|&c| u32::from(c))),
+            CountMatrix::U32(a) => fixed32(bytes, a.iter().copied()),
+        }
+    }
+}
+
+/// Writes `values` as little-endian `u32`s into `bytes`, four bytes each.
+fn fixed32<'b>(bytes: impl Iterator<Item = &'b mut [u8]>, values: impl Iterator<Item = u32>) {
+    for (b, v) in bytes.zip(values) {
+        b.copy_from_slice(&v.to_le_bytes());
+    }
+}
+
 impl Outcomes {
     /// The `/outcomes` message of scene `index` with validity matrix `validity`.
     ///
@@ -481,6 +537,53 @@ impl Outcomes {
             valid_count,
             word_index: words.iter().map(|&(at, _)| at).collect(),
             words: words.iter().map(|&(_, word)| word).collect(),
+            clique_sizes: Vec::new(),
+            clique_steps: Vec::new(),
+        }
+    }
+
+    /// The `/outcomes` message of scene `index` whose validity matrix of
+    /// `entries` entries, with `valid_count` valid triplets, is the union of
+    /// the squares of `cliques` (each a set of entries sensed at one offset:
+    /// [`TurnMatcher::cliques`](umwelt_explore::TurnMatcher::cliques)).
+    ///
+    /// A scene's transitions hold exactly within its offset cliques, so
+    /// these are the whole outcome, in one or two bytes per member: a sim2
+    /// scene's 300 or so members against its 160 non-zero words of the
+    /// upper triangle (ten bytes each).
+    ///
+    /// ```
+    /// use umwelt_explore::Validity;
+    /// use umwelt_record::schema::Outcomes;
+    /// let mut v = Validity::new(70);
+    /// for (i, j) in [(3, 3), (3, 66), (66, 3), (66, 66), (5, 5)] {
+    ///     v.set(i, j);
+    /// }
+    /// let cliques: [&[u32]; 2] = [&[3, 66], &[5]];
+    /// let outcomes = Outcomes::of_cliques(4, 70, v.count() as u32, cliques);
+    /// assert_eq!(outcomes.clique_sizes, [2, 1]);
+    /// assert_eq!(outcomes.clique_steps, [3, 63, 5]);
+    /// assert_eq!(outcomes.validity(), Some(v));
+    /// ```
+    pub fn of_cliques<'c>(
+        index: usize,
+        entries: usize,
+        valid_count: u32,
+        cliques: impl IntoIterator<Item = &'c [u32]>,
+    ) -> Self {
+        let (mut clique_sizes, mut clique_steps) = (Vec::new(), Vec::new());
+        for clique in cliques {
+            clique_sizes.push(clique.len() as u32);
+            clique_steps.extend(steps(clique));
+        }
+        Self {
+            index: index as u32,
+            entries: entries as u32,
+            valid_count,
+            word_index: Vec::new(),
+            words: Vec::new(),
+            clique_sizes,
+            clique_steps,
         }
     }
 
@@ -537,9 +640,78 @@ impl Outcomes {
         valid_count
     }
 
+    /// Appends to `out` the encoded [`Outcomes::of_cliques`] (the same
+    /// bytes) of scene `index`, whose validity `validity` is the union of
+    /// the squares of `cliques`, and returns its `valid_count`, with no
+    /// message built: the packed fields are measured, then written in place.
+    /// When no entry lies in two cliques (nor twice in one), the valid count
+    /// is the sum of the cliques' squared sizes, and the matrix is not read.
+    pub fn encode_cliques<'c, C>(
+        index: usize,
+        validity: &umwelt_explore::Validity,
+        cliques: C,
+        out: &mut Vec<u8>,
+    ) -> u32
+    where
+        C: Iterator<Item = &'c [u32]> + Clone,
+    {
+        use prost::encoding::{WireType, encode_key, encode_varint, encoded_len_varint, uint32};
+        let n = validity.len();
+        // One bit per entry: whether some clique holds it yet.
+        let mut seen = vec![0u64; n.div_ceil(64)];
+        let (mut sizes, mut members, mut squares, mut disjoint) = (0, 0, 0u64, true);
+        for clique in cliques.clone() {
+            sizes += encoded_len_varint(clique.len() as u64);
+            members += steps(clique)
+                .map(|d| encoded_len_varint(zigzag(d)))
+                .sum::<usize>();
+            squares += (clique.len() as u64).pow(2);
+            for &i in clique {
+                let (word, bit) = (&mut seen[i as usize / 64], 1 << (i % 64));
+                disjoint &= *word & bit == 0;
+                *word |= bit;
+            }
+        }
+        let valid_count = match disjoint {
+            true => squares as u32,
+            false => validity.count() as u32,
+        };
+        for (tag, value) in [(1, index as u32), (2, n as u32), (3, valid_count)] {
+            if value != 0 {
+                uint32::encode(tag, &value, out);
+            }
+        }
+        if sizes == 0 {
+            return valid_count;
+        }
+        out.reserve(2 * 11 + sizes + members);
+        encode_key(6, WireType::LengthDelimited, out);
+        encode_varint(sizes as u64, out);
+        for clique in cliques.clone() {
+            encode_varint(clique.len() as u64, out);
+        }
+        encode_key(7, WireType::LengthDelimited, out);
+        encode_varint(members as u64, out);
+        let start = out.len();
+        out.resize(start + members, 0);
+        let (bytes, mut k) = (&mut out[start..], 0);
+        for clique in cliques {
+            for step in steps(clique) {
+                let mut v = zigzag(step);
+                while v >= 0x80 {
+                    (bytes[k], v, k) = (v as u8 | 0x80, v >> 7, k + 1);
+                }
+                (bytes[k], k) = (v as u8, k + 1);
+            }
+        }
+        valid_count
+    }
+
     /// The validity matrix these outcomes log, or `None` unless the words are
     /// non-zero, in ascending place, inside the upper triangle of an
-    /// `entries × entries` matrix, and set `valid_count` triplets in all.
+    /// `entries × entries` matrix, the cliques' sizes add up to their steps,
+    /// none is empty and their entries lie below `entries`, and words and
+    /// cliques set `valid_count` triplets in all.
     pub fn validity(&self) -> Option<umwelt_explore::Validity> {
         let n = self.entries as usize;
         // Words per row (at least one, so that an empty matrix refuses every word).
@@ -564,8 +736,40 @@ impl Outcomes {
                 validity.set(j, i);
             }
         }
+        let total: u64 = self.clique_sizes.iter().map(|&s| u64::from(s)).sum();
+        if total != self.clique_steps.len() as u64 {
+            return None;
+        }
+        let (mut steps, mut row) = (self.clique_steps.iter(), vec![0; w]);
+        let mut clique = Vec::new();
+        for &size in &self.clique_sizes {
+            clique.clear();
+            let mut entry = 0i64;
+            for &step in steps.by_ref().take(size as usize) {
+                entry += i64::from(step);
+                if !(0..n as i64).contains(&entry) {
+                    return None;
+                }
+                clique.push(entry as u32);
+            }
+            if clique.is_empty() {
+                return None;
+            }
+            validity.add_square(&clique, &mut row);
+        }
         (validity.count() == self.valid_count as usize).then_some(validity)
     }
+}
+
+/// A `sint32` as protobuf writes it: small magnitudes, of either sign, short.
+fn zigzag(step: i32) -> u64 {
+    u64::from((step << 1 ^ step >> 31) as u32)
+}
+
+/// Each entry of `clique` minus the one before it (the first as it is).
+fn steps(clique: &[u32]) -> impl Iterator<Item = i32> + '_ {
+    let before = std::iter::once(0).chain(clique.iter().copied());
+    clique.iter().zip(before).map(|(&i, b)| i as i32 - b as i32)
 }
 
 /// Gathers into `words` (cleared first) the non-zero words of `validity`'s
@@ -677,6 +881,8 @@ mod tests {
             valid_count,
             word_index,
             words,
+            clique_sizes: Vec::new(),
+            clique_steps: Vec::new(),
         };
         // (1, 1) and (1, 65): two valid triplets and their mirror.
         assert!(
@@ -694,6 +900,112 @@ mod tests {
             outcomes(vec![140], vec![1], 1),           // row 70 is past n
         ] {
             assert_eq!(bad.validity(), None, "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn the_direct_counts_encoding_is_the_messages_encoding() {
+        use umwelt_explore::CountMatrix;
+        for (n, scenes) in [(0, 0), (1, 3), (5, 200), (17, 300), (9, 70_000)] {
+            let valid = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
+                (((i * 31 + j * 7) as u32).wrapping_mul(2_654_435_761) >> 7) % (scenes + 1)
+            });
+            let exact = umwelt_explore::Counts::from_parts(scenes, valid.clone());
+            let expected = Counts {
+                scenes,
+                entries: n as u32,
+                valid: valid.iter().copied().collect(),
+            }
+            .encode_to_vec();
+            let compact = exact.compact();
+            let types = match compact.valid() {
+                CountMatrix::U8(_) => "u8",
+                CountMatrix::U16(_) => "u16",
+                CountMatrix::U32(_) => "u32",
+            };
+            for counts in [&exact, &compact] {
+                let mut out = vec![7];
+                Counts::encode_of(counts, &mut out);
+                assert_eq!(&out[1..], &expected[..], "n {n}, {scenes} scenes, {types}");
+            }
+        }
+    }
+
+    #[test]
+    fn cliques_that_do_not_fit_the_matrix_are_refused() {
+        let outcomes = |clique_sizes: Vec<u32>, clique_steps: Vec<i32>, valid_count| Outcomes {
+            index: 0,
+            entries: 70,
+            valid_count,
+            word_index: Vec::new(),
+            words: Vec::new(),
+            clique_sizes,
+            clique_steps,
+        };
+        // Entries 3 and 66, entry 69: five valid triplets.
+        let good = outcomes(vec![2, 1], vec![3, 63, 69], 5);
+        assert_eq!(good.validity().map(|v| v.count()), Some(5));
+        for bad in [
+            outcomes(vec![2, 1], vec![3, 63, 69], 4),    // wrong count
+            outcomes(vec![2, 1], vec![3, 63], 5),        // sizes past the steps
+            outcomes(vec![2], vec![3, 63, 69], 5),       // steps past the sizes
+            outcomes(vec![2, 1], vec![3, 67, 69], 5),    // entry 70 is past n
+            outcomes(vec![2, 1], vec![3, -4, 69], 5),    // entry -1
+            outcomes(vec![2, 0, 1], vec![3, 63, 69], 5), // an empty clique
+        ] {
+            assert_eq!(bad.validity(), None, "{bad:?}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Any cliques (entries repeated, in any order, overlapping): the
+        /// direct encoding is the message's, and the message gives back the
+        /// union of their squares, with and without words beside them.
+        #[test]
+        fn cliques_encode_as_their_message_and_give_back_their_squares(
+            n in 1usize..200,
+            cliques in proptest::collection::vec(
+                proptest::collection::vec(0u32..200, 1..40), 0..12,
+            ),
+            index in 0usize..1 << 20,
+        ) {
+            let cliques: Vec<Vec<u32>> = cliques
+                .into_iter()
+                .map(|c| c.into_iter().map(|i| i % n as u32).collect())
+                .collect();
+            let mut v = Validity::new(n);
+            for clique in &cliques {
+                for &i in clique {
+                    for &j in clique {
+                        v.set(i as usize, j as usize);
+                    }
+                }
+            }
+            let mut out = vec![7];
+            let slices = cliques.iter().map(Vec::as_slice);
+            let valid = Outcomes::encode_cliques(index, &v, slices.clone(), &mut out);
+            let expected = Outcomes::of_cliques(index, n, v.count() as u32, slices);
+            proptest::prop_assert_eq!(valid as usize, v.count());
+            proptest::prop_assert_eq!(&out[1..], &expected.encode_to_vec()[..]);
+            let decoded = Outcomes::decode(&out[1..]).unwrap();
+            proptest::prop_assert_eq!(decoded.validity(), Some(v.clone()));
+            // Half the cliques as words, half as cliques: the same matrix.
+            let (words, rest) = cliques.split_at(cliques.len() / 2);
+            let mut w = Validity::new(n);
+            for clique in words {
+                for &i in clique {
+                    for &j in clique {
+                        w.set(i as usize, j as usize);
+                    }
+                }
+            }
+            let both = Outcomes {
+                valid_count: v.count() as u32,
+                ..Outcomes::of(index, &w)
+            };
+            let rest = Outcomes::of_cliques(index, n, 0, rest.iter().map(Vec::as_slice));
+            let both = Outcomes { clique_sizes: rest.clique_sizes, clique_steps: rest.clique_steps, ..both };
+            proptest::prop_assert_eq!(both.validity(), Some(v));
         }
     }
 

@@ -244,7 +244,9 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                     entries,
                     valid_count,
                     word_index,
-                    words
+                    words,
+                    clique_sizes,
+                    clique_steps
                 }
             ),
             "umwelt.record.Counts" => compare!(
