@@ -163,8 +163,10 @@ pub struct RecordOptions {
 ///
 /// The default is LZ4: compressing on the single writer thread is most of
 /// what recording costs, and LZ4 halves it for 1.9× the bytes of zstd. A sim2
-/// scene is about 12.8 kB before compression (7.0 kB of annotations, 2.5 kB
-/// of image, 1.6 kB of outcomes); whole-process instructions of the sim2
+/// scene is about 11.4 kB before compression (7.0 kB of annotations, 2.5 kB
+/// of image, 0.1 kB of outcomes as offset cliques, 1.6 kB as words before
+/// 12-22; a lean log, [`RecordOptions::images`] off, about 0.2 kB);
+/// whole-process instructions of the sim2
 /// exploration on 2 threads, with the recorder (callgrind, 12-18), against
 /// 45.8 M without it:
 ///
