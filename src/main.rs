@@ -79,7 +79,8 @@ enum Command {
         /// Validity implementation: the fast offset cliques or the paper's literal checking.
         #[arg(long, value_enum, default_value_t = AlgorithmArg::Fast)]
         algorithm: AlgorithmArg,
-        /// Records every scene and every triplet's outcome to an MCAP log (one config only).
+        /// Records every scene and every triplet's outcome to an MCAP log (one config only);
+        /// `--set record.images=false` leaves out the scenes' Foxglove images (a lean log).
         #[arg(long, value_name = "FILE.mcap")]
         record: Option<PathBuf>,
         /// Prints a table of seconds, share and throughput per stage (world, scan, match,
@@ -125,7 +126,8 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// Records the selected agents' runs as MCAP logs in DIR, one per agent:
-        /// point-PPPP-agent-AAAAAA.mcap (replay each with `umwelt replay`).
+        /// point-PPPP-agent-AAAAAA.mcap (replay each with `umwelt replay`); lean logs,
+        /// without the scenes' Foxglove images, with `--set record.images=false`.
         #[arg(long, value_name = "DIR")]
         record: Option<PathBuf>,
         /// Which agents of each sweep point --record logs: all, the first N, or a list
