@@ -78,11 +78,27 @@ impl Snapshot {
             (starts, order): (&[usize], Option<&[usize]>),
             sums: &mut [i64],
         ) {
+            // One column per block (a memory of at most MAX_BLOCKS entries):
+            // the sums are the row itself, added in one pass.
+            let single = starts.len() == counts.ncols() + 1;
             for r in rows {
                 let row = counts.row(order.map_or(r, |order| order[r]));
                 let row = row
                     .to_slice()
                     .expect("count matrices are in standard layout");
+                match (single, order) {
+                    (true, None) => {
+                        sums.iter_mut().zip(row).for_each(|(s, &c)| *s += c.into());
+                        continue;
+                    }
+                    (true, Some(order)) => {
+                        sums.iter_mut()
+                            .zip(order)
+                            .for_each(|(s, &j)| *s += row[j].into());
+                        continue;
+                    }
+                    (false, _) => {}
+                }
                 for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
                     let block = block[0]..block[1];
                     *sum += match order {
