@@ -515,7 +515,7 @@ const FLUSH: u32 = (1 << LOW) - 1;
 
 impl Tally {
     /// Bits a tally holds per memory pair for at most `capacity` scenes: its
-    /// high planes and its [`LOW`] low ones.
+    /// high planes and its three low ones.
     ///
     /// ```
     /// use umwelt_explore::Tally;
