@@ -126,3 +126,47 @@ fn a_3d_run_replays_to_the_explorers_counts() {
     assert_eq!(replayed.logged, counts);
     assert_eq!((replayed.dimension, replayed.scenes), (3, 21));
 }
+
+/// The fast explorer logs each scene's outcomes as its offset cliques, the
+/// literal one (which has none) as the words of the validity matrix: both
+/// logs replay to the same counts.
+#[test]
+fn fast_runs_log_cliques_literal_runs_words_and_both_replay_the_same() {
+    use prost::Message;
+    let agent = Agent::new(world_2d(), 5, 0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = agent.plan.len();
+    let mut logged = Vec::new();
+    for algorithm in [Algorithm::Fast, Algorithm::Literal] {
+        let path = dir.path().join(format!("{algorithm:?}.mcap"));
+        let recorder = Recorder::create(&path, "{}", 5, &agent).unwrap();
+        let batches = split(scenes, &[], 8);
+        let explorer = agent.explorer(algorithm);
+        let mut explored =
+            explorer.explore_with(&batches, &[scenes], &|_| {}, |r| recorder.observer(r));
+        let counts = explored.counts.pop().expect("the counts after every scene");
+        recorder.finish(&counts, "{}").unwrap();
+        let replayed = replay(&path).unwrap();
+        assert!(replayed.agrees(), "{algorithm:?}");
+        assert_eq!(replayed.from_outcomes, counts, "{algorithm:?}");
+        // Scenes whose outcomes hold cliques, and scenes whose hold words.
+        let bytes = std::fs::read(&path).unwrap();
+        let (mut cliques, mut words) = (0, 0);
+        for message in mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+        {
+            if message.channel.topic == "/outcomes" {
+                let outcomes = umwelt_record::schema::Outcomes::decode(&message.data[..]).unwrap();
+                cliques += usize::from(!outcomes.clique_sizes.is_empty());
+                words += usize::from(!outcomes.words.is_empty());
+            }
+        }
+        logged.push((counts, cliques, words));
+    }
+    let ((fast, cliques, none), (literal, no_cliques, words)) = (&logged[0], &logged[1]);
+    assert_eq!(fast, literal);
+    assert!(*cliques > scenes / 2, "{cliques} of {scenes} scenes");
+    assert_eq!((*none, *no_cliques), (0, 0));
+    assert_eq!(cliques, words, "the same scenes hold a valid triplet");
+}
