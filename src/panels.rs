@@ -87,24 +87,23 @@ impl Snapshot {
                     .to_slice()
                     .expect("count matrices are in standard layout");
                 match (single, order) {
-                    (true, None) => {
-                        sums.iter_mut().zip(row).for_each(|(s, &c)| *s += c.into());
-                        continue;
-                    }
+                    (true, None) => sums.iter_mut().zip(row).for_each(|(s, &c)| *s += c.into()),
                     (true, Some(order)) => {
                         sums.iter_mut()
                             .zip(order)
                             .for_each(|(s, &j)| *s += row[j].into());
-                        continue;
                     }
-                    (false, _) => {}
-                }
-                for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
-                    let block = block[0]..block[1];
-                    *sum += match order {
-                        None => row[block].iter().map(|&c| c.into()).sum::<i64>(),
-                        Some(order) => order[block].iter().map(|&j| row[j].into()).sum::<i64>(),
-                    };
+                    (false, _) => {
+                        for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
+                            let block = block[0]..block[1];
+                            *sum += match order {
+                                None => row[block].iter().map(|&c| c.into()).sum::<i64>(),
+                                Some(order) => {
+                                    order[block].iter().map(|&j| row[j].into()).sum::<i64>()
+                                }
+                            };
+                        }
+                    }
                 }
             }
         }

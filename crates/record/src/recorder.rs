@@ -396,17 +396,25 @@ pub struct Recorder<const D: usize> {
 }
 
 /// What an observer works with, kept from one batch to the next: the
-/// outcomes' words on their way (a buffer grown once per thread), and the
+/// outcomes' buffers on their way (grown once per thread), and the
 /// scenes encoded but not yet handed to the writer thread, which go once
 /// they hold [`BYTES_PER_SEND`] (a lean log's scenes stay until
 /// [`Recorder::finish`], so that the writer does not wake while the batch
 /// threads explore).
 #[derive(Debug, Default)]
 struct Pending {
-    words: Vec<(u32, u64)>,
+    scratch: Scratch,
     group: Vec<Encoded>,
     scenes: usize,
     bytes: usize,
+}
+
+/// The outcomes' buffers on their way: the words of a scene without
+/// cliques, one bit per entry for the cliques' overlap test.
+#[derive(Debug, Default)]
+struct Scratch {
+    words: Vec<(u32, u64)>,
+    seen: Vec<u64>,
 }
 
 /// An item of a pool, which it goes back to when dropped.
@@ -787,7 +795,7 @@ impl<const D: usize> Recorder<D> {
             }
             let pending = &mut pending.item;
             let first = pending.group.len();
-            let encoded = self.encode(&range, seen, &mut pending.words, &mut pending.group);
+            let encoded = self.encode(&range, seen, &mut pending.scratch, &mut pending.group);
             let recorded = encoded.and_then(|()| {
                 pending.scenes += 1;
                 let group = &pending.group[first..];
@@ -838,12 +846,12 @@ impl<const D: usize> Recorder<D> {
     }
 
     /// Appends to `out` the messages of scene `index` of batch `range`
-    /// (`scratch` holds the outcomes' words on the way).
+    /// (`scratch` holds the outcomes' buffers on the way).
     fn encode(
         &self,
         range: &Range<usize>,
         seen: Observation<'_, D>,
-        scratch: &mut Vec<(u32, u64)>,
+        scratch: &mut Scratch,
         out: &mut Vec<Encoded>,
     ) -> Result<(), RecordError> {
         let Observation {
@@ -895,9 +903,16 @@ impl<const D: usize> Recorder<D> {
         let members = |m: &TurnMatcher<D>| m.cliques().map(<[u32]>::len).sum::<usize>();
         let valid_triplets = match matcher {
             Some(m) if members(m) <= validity.len() * validity.words() => {
-                schema::Outcomes::encode_cliques(index, validity, m.cliques(), &mut outcomes)
+                let cliques = m.cliques();
+                schema::Outcomes::encode_cliques(
+                    index,
+                    validity,
+                    cliques,
+                    &mut scratch.seen,
+                    &mut outcomes,
+                )
             }
-            _ => schema::Outcomes::encode_of(index, validity, scratch, &mut outcomes),
+            _ => schema::Outcomes::encode_of(index, validity, &mut scratch.words, &mut outcomes),
         };
         let stats = schema::SceneStats {
             index: index as u32,

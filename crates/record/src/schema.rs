@@ -619,16 +619,9 @@ impl Outcomes {
             return valid_count;
         }
         // The packed fields, each written into bytes sized for it at once.
-        encode_key(4, WireType::LengthDelimited, out);
-        encode_varint(places as u64, out);
-        let start = out.len();
-        out.resize(start + places, 0);
-        let (bytes, mut k) = (&mut out[start..], 0);
-        for &(mut at, _) in scratch.iter() {
-            while at >= 0x80 {
-                (bytes[k], at, k) = (at as u8 | 0x80, at >> 7, k + 1);
-            }
-            (bytes[k], k) = (at as u8, k + 1);
+        let (bytes, mut k) = (packed(4, places, out), 0);
+        for &(at, _) in scratch.iter() {
+            k = put_varint(bytes, k, u64::from(at));
         }
         encode_key(5, WireType::LengthDelimited, out);
         encode_varint(8 * scratch.len() as u64, out);
@@ -645,11 +638,13 @@ impl Outcomes {
     /// the squares of `cliques`, and returns its `valid_count`, with no
     /// message built: the packed fields are measured, then written in place.
     /// When no entry lies in two cliques (nor twice in one), the valid count
-    /// is the sum of the cliques' squared sizes, and the matrix is not read.
+    /// is the sum of the cliques' squared sizes, and the matrix is not read
+    /// (`seen`, reused from scene to scene, holds one bit per entry on the way).
     pub fn encode_cliques<'c, C>(
         index: usize,
         validity: &umwelt_explore::Validity,
         cliques: C,
+        seen: &mut Vec<u64>,
         out: &mut Vec<u8>,
     ) -> u32
     where
@@ -658,7 +653,8 @@ impl Outcomes {
         use prost::encoding::{WireType, encode_key, encode_varint, encoded_len_varint, uint32};
         let n = validity.len();
         // One bit per entry: whether some clique holds it yet.
-        let mut seen = vec![0u64; n.div_ceil(64)];
+        seen.clear();
+        seen.resize(n.div_ceil(64), 0);
         let (mut sizes, mut members, mut squares, mut disjoint) = (0, 0, 0u64, true);
         for clique in cliques.clone() {
             sizes += encoded_len_varint(clique.len() as u64);
@@ -690,18 +686,10 @@ impl Outcomes {
         for clique in cliques.clone() {
             encode_varint(clique.len() as u64, out);
         }
-        encode_key(7, WireType::LengthDelimited, out);
-        encode_varint(members as u64, out);
-        let start = out.len();
-        out.resize(start + members, 0);
-        let (bytes, mut k) = (&mut out[start..], 0);
+        let (bytes, mut k) = (packed(7, members, out), 0);
         for clique in cliques {
             for step in steps(clique) {
-                let mut v = zigzag(step);
-                while v >= 0x80 {
-                    (bytes[k], v, k) = (v as u8 | 0x80, v >> 7, k + 1);
-                }
-                (bytes[k], k) = (v as u8, k + 1);
+                k = put_varint(bytes, k, zigzag(step));
             }
         }
         valid_count
@@ -759,6 +747,27 @@ impl Outcomes {
         }
         (validity.count() == self.valid_count as usize).then_some(validity)
     }
+}
+
+/// Appends the key and length of packed field `tag` of `len` bytes, and
+/// `len` bytes to write it into (as prost writes it, sized at once).
+fn packed(tag: u32, len: usize, out: &mut Vec<u8>) -> &mut [u8] {
+    use prost::encoding::{WireType, encode_key, encode_varint};
+    encode_key(tag, WireType::LengthDelimited, out);
+    encode_varint(len as u64, out);
+    let start = out.len();
+    out.resize(start + len, 0);
+    &mut out[start..]
+}
+
+/// Writes `v` as a varint into `bytes` at `k`; returns where the next one goes.
+#[inline]
+fn put_varint(bytes: &mut [u8], mut k: usize, mut v: u64) -> usize {
+    while v >= 0x80 {
+        (bytes[k], v, k) = (v as u8 | 0x80, v >> 7, k + 1);
+    }
+    bytes[k] = v as u8;
+    k + 1
 }
 
 /// A `sint32` as protobuf writes it: small magnitudes, of either sign, short.
@@ -983,7 +992,8 @@ mod tests {
             }
             let mut out = vec![7];
             let slices = cliques.iter().map(Vec::as_slice);
-            let valid = Outcomes::encode_cliques(index, &v, slices.clone(), &mut out);
+            let mut seen = vec![7];
+            let valid = Outcomes::encode_cliques(index, &v, slices.clone(), &mut seen, &mut out);
             let expected = Outcomes::of_cliques(index, n, v.count() as u32, slices);
             proptest::prop_assert_eq!(valid as usize, v.count());
             proptest::prop_assert_eq!(&out[1..], &expected.encode_to_vec()[..]);
