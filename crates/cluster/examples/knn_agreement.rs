@@ -90,9 +90,7 @@ fn compare(path: &str, counts: &[usize]) -> Result<(), Error> {
             out.iter_mut().zip(c.row(i)).for_each(|(o, &v)| *o = v);
         })?;
         let affinity = NormalisedAffinity::new(&knn)?;
-        eprintln!("knn+affinity {:.3}", start.elapsed().as_secs_f64());
         let fixed = spectral_affinity(&affinity, &options(K::Fixed(k)))?;
-        eprintln!("fixed {:.3}", start.elapsed().as_secs_f64());
         let seconds = start.elapsed().as_secs_f64();
         let auto = spectral_affinity(&affinity, &options(K::Auto))?;
         let (fixed_all, fixed_kept) = agreement(&dense_fixed, &fixed, &kept);

@@ -176,7 +176,7 @@ struct Selection<T> {
     /// The largest values seen, at most `2 · keep` ([`threshold`]).
     top: Vec<T>,
     /// The tied columns of least key so far, `(tie key, column)`.
-    ties: Vec<(u64, usize)>,
+    ties: Vec<(u32, usize)>,
 }
 
 impl<T> Selection<T> {
@@ -220,7 +220,7 @@ fn nearest_neighbours<T: Copy + PartialOrd + Default>(
     let need = if t > zero { keep - above } else { 0 };
     let ties = &mut selection.ties;
     ties.clear();
-    let mut floor = (u64::MAX, usize::MAX);
+    let mut floor = (u32::MAX, usize::MAX);
     let mut nearest = Vec::with_capacity(keep);
     for (start, chunk) in (0..).step_by(CHUNK).zip(values.chunks(CHUNK)) {
         let largest = chunk.iter().fold(zero, |m, &v| if v > m { v } else { m });
@@ -242,15 +242,14 @@ fn nearest_neighbours<T: Copy + PartialOrd + Default>(
         if need == 0 || tied == 0 {
             continue;
         }
-        // Every key of the chunk at once (a loop that vectorises), then the
-        // tied columns' that may beat the floor.
-        let mut keys = [0u64; CHUNK];
-        for (key, col) in keys.iter_mut().zip(start..start + chunk.len()) {
-            *key = tie_key(i, col);
-        }
+        // Every key of the chunk and whether it may beat the floor, in one
+        // loop that vectorises, then the tied columns' that may.
+        let mut keys = [0u32; CHUNK];
         let mut below = 0u32;
-        for (k, &key) in keys.iter().enumerate() {
-            below |= u32::from(key <= floor.0) << k;
+        let (row, first) = (i as u32, start as u32);
+        for (k, key) in keys.iter_mut().enumerate() {
+            *key = tie_key(row, first.wrapping_add(k as u32));
+            below |= u32::from(*key <= floor.0) << k;
         }
         for k in bits(tied & below) {
             let key = (keys[k], start + k);
@@ -347,17 +346,23 @@ fn plausibly_valid(values: &[f64]) -> bool {
     sum.is_finite() && low >= 0.0
 }
 
-/// A pseudo-random key of the pair `{i, j}` (SplitMix64's finaliser of
-/// `min << 32 | max`), which spreads a row's tied neighbours over the whole
-/// matrix. Broken by column index, ties would favour the first entries of
-/// the memory: the entries of the first scenes, often an object's.
-#[inline]
-fn tie_key(i: usize, j: usize) -> u64 {
-    let (lo, hi) = (i.min(j) as u64, i.max(j) as u64);
-    let mut z = (lo << 32 | hi).wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+/// A pseudo-random key of the pair `{i, j}` (the MurmurHash3 finaliser of
+/// `min · 0x9E3779B1 ⊕ max`, indices taken modulo 2³²), which spreads a
+/// row's tied neighbours over the whole matrix. Broken by column index, ties
+/// would favour the first entries of the memory: the entries of the first
+/// scenes, often an object's. 32 bits, so that a chunk's keys take eight
+/// lanes of native multiplies (a 64-bit mix has none before AVX-512): a
+/// background row of a large world ties most of its columns, and their keys
+/// were most of the selection's time. Two keys of a row may collide; the
+/// column then decides.
+#[inline(always)]
+fn tie_key(i: u32, j: u32) -> u32 {
+    let mut h = i.min(j).wrapping_mul(0x9E37_79B1) ^ i.max(j);
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85EB_CA6B);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xC2B2_AE35);
+    h ^ (h >> 16)
 }
 
 /// The symmetric CSR matrix holding `(i, j)` and `(j, i)` for every `j` in
@@ -431,6 +436,11 @@ mod tests {
     use ndarray::Array2;
     use proptest::prelude::*;
 
+    /// [`tie_key`] of two indices.
+    fn key(i: usize, j: usize) -> u32 {
+        tie_key(i as u32, j as u32)
+    }
+
     /// `knn_similarity` of a dense matrix.
     fn knn(c: &Array2<f64>, neighbours: usize) -> Result<CsMat<f64>, ClusterError> {
         knn_similarity(c.nrows(), neighbours, |i, out| {
@@ -450,7 +460,7 @@ mod tests {
                 c[(i, b)]
                     .partial_cmp(&c[(i, a)])
                     .unwrap()
-                    .then(tie_key(i, a).cmp(&tie_key(i, b)))
+                    .then(key(i, a).cmp(&key(i, b)))
             });
             for &j in order.iter().take(neighbours) {
                 chosen[(i, j)] = true;
@@ -525,7 +535,7 @@ mod tests {
             values[b]
                 .partial_cmp(&values[a])
                 .unwrap()
-                .then(tie_key(i, a).cmp(&tie_key(i, b)))
+                .then(key(i, a).cmp(&key(i, b)))
                 .then(a.cmp(&b))
         });
         order.truncate(keep);
@@ -576,15 +586,15 @@ mod tests {
         let sparse = knn(&c, 4).unwrap();
         for i in 0..n {
             let mut others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
-            others.sort_by_key(|&j| tie_key(i, j));
+            others.sort_by_key(|&j| key(i, j));
             let row = sparse.outer_view(i).unwrap();
             assert!(others[..4].iter().all(|&j| row.get(j) == Some(&0.5)));
         }
         let first: Vec<usize> = sparse.outer_view(0).unwrap().indices().to_vec();
         assert!(first.iter().any(|&j| j > 8), "{first:?}");
         // The key is of the pair, either way round.
-        assert_eq!(tie_key(3, 17), tie_key(17, 3));
-        assert_ne!(tie_key(3, 17), tie_key(3, 18));
+        assert_eq!(key(3, 17), key(17, 3));
+        assert_ne!(key(3, 17), key(3, 18));
     }
 
     #[test]
