@@ -22,6 +22,8 @@
 
 pub mod sequential;
 
+use std::ops::Range;
+
 use ndarray::Array2;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -97,11 +99,12 @@ fn quotient_sum<T: Copy + Into<u32> + Sync>(
     members: &[usize],
     quotients: &[f64],
 ) -> f64 {
-    let codes = |i, chunk| row_codes(counts, i, chunk);
+    let pieces = pieces(members);
+    let codes = |i, piece: &Range<usize>| row_codes(counts, i, piece.clone());
     let add_rows = |sum: &mut SequentialSum, rows: &[usize]| {
         for &i in rows {
-            for chunk in members.chunks(64) {
-                sum.add(codes(i, chunk));
+            for piece in &pieces {
+                sum.add(codes(i, piece));
             }
         }
     };
@@ -123,11 +126,11 @@ fn quotient_sum<T: Copy + Into<u32> + Sync>(
         let totals: Vec<u64> = groups[next..groups.len().min(next + wave)]
             .par_iter()
             .map(|group| {
-                let chunk_units = |(i, chunk)| codes(i, chunk).map(|c| increments[c]).sum::<u64>();
+                let piece_units = |(i, piece)| codes(i, piece).map(|c| increments[c]).sum::<u64>();
                 group
                     .iter()
-                    .flat_map(|&i| members.chunks(64).map(move |chunk| (i, chunk)))
-                    .map(chunk_units)
+                    .flat_map(|&i| pieces.iter().map(move |piece| (i, piece)))
+                    .map(piece_units)
                     .fold(0, u64::saturating_add)
             })
             .collect();
@@ -142,19 +145,37 @@ fn quotient_sum<T: Copy + Into<u32> + Sync>(
     sum.value()
 }
 
-/// The codes (counts) of row `i` at the columns `chunk`, the diagonal's 0.
-fn row_codes<'a, T: Copy + Into<u32>>(
-    counts: &'a Array2<T>,
+/// `members` (increasing) as runs of consecutive columns, each of at most
+/// [`PIECE`] columns, in order: a row's codes at a run are one contiguous
+/// slice of it.
+fn pieces(members: &[usize]) -> Vec<Range<usize>> {
+    let mut pieces: Vec<Range<usize>> = Vec::new();
+    for &j in members {
+        match pieces.last_mut() {
+            Some(last) if last.end == j && last.len() < PIECE => last.end += 1,
+            _ => pieces.push(j..j + 1),
+        }
+    }
+    pieces
+}
+
+/// Most columns of a piece: a chunk of codes the sequential sum takes at once.
+const PIECE: usize = 64;
+
+/// The codes (counts) of row `i` at the columns `piece`, the diagonal's 0.
+fn row_codes<T: Copy + Into<u32>>(
+    counts: &Array2<T>,
     i: usize,
-    chunk: &'a [usize],
-) -> impl Iterator<Item = usize> + Clone + 'a {
+    piece: Range<usize>,
+) -> impl Iterator<Item = usize> + Clone + '_ {
     let row = counts.row(i);
     let row = row
         .to_slice()
         .expect("count matrices are in standard layout");
-    chunk
+    row[piece.clone()]
         .iter()
-        .map(move |&j| if j == i { 0 } else { row[j].into() as usize })
+        .zip(piece)
+        .map(move |(&c, j)| if j == i { 0 } else { c.into() as usize })
 }
 
 /// Block means of C for `objects` objects under `truth`.
