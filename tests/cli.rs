@@ -295,6 +295,65 @@ fn record_images_false_writes_a_lean_log_that_replays_the_same() {
 }
 
 #[test]
+fn a_large_memory_logs_its_counts_in_row_blocks_that_replay_to_the_run_counts() {
+    // 2 378 entries: 22.6 MB of counts, more than one 16 MiB block.
+    let (recorded, replayed) = (tmp("blocks"), tmp("blocks-rep"));
+    let log = recorded.with_extension("mcap");
+    succeed(&[
+        "run",
+        "sim2",
+        "--out",
+        recorded.to_str().unwrap(),
+        "--set",
+        "world.shape=[130,130]",
+        "--set",
+        "objects.count=5",
+        "--set",
+        "scenes.changes=30",
+        "--set",
+        "record.images=false",
+        "--record",
+        log.to_str().unwrap(),
+    ]);
+    succeed(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        replayed.to_str().unwrap(),
+    ]);
+    let bytes = std::fs::read(&log).unwrap();
+    let blocks: Vec<umwelt_record::schema::Counts> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/counts")
+        .map(|m| prost::Message::decode(m.data.as_ref()).unwrap())
+        .collect();
+    let n = blocks[0].entries as usize;
+    assert!(blocks.len() > 1, "{} blocks of {n} entries", blocks.len());
+    assert!(blocks.iter().all(|b| 4 * b.valid.len() <= 16 << 20));
+    // The blocks, in order, are the run's counts row after row.
+    let counts: ndarray::Array2<u8> = ndarray_npy::read_npy(recorded.join("counts.npy")).unwrap();
+    let mut next = 0;
+    for b in &blocks {
+        assert_eq!(b.first_row as usize, next);
+        let rows = b.valid.len() / n;
+        let expected = counts.slice(ndarray::s![next..next + rows, ..]);
+        assert!(
+            b.valid
+                .iter()
+                .zip(expected)
+                .all(|(&v, &c)| v == u32::from(c))
+        );
+        next += rows;
+    }
+    assert_eq!(next, n);
+    assert_eq!(
+        std::fs::read(replayed.join("counts.npy")).unwrap(),
+        std::fs::read(recorded.join("counts.npy")).unwrap()
+    );
+}
+
+#[test]
 fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
     let plain = tmp("compression-plain");
     let set = ["--set", "scenes.changes=15"];

@@ -20,8 +20,8 @@ use crate::schema::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 /// A chunk claiming more than this uncompressed is taken as corrupt, not read:
 /// a damaged chunk header must not make replay allocate gigabytes. (The
-/// recorder's chunks are 1 MiB, or one message when a message is larger: the
-/// `/counts` of 8 000 entries is 256 MB.)
+/// recorder's chunks are 1 MiB, or one message when a message is larger: a
+/// block of `/counts` holds at most 16 MiB of counts.)
 const MAX_CHUNK: u64 = 1 << 28;
 
 /// What is wrong with a log.
@@ -121,7 +121,8 @@ pub(crate) struct Contents {
     /// Every per-scene message's topic, scene index and log time, checked
     /// against the scene period of `/config` once the walk is done.
     pub times: Vec<(&'static str, u32, u64)>,
-    pub counts: Option<schema::Counts>,
+    /// The blocks of rows of `/counts`, in file order.
+    pub counts: Vec<schema::Counts>,
     pub summary: Option<schema::Summary>,
 }
 
@@ -218,7 +219,10 @@ impl Walk {
             "Config" => once(&mut c.config, data, topic),
             "World" => once(&mut c.world, data, topic),
             "Memory" => once(&mut c.memory, data, topic),
-            "Counts" => once(&mut c.counts, data, topic),
+            "Counts" => {
+                c.counts.push(decode(data, topic)?);
+                Ok(())
+            }
             "Summary" => once(&mut c.summary, data, topic),
             "Environment" => per_scene(&mut c.environments, data, at, |e| e.id),
             "Scene" => per_scene(&mut c.scenes, data, at, |s| s.index),

@@ -249,7 +249,8 @@ struct Encoded {
 
 #[derive(Debug)]
 enum Command {
-    /// Messages to write in order (a group of scenes' messages, or the final two).
+    /// Messages to write in order (a group of scenes' messages, a block of
+    /// the final counts, or the summary).
     Write(Vec<Encoded>),
     Finish,
 }
@@ -303,8 +304,10 @@ impl Sink for BufWriter<File> {
 /// annotations `/scene/annotations` unless [`RecordOptions::images`] is off,
 /// and `/environment` at the scene where an environment is drawn) on the batch's own thread and hands the bytes to a
 /// single writer thread through a bounded channel; [`Recorder::finish`] adds
-/// `/counts` and `/summary`, writes the MCAP summary and footer, and reports
-/// every error met on the way.
+/// `/counts` (in blocks of rows, [`schema::Counts::blocks`], each encoded as
+/// the writer takes the one before, so that neither a message nor the
+/// recorder holds a large memory's `n²` counts at once) and `/summary`,
+/// writes the MCAP summary and footer, and reports every error met on the way.
 ///
 /// Nothing is serialised behind a lock: the batch threads only encode and send
 /// (blocking only when the channel is full), and the writer thread writes,
@@ -1024,8 +1027,6 @@ impl<const D: usize> Recorder<D> {
                 self.entries
             )));
         }
-        let mut counts_message = Vec::new();
-        schema::Counts::encode_of(counts, &mut counts_message);
         let summary = schema::Summary {
             summary_json: summary_json.to_string(),
         };
@@ -1037,10 +1038,17 @@ impl<const D: usize> Recorder<D> {
             sequence: recorded as u32,
             data,
         };
-        self.send(Command::Write(vec![
-            encoded(self.channels.counts, counts_message),
-            encoded(self.channels.summary, summary.encode_to_vec()),
-        ]))?;
+        // One message per block of rows, each encoded as the writer takes
+        // the last: a large memory's counts are never all encoded at once.
+        for rows in schema::Counts::blocks(counts.len()) {
+            let mut block = Vec::new();
+            schema::Counts::encode_rows(counts, rows, &mut block);
+            self.send(Command::Write(vec![encoded(self.channels.counts, block)]))?;
+        }
+        self.send(Command::Write(vec![encoded(
+            self.channels.summary,
+            summary.encode_to_vec(),
+        )]))?;
         self.send(Command::Finish)
     }
 }

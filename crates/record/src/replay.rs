@@ -474,11 +474,69 @@ fn check_sizes(
     Ok(scenes)
 }
 
+/// The final counts of the blocks of rows `/counts` was logged in (one block
+/// in logs of before 2026-12-22), as one message holding every row: the
+/// blocks must agree on the scenes and entries they count and hold whole
+/// rows, every row once.
+fn logged_counts(blocks: &[schema::Counts]) -> Result<schema::Counts, Damage> {
+    let first = blocks.first().ok_or(Damage::Missing("/counts"))?;
+    let (scenes, entries) = (first.scenes, first.entries);
+    let n = entries as usize;
+    let not_a_matrix = |what: String| {
+        invalid(format!(
+            "/counts is not a {n} × {n} matrix in blocks of rows: {what}"
+        ))
+    };
+    if let Some(b) = blocks
+        .iter()
+        .find(|b| (b.scenes, b.entries) != (scenes, entries))
+    {
+        return Err(not_a_matrix(format!(
+            "a block counts {} scenes of {} entries, another {scenes} of {entries}",
+            b.scenes, b.entries
+        )));
+    }
+    let mut order: Vec<&schema::Counts> = blocks.iter().collect();
+    order.sort_by_key(|b| b.first_row);
+    let mut next = 0usize;
+    for b in &order {
+        let first = b.first_row as usize;
+        let rows = b.valid.len().checked_div(n).unwrap_or(0);
+        if rows * n != b.valid.len() || (rows == 0 && (n > 0 || blocks.len() > 1)) {
+            return Err(not_a_matrix(format!(
+                "the block from row {first} holds {} counts",
+                b.valid.len()
+            )));
+        }
+        if first != next {
+            return Err(not_a_matrix(if first < next {
+                format!("row {first} is logged twice")
+            } else {
+                format!("rows {next}..{first} are missing")
+            }));
+        }
+        next += rows;
+    }
+    if next != n {
+        return Err(not_a_matrix(format!("rows {next}..{n} are missing")));
+    }
+    let mut valid = Vec::with_capacity(n * n);
+    for b in order {
+        valid.extend_from_slice(&b.valid);
+    }
+    Ok(schema::Counts {
+        scenes,
+        entries,
+        valid,
+        first_row: 0,
+    })
+}
+
 fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
     let config = contents.config.as_ref().ok_or(Damage::Missing("/config"))?;
     let world = contents.world.as_ref().ok_or(Damage::Missing("/world"))?;
     let logged_memory = contents.memory.as_ref().ok_or(Damage::Missing("/memory"))?;
-    let counts = contents.counts.as_ref().ok_or(Damage::Missing("/counts"))?;
+    let counts = logged_counts(&contents.counts)?;
     let summary = contents
         .summary
         .as_ref()
@@ -497,7 +555,7 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
             "{topic} of scene {index} is logged at {time} ns, not {index} × {period} ns"
         )));
     }
-    let scenes = check_sizes(contents, world, counts)?;
+    let scenes = check_sizes(contents, world, &counts)?;
     let first = contents
         .scenes
         .get(&0)
@@ -653,7 +711,7 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         before = Some(scene);
     }
 
-    let valid = Array2::from_shape_vec((n, n), counts.valid.clone()).expect("n × n values");
+    let valid = Array2::from_shape_vec((n, n), counts.valid).expect("n × n values");
     // Every scene is logged: each pair counted over the scenes since both entries exist.
     let every = 0..scenes;
     let every = std::slice::from_ref(&every);
@@ -671,4 +729,38 @@ fn rebuild_in<const D: usize>(contents: &Contents) -> Result<Replay, Damage> {
         tolerance,
         summary_json: summary.summary_json.clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block(first_row: u32, rows: std::ops::Range<u32>, n: u32) -> schema::Counts {
+        schema::Counts {
+            scenes: 9,
+            entries: n,
+            valid: rows.flat_map(|r| (0..n).map(move |c| r * n + c)).collect(),
+            first_row,
+        }
+    }
+
+    #[test]
+    fn count_blocks_in_any_order_make_the_matrix_and_gaps_or_repeats_are_refused() {
+        let whole = logged_counts(&[block(0, 0..4, 4)]).unwrap();
+        let parts = [block(3, 3..4, 4), block(0, 0..2, 4), block(2, 2..3, 4)];
+        assert_eq!(logged_counts(&parts).unwrap(), whole);
+        let error = |blocks: &[schema::Counts]| logged_counts(blocks).unwrap_err().to_string();
+        assert!(error(&parts[..2]).ends_with("rows 2..3 are missing"));
+        assert!(error(&parts[1..]).ends_with("rows 3..4 are missing"));
+        assert!(error(&[block(0, 0..4, 4), block(2, 2..3, 4)]).ends_with("row 2 is logged twice"));
+        let mut other = block(2, 2..4, 4);
+        other.scenes = 8;
+        assert!(error(&[block(0, 0..2, 4), other]).contains("another 9 of 4"));
+        assert_eq!(error(&[]), Damage::Missing("/counts").to_string());
+        // No entries: one empty block.
+        assert_eq!(
+            logged_counts(&[block(0, 0..0, 0)]).unwrap().valid,
+            Vec::<u32>::new()
+        );
+    }
 }

@@ -19,6 +19,8 @@
 //! assert_eq!(schema::message("Scene").unwrap().topic, "/scene");
 //! ```
 
+use std::ops::Range;
+
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
@@ -366,14 +368,19 @@ messages! {
         clique_steps: repeated sint32 = 7,
     }
 
-    /// The run's final counts: in how many scenes each triplet was valid.
+    /// The run's final counts: in how many scenes each triplet was valid. Logged as blocks of
+    /// whole rows, one message each, so that no message of a large memory is larger than a block
+    /// (at most 16 MiB of counts); the blocks together hold every row once.
     Counts on "/counts" {
         /// Number of scenes counted.
         scenes: single uint32 = 1,
         /// Number of memory entries n.
         entries: single uint32 = 2,
-        /// n x n counts, row-major (fixed 32-bit: cheaper to write than varints).
+        /// The block's rows of the n x n counts, row-major, from row first_row on (fixed
+        /// 32-bit: cheaper to write than varints).
         valid: repeated fixed32 = 3,
+        /// The first row the block holds (0 in a log of one block).
+        first_row: single uint32 = 4,
     }
 
     /// The run's summary, as the caller gave it.
@@ -453,44 +460,79 @@ pub fn proto_source() -> String {
     out
 }
 
+/// Most bytes of counts one `/counts` message holds (whole rows; a row longer
+/// than this is a block of its own).
+pub const COUNTS_BLOCK_BYTES: usize = 16 << 20;
+
 impl Counts {
-    /// Appends to `out` the encoded `/counts` message of `counts` (the bytes
-    /// of the message with `valid` the counts as `u32`, row-major), writing
-    /// each count once, straight from its matrix: a large memory's `n²`
-    /// counts are neither widened into a matrix nor collected into a list
-    /// on the way.
+    /// The row blocks `/counts` logs a memory of `n` entries in: consecutive
+    /// ranges of rows covering `0..n`, each of at most [`COUNTS_BLOCK_BYTES`]
+    /// of counts (at least one row); one empty block for `n = 0`.
+    ///
+    /// ```
+    /// use umwelt_record::schema::Counts;
+    /// assert_eq!(Counts::blocks(327), vec![0..327]);
+    /// let blocks = Counts::blocks(12_857); // a 300² world's memory: 661 MB of counts
+    /// assert_eq!((blocks.len(), blocks[0].clone()), (40, 0..326));
+    /// assert_eq!(blocks.last().unwrap().end, 12_857);
+    /// ```
+    pub fn blocks(n: usize) -> Vec<Range<usize>> {
+        let rows = (COUNTS_BLOCK_BYTES / (4 * n.max(1))).max(1);
+        let mut blocks: Vec<Range<usize>> = (0..n)
+            .step_by(rows)
+            .map(|first| first..(first + rows).min(n))
+            .collect();
+        if blocks.is_empty() {
+            blocks.push(0..0);
+        }
+        blocks
+    }
+
+    /// Appends to `out` the encoded `/counts` message of the rows `rows` of
+    /// `counts` (`valid` those rows' counts as `u32`, row-major, from
+    /// `first_row = rows.start`), writing each count once, straight from its
+    /// matrix: a large memory's counts are neither widened into a matrix nor
+    /// collected into a list on the way.
     ///
     /// ```
     /// use prost::Message;
     /// use umwelt_record::schema::Counts;
-    /// let counts = umwelt_explore::Counts::from_parts(2, ndarray::array![[0, 2], [0, 0]]);
+    /// let counts = umwelt_explore::Counts::from_parts(2, ndarray::array![[0, 2], [1, 0]]);
     /// let mut out = Vec::new();
-    /// Counts::encode_of(&counts, &mut out);
+    /// Counts::encode_rows(&counts, 1..2, &mut out);
     /// let decoded = Counts::decode(out.as_slice()).unwrap();
-    /// assert_eq!((decoded.scenes, decoded.entries), (2, 2));
-    /// assert_eq!(decoded.valid, [0, 2, 0, 0]);
+    /// assert_eq!((decoded.scenes, decoded.entries, decoded.first_row), (2, 2, 1));
+    /// assert_eq!(decoded.valid, [1, 0]);
     /// ```
-    pub fn encode_of(counts: &umwelt_explore::Counts, out: &mut Vec<u8>) {
+    ///
+    /// # Panics
+    /// If `rows` is not within `0..n`.
+    pub fn encode_rows(counts: &umwelt_explore::Counts, rows: Range<usize>, out: &mut Vec<u8>) {
         use prost::encoding::{WireType, encode_key, encode_varint, uint32};
         use umwelt_explore::CountMatrix;
         let n = counts.len();
+        assert!(rows.end <= n, "rows {rows:?} of a {n}-entry memory");
         for (tag, value) in [(1, counts.scenes()), (2, n as u32)] {
             if value != 0 {
                 uint32::encode(tag, &value, out);
             }
         }
-        if n == 0 {
-            return;
+        let values = rows.len() * n;
+        if values > 0 {
+            encode_key(3, WireType::LengthDelimited, out);
+            encode_varint(4 * values as u64, out);
+            let start = out.len();
+            out.resize(start + 4 * values, 0);
+            let bytes = out[start..].chunks_exact_mut(4);
+            let block = ndarray::s![rows.clone(), ..];
+            match counts.valid() {
+                CountMatrix::U8(a) => fixed32(bytes, a.slice(block).iter().map(|&c| c.into())),
+                CountMatrix::U16(a) => fixed32(bytes, a.slice(block).iter().map(|&c| c.into())),
+                CountMatrix::U32(a) => fixed32(bytes, a.slice(block).iter().copied()),
+            }
         }
-        encode_key(3, WireType::LengthDelimited, out);
-        encode_varint(4 * (n * n) as u64, out);
-        let start = out.len();
-        out.resize(start + 4 * n * n, 0);
-        let bytes = out[start..].chunks_exact_mut(4);
-        match counts.valid() {
-            CountMatrix::U8(a) => fixed32(bytes, a.iter().map(|&c| u32::from(c))),
-            CountMatrix::U16(a) => fixed32(bytes, a.iter().map(|&c| u32::from(c))),
-            CountMatrix::U32(a) => fixed32(bytes, a.iter().copied()),
+        if rows.start != 0 {
+            uint32::encode(4, &(rows.start as u32), out);
         }
     }
 }
@@ -913,6 +955,25 @@ mod tests {
     }
 
     #[test]
+    fn count_blocks_cover_every_row_once_within_the_budget() {
+        assert_eq!(Counts::blocks(0), vec![0..0]);
+        for n in [1, 2, 327, 2_048, 2_049, 5_613, 12_857, 36_222, 5_000_000] {
+            let blocks = Counts::blocks(n);
+            assert_eq!(blocks[0].start, 0);
+            assert_eq!(blocks.last().unwrap().end, n);
+            assert!(blocks.windows(2).all(|w| w[0].end == w[1].start), "{n}");
+            // Whole rows within the budget, or one row longer than it.
+            assert!(
+                blocks
+                    .iter()
+                    .all(|b| !b.is_empty()
+                        && (4 * b.len() * n <= COUNTS_BLOCK_BYTES || b.len() == 1))
+            );
+            assert_eq!(blocks.len() == 1, 4 * n * n <= COUNTS_BLOCK_BYTES, "{n}");
+        }
+    }
+
+    #[test]
     fn the_direct_counts_encoding_is_the_messages_encoding() {
         use umwelt_explore::CountMatrix;
         for (n, scenes) in [(0, 0), (1, 3), (5, 200), (17, 300), (9, 70_000)] {
@@ -920,22 +981,37 @@ mod tests {
                 (((i * 31 + j * 7) as u32).wrapping_mul(2_654_435_761) >> 7) % (scenes + 1)
             });
             let exact = umwelt_explore::Counts::from_parts(scenes, valid.clone());
-            let expected = Counts {
-                scenes,
-                entries: n as u32,
-                valid: valid.iter().copied().collect(),
-            }
-            .encode_to_vec();
+            let expected = |rows: Range<usize>| {
+                Counts {
+                    scenes,
+                    entries: n as u32,
+                    valid: valid
+                        .slice(ndarray::s![rows.clone(), ..])
+                        .iter()
+                        .copied()
+                        .collect(),
+                    first_row: rows.start as u32,
+                }
+                .encode_to_vec()
+            };
             let compact = exact.compact();
             let types = match compact.valid() {
                 CountMatrix::U8(_) => "u8",
                 CountMatrix::U16(_) => "u16",
                 CountMatrix::U32(_) => "u32",
             };
-            for counts in [&exact, &compact] {
+            let halves = [0..n, 0..n / 2, n / 2..n, n.saturating_sub(1)..n];
+            for (counts, rows) in [&exact, &compact]
+                .into_iter()
+                .flat_map(|c| halves.clone().map(|r| (c, r)))
+            {
                 let mut out = vec![7];
-                Counts::encode_of(counts, &mut out);
-                assert_eq!(&out[1..], &expected[..], "n {n}, {scenes} scenes, {types}");
+                Counts::encode_rows(counts, rows.clone(), &mut out);
+                assert_eq!(
+                    &out[1..],
+                    &expected(rows.clone())[..],
+                    "n {n}, rows {rows:?}, {scenes} scenes, {types}"
+                );
             }
         }
     }

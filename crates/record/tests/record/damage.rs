@@ -517,6 +517,17 @@ fn every_size_a_log_states_must_agree_and_is_checked_before_it_sizes_anything() 
             "/counts is not a".into(),
         ),
         (
+            edited("/counts", |c: &mut Counts| c.first_row = 1),
+            "/counts is not a 60 × 60 matrix in blocks of rows: rows 0..1 are missing".into(),
+        ),
+        (
+            edited("/counts", |c: &mut Counts| {
+                c.valid.pop();
+            }),
+            "/counts is not a 60 × 60 matrix in blocks of rows: the block from row 0 holds 3599"
+                .into(),
+        ),
+        (
             edited("/outcomes", |o: &mut Outcomes| o.entries = u32::MAX),
             "/outcomes of scene".into(),
         ),

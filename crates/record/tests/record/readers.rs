@@ -255,7 +255,8 @@ fn the_logged_descriptors_decode_every_message_as_the_recorder_encoded_it() {
                 Counts {
                     scenes,
                     entries,
-                    valid
+                    valid,
+                    first_row
                 }
             ),
             "umwelt.record.Summary" => compare!(pool, data, Summary { summary_json }),
