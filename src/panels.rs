@@ -71,22 +71,22 @@ impl Snapshot {
 
     /// The block sums of `counts`, in `order` if given.
     fn sums(counts: &Counts, order: Option<&[usize]>) -> Self {
-        /// Adds rows `rows` of `counts` to the sums of their row of blocks.
+        /// Adds rows `rows` of `counts` to the sums of their row of blocks,
+        /// a row's columns read as `pieces`.
         fn add<T: Copy + Into<i64>>(
             counts: &Array2<T>,
             rows: std::ops::Range<usize>,
-            (starts, order): (&[usize], Option<&[usize]>),
+            (single, pieces, order): (bool, &[Piece], Option<&[usize]>),
             sums: &mut [i64],
         ) {
-            // One column per block (a memory of at most MAX_BLOCKS entries):
-            // the sums are the row itself, added in one pass.
-            let single = starts.len() == counts.ncols() + 1;
             for r in rows {
                 let row = counts.row(order.map_or(r, |order| order[r]));
                 let row = row
                     .to_slice()
                     .expect("count matrices are in standard layout");
                 match (single, order) {
+                    // One column per block (a memory of at most MAX_BLOCKS
+                    // entries): the sums are the row itself, added in one pass.
                     (true, None) => sums.iter_mut().zip(row).for_each(|(s, &c)| *s += c.into()),
                     (true, Some(order)) => {
                         sums.iter_mut()
@@ -94,14 +94,9 @@ impl Snapshot {
                             .for_each(|(s, &j)| *s += row[j].into());
                     }
                     (false, _) => {
-                        for (sum, block) in sums.iter_mut().zip(starts.windows(2)) {
-                            let block = block[0]..block[1];
-                            *sum += match order {
-                                None => row[block].iter().map(|&c| c.into()).sum::<i64>(),
-                                Some(order) => {
-                                    order[block].iter().map(|&j| row[j].into()).sum::<i64>()
-                                }
-                            };
+                        for (columns, block) in pieces {
+                            sums[*block] +=
+                                row[columns.clone()].iter().map(|&c| c.into()).sum::<i64>();
                         }
                     }
                 }
@@ -110,16 +105,22 @@ impl Snapshot {
         let n = counts.len();
         let blocks = n.clamp(1, MAX_BLOCKS);
         let starts = block_starts(n, blocks);
+        let single = starts.len() == n + 1;
+        let pieces = if single {
+            Vec::new()
+        } else {
+            pieces(&starts, order)
+        };
         let mut sums = vec![0; blocks * blocks];
         sums.par_chunks_mut(blocks)
             .enumerate()
             .for_each(|(r, sums)| {
                 let rows = starts[r]..starts[r + 1];
-                let axes = (&starts[..], order);
+                let read = (single, &pieces[..], order);
                 match counts.valid() {
-                    CountMatrix::U8(a) => add(a, rows, axes, sums),
-                    CountMatrix::U16(a) => add(a, rows, axes, sums),
-                    CountMatrix::U32(a) => add(a, rows, axes, sums),
+                    CountMatrix::U8(a) => add(a, rows, read, sums),
+                    CountMatrix::U16(a) => add(a, rows, read, sums),
+                    CountMatrix::U32(a) => add(a, rows, read, sums),
                 }
             });
         Self {
@@ -141,6 +142,40 @@ impl Snapshot {
             sums: &self.sums,
         }
     }
+}
+
+/// A run of consecutive columns of a row, all in one block of columns (its
+/// index): a row's columns are summed a run at a time, each run one
+/// contiguous slice.
+type Piece = (std::ops::Range<usize>, usize);
+
+/// The runs of columns `0..n` (`n` the last of `starts`) that fall in one
+/// block of columns, the blocks running from each of `starts` to the next
+/// over the columns in `order` (column `order[s]` at position `s`), or as
+/// they are: the blocks themselves, or about one run per cluster and block
+/// for a cluster order, rather than one gathered column at a time.
+fn pieces(starts: &[usize], order: Option<&[usize]>) -> Vec<Piece> {
+    let Some(order) = order else {
+        return starts
+            .windows(2)
+            .enumerate()
+            .map(|(b, w)| (w[0]..w[1], b))
+            .collect();
+    };
+    let mut block_of = vec![0; order.len()];
+    for (block, w) in starts.windows(2).enumerate() {
+        for &j in &order[w[0]..w[1]] {
+            block_of[j] = block;
+        }
+    }
+    let mut pieces: Vec<Piece> = Vec::new();
+    for (j, &block) in block_of.iter().enumerate() {
+        match pieces.last_mut() {
+            Some((columns, last)) if *last == block => columns.end = j + 1,
+            _ => pieces.push((j..j + 1, block)),
+        }
+    }
+    pieces
 }
 
 /// The exact block sums of `T[i][j] = p_j − p_i` along one axis, for the
@@ -186,8 +221,31 @@ pub struct Panels<'a> {
     pub scale: Scale,
 }
 
-/// Writes every panel into `dir` (which must exist).
+/// Writes every panel into `dir` (which must exist): the first scene's two,
+/// C's history, T and the reordered C, each drawn and written on its own
+/// rayon task (they share nothing but their inputs); the first error, in
+/// that order, is returned once all are done.
 pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a>) -> Result<()> {
+    let ((first, history), (transitions, reordered)) = rayon::join(
+        || {
+            rayon::join(
+                || first_scene_panels(dir, agent, panels.scale),
+                || history_panel(dir, panels),
+            )
+        },
+        || {
+            rayon::join(
+                || transitions_panel(dir, agent),
+                || reordered_panel(dir, panels),
+            )
+        },
+    );
+    first.and(history).and(transitions).and(reordered)
+}
+
+/// `scene.png` (the first scene, its objects and its entries' positions) and
+/// `saliency.png` (its salient sensor positions), for 1D and 2D worlds.
+fn first_scene_panels<const D: usize>(dir: &Path, agent: &Agent<D>, scale: Scale) -> Result<()> {
     let world = &agent.world;
     let spec = world.spec();
     let sensor = world.sensor();
@@ -196,7 +254,7 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
     let intensities: Vec<f64> = first
         .values()
         .iter()
-        .map(|&x| panels.scale.intensity(x, spec.values))
+        .map(|&x| scale.intensity(x, spec.values))
         .collect();
     let owners: Vec<i32> = world
         .owners(&agent.plan[0])
@@ -246,12 +304,16 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             )?;
         }
     }
+    Ok(())
+}
 
-    // Every matrix panel is reduced to exact block sums of integers (C =
-    // counts / scenes, T = m_j − m_i) and drawn from their means: no n × n
-    // matrix is built, and only the last counts are read (twice: as they
-    // are, and in the cluster order).
-    let n = agent.memory.len();
+// Every matrix panel is reduced to exact block sums of integers (C = counts /
+// scenes, T = m_j − m_i) and drawn from their means: no n × n matrix is
+// built, and only the last counts are read (twice: as they are, and in the
+// cluster order).
+
+/// `C_history.png`: C after each snapshot's end and after the last.
+fn history_panel(dir: &Path, panels: &Panels<'_>) -> Result<()> {
     let (last_end, last) = panels.counts;
     let last_sums = Snapshot::of(last);
     let snapshots = panels.snapshots.iter().map(|(end, s)| (*end, s));
@@ -280,8 +342,12 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             range: Some((0.0, 1.0)),
             colormap: Colormap::Jet,
         }),
-    )?;
+    )
+}
 
+/// `T.png`: `T[i][j] = m_j − m_i` along each axis.
+fn transitions_panel<const D: usize>(dir: &Path, agent: &Agent<D>) -> Result<()> {
+    let n = agent.memory.len();
     let motor: Vec<[i32; D]> = agent.memory.entries().iter().map(|e| e.motor).collect();
     // The largest |m_j − m_i| is the widest spread of the positions along an axis.
     let reach = (0..D)
@@ -324,9 +390,12 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             range: Some((-reach, reach)),
             colormap: Colormap::BlueWhiteRed,
         }),
-    )?;
+    )
+}
 
-    let reordered = Snapshot::reordered(last, panels.order);
+/// `C_reordered.png`: the last C with its entries in cluster order.
+fn reordered_panel(dir: &Path, panels: &Panels<'_>) -> Result<()> {
+    let reordered = Snapshot::reordered(panels.counts.1, panels.order);
     save(
         &dir.join("C_reordered.png"),
         heatmap(&Heatmap {
@@ -342,8 +411,7 @@ pub fn draw<'a, const D: usize>(dir: &Path, agent: &Agent<D>, panels: &Panels<'a
             colormap: Colormap::Jet,
             ..Heatmap::default()
         }),
-    )?;
-    Ok(())
+    )
 }
 
 #[cfg(test)]
@@ -415,14 +483,20 @@ mod tests {
     fn reordered_block_sums_have_the_block_means_of_the_reordered_counts_bit_for_bit() {
         for n in [1, 5, 640, 700, 1_337] {
             let counts = hashed_counts(n);
-            // A permutation far from the identity: entries by a hash of their index.
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by_key(|&i| umwelt_world::mix(i as u64 ^ 0x5eed));
-            let reordered =
-                |i: usize, row: &mut [i64]| count_row(counts.valid(), order[i], &order, row);
-            let drawn = block_means(integers(n, 51.0, &reordered), MAX_BLOCKS);
-            let kept = block_means(Snapshot::reordered(&counts, &order).matrix(), MAX_BLOCKS);
-            assert!(same_bits(&drawn, &kept), "n = {n}");
+            // A permutation far from the identity (entries by a hash of their
+            // index), and a cluster order (runs of 37 entries, five clusters
+            // interleaved: runs of columns within a block).
+            let mut hashed: Vec<usize> = (0..n).collect();
+            hashed.sort_by_key(|&i| umwelt_world::mix(i as u64 ^ 0x5eed));
+            let mut clustered: Vec<usize> = (0..n).collect();
+            clustered.sort_by_key(|&i| (i / 37) % 5);
+            for order in [hashed, clustered] {
+                let reordered =
+                    |i: usize, row: &mut [i64]| count_row(counts.valid(), order[i], &order, row);
+                let drawn = block_means(integers(n, 51.0, &reordered), MAX_BLOCKS);
+                let kept = block_means(Snapshot::reordered(&counts, &order).matrix(), MAX_BLOCKS);
+                assert!(same_bits(&drawn, &kept), "n = {n}");
+            }
             // The identity order is the snapshot.
             let every: Vec<usize> = (0..n).collect();
             assert_eq!(Snapshot::reordered(&counts, &every), Snapshot::of(&counts));
