@@ -130,7 +130,9 @@ impl RecordError {
 /// Tuning of a recording (the defaults suit every run).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RecordOptions {
-    /// Target uncompressed size of an MCAP chunk, in bytes.
+    /// Target uncompressed size of an MCAP chunk, in bytes (a message
+    /// larger than it is a chunk of its own; [`replay`](crate::replay) takes a
+    /// chunk of more than 256 MiB as corrupt, so keep it well below).
     pub chunk_size: u64,
     /// Groups of encoded scenes (of about [`BYTES_PER_SEND`] each, and one
     /// scene more) that may wait for the writer thread: the recorder's memory
