@@ -108,9 +108,17 @@ pub fn run_output(name: &str) -> bool {
     name == "summary.json" || name == "figures" || name.ends_with(".npy")
 }
 
-/// Checks a `--record` path before anything is opened: its directory exists,
-/// and it does not lie inside the run's directory, which the run replaces whole.
+/// Checks a `--record` path before anything is opened: it is not a
+/// directory, its directory exists, and it does not lie inside the run's
+/// directory, which the run replaces whole.
 fn check_log(log: &Path, out: &Path) -> Result<()> {
+    if log.is_dir() {
+        bail!(
+            "cannot create the log {}: it is a directory (give a file, e.g. {}/run.mcap)",
+            log.display(),
+            log.display()
+        );
+    }
     let dir = match log.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -46,13 +46,16 @@ pub enum ReplayError {
 
 impl ReplayError {
     /// Whether the caller's input is at fault (a log that is cut, corrupt,
-    /// inconsistent or not an umwelt log, or a path with no file): bad input,
-    /// exit code 2 on a command line. A log that exists but cannot be read is
-    /// a failure at run time (exit code 1).
+    /// inconsistent or not an umwelt log, or a path with no file or with a
+    /// directory): bad input, exit code 2 on a command line. A log that
+    /// exists but cannot be read is a failure at run time (exit code 1).
     pub fn is_bad_input(&self) -> bool {
         match self {
             ReplayError::Damaged { .. } => true,
-            ReplayError::Read { source, .. } => source.kind() == io::ErrorKind::NotFound,
+            ReplayError::Read { source, .. } => matches!(
+                source.kind(),
+                io::ErrorKind::NotFound | io::ErrorKind::IsADirectory
+            ),
         }
     }
 

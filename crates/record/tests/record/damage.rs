@@ -421,9 +421,15 @@ fn errors_tell_bad_input_from_failures_at_run_time() {
             .unwrap_err()
             .is_bad_input()
     );
-    // A path with no file is the caller's mistake; one that cannot be read is not.
+    // A path with no file, or with a directory, is the caller's mistake; a
+    // file that cannot be read (permissions, I/O) is not.
     assert!(replay(missing).unwrap_err().is_bad_input());
-    assert!(!replay(Path::new("/")).unwrap_err().is_bad_input());
+    assert!(replay(Path::new("/")).unwrap_err().is_bad_input());
+    let unreadable = ReplayError::Read {
+        path: "log.mcap".into(),
+        source: std::io::Error::from(std::io::ErrorKind::PermissionDenied),
+    };
+    assert!(!unreadable.is_bad_input());
     let Log { bytes, .. } = log();
     assert!(
         replay_bytes(&bytes[..bytes.len() / 2])
