@@ -15,7 +15,7 @@
 //!   whose eigenvector is wanted has residual `‖L y − θ y‖ ≤`
 //!   [`RESIDUAL_TOLERANCE`] and every other wanted pair `≤`
 //!   [`VALUE_TOLERANCE`] ([`gap_eigenvalues`], for an eigengap search's
-//!   doubled ceilings, stops once the search's verdict is certain). A block
+//!   grown ceilings, stops once the search's verdict is certain). A block
 //!   wider than the wanted pairs finds repeated eigenvalues; the random
 //!   starting block has a fixed seed. A component
 //!   that stores at least a quarter of its pairs (a dense C) is applied as a
@@ -259,10 +259,11 @@ pub fn leading_eigenpairs(
 /// ([`truncated`](crate::spectral::truncated)). Those later values are the
 /// solver's Ritz values then, lower bounds of the true ones, not converged.
 ///
-/// This is how [`K::Auto`](crate::K::Auto)'s search reads a doubled
-/// ceiling: a large world's 21 or 41 leading values reach into the dense
+/// This is how [`K::Auto`](crate::K::Auto)'s search reads a grown
+/// ceiling: a large world's 16 or 24 leading values reach into the dense
 /// bulk of its spectrum, where converging every value costs most of the
-/// restarts (a 300² world: 15 restarts, 0.80 s, against 2). The sparse
+/// restarts (a 300² world's 21 values, measured when the ceiling doubled:
+/// 15 restarts, 0.80 s, against 2). The sparse
 /// solver settles the gap so when the affinity has at most one connected
 /// component of two or more entries (a gap between components' spectra is
 /// not known until each is converged); otherwise, and with the dense solver,

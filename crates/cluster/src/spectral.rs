@@ -7,14 +7,17 @@
 //!    `k` is the position of their largest gap ([`eigengap`]). **The search
 //!    grows with the problem**: while a larger gap may lie beyond the values
 //!    computed ([`truncated`]: the last value exceeds the gap chosen, so the
-//!    fall from it could be larger), `max_k` doubles (10, 20, 40, …, at most
-//!    `n − 1`) and the eigenvalues are computed again, from the last
-//!    search's vectors and only as far as the gap and the verdict need them
-//!    ([`gap_eigenvalues`]: the first search alone converges every value, as
-//!    it always has). A C of 12 objects and
-//!    a background gives `k = 13` after searching 21 values, one of 23
-//!    objects `k = 24` after 41 (`tests/spectral.rs`); no fixed ceiling
-//!    silently caps `k`.
+//!    fall from it could be larger), `max_k` grows by half (10, 15, 23, 35,
+//!    53, …, at most `n − 1`) and the eigenvalues are computed again, from
+//!    the last search's vectors and only as far as the gap and the verdict
+//!    need them ([`gap_eigenvalues`]: the first search alone converges every
+//!    value, as it always has). A C of 12 objects and a background gives
+//!    `k = 13` after searching 16 values, one of 23 objects `k = 24` after
+//!    36 (`tests/spectral.rs`); no fixed ceiling silently caps `k`. Growing
+//!    by half rather than doubling overshoots the `k` needed by less, and a
+//!    solve costs about the square of its values: a 500² world (k = 21)
+//!    searches 11, 16 and 24 values where doubling searched 11, 21 and 41,
+//!    in 1.7 rather than 3.0 s.
 //! 3. The `n × k` matrix of the `k` leading eigenvectors, each row scaled to
 //!    unit length (a zero row stays zero).
 //! 4. k-means on the rows ([`kmeans`]), k-means++ seeded from a
@@ -58,8 +61,8 @@ pub enum K {
     /// rows).
     Fixed(usize),
     /// The position of the largest gap among the `min(max_k + 1, n)`
-    /// leading eigenvalues ([`eigengap`]), `max_k` doubling while the search
-    /// looks [`truncated`], so `1 <= k <= n - 1` (`k = 1` for a single
+    /// leading eigenvalues ([`eigengap`]), `max_k` growing by half while the
+    /// search looks [`truncated`], so `1 <= k <= n - 1` (`k = 1` for a single
     /// entry). `k = 1`, no cluster structure, is a legitimate answer: the
     /// leading eigenvalue then stands alone.
     Auto,
@@ -77,8 +80,8 @@ pub struct SpectralOptions {
     /// The first ceiling of `k` for [`K::Auto`], which computes the
     /// `min(max_k + 1, n)` leading eigenvalues; when their largest gap falls
     /// at the ceiling itself (`k = max_k`), more clusters may lie beyond it,
-    /// so the search doubles `max_k` (up to `n − 1`) until the gap falls
-    /// below it. Default: 10.
+    /// so the search grows `max_k` by half (up to `n − 1`) until the gap
+    /// falls below it. Default: 10.
     pub max_k: usize,
     /// The eigensolver; `None` picks one by size ([`Solver::for_affinity`]).
     /// Default: `None`.
@@ -109,7 +112,7 @@ pub struct Clustering {
     /// used with [`K::Fixed`], the `min(max_k + 1, n)` the eigengap was read
     /// from with [`K::Auto`] (those beyond the `k` leading ones accurate to
     /// [`VALUE_TOLERANCE`](crate::eigen::VALUE_TOLERANCE) with the sparse
-    /// solver; after a doubled search, those beyond the value after the gap
+    /// solver; after a grown search, those beyond the value after the gap
     /// are Ritz values, lower bounds of the true ones, settled only as far as
     /// [`gap_eigenvalues`] needs).
     pub eigenvalues: Vec<f64>,
@@ -182,7 +185,7 @@ pub fn spectral_affinity(
             // solver already made enough of them accurate, by a solve that
             // starts from the first one's vectors. The search grows
             // while it looks truncated (see [`truncated`]): its ceiling
-            // doubles, up to n - 1, each later search starting from the
+            // grows by half, up to n - 1, each later search starting from the
             // last one's vectors and settled as far as its verdict needs.
             let mut max_k = opts.max_k;
             let mut earlier: Option<Eigenpairs> = None;
@@ -196,7 +199,7 @@ pub fn spectral_affinity(
                 if !truncated(&pairs.values, k) || max_k.saturating_add(1) >= n {
                     break (k, pairs);
                 }
-                max_k = max_k.saturating_mul(2).min(n - 1);
+                max_k = max_k.saturating_add(max_k.div_ceil(2)).min(n - 1);
                 earlier = Some(pairs);
             };
             let eigenvalues = pairs.values.clone();

@@ -317,7 +317,7 @@ proptest! {
     })]
 
     /// Eigenvalues settled only as far as the eigengap reads them
-    /// (`gap_eigenvalues`, `K::Auto`'s doubled searches) read as the fully
+    /// (`gap_eigenvalues`, `K::Auto`'s grown searches) read as the fully
     /// converged ones (`leading_eigenpairs`) on planted blocks with more
     /// clusters than the first ceiling: the same gap, the same truncation
     /// verdict, the values on both sides of the gap within twice

@@ -449,8 +449,9 @@ fn sparse_solver_finds_repeated_eigenvalues() {
 }
 
 /// Thirteen and twenty-four clusters (objects and a background) lie beyond
-/// the first ceiling of the eigengap search (10): the search doubles its
-/// ceiling (10, 20, 40) until the largest gap falls below it, and finds them.
+/// the first ceiling of the eigengap search (10): the search grows its
+/// ceiling by half (10, 15, 23, 35) until the largest gap falls below it,
+/// and finds them.
 #[test]
 fn auto_k_finds_more_clusters_than_its_first_ceiling() {
     for objects in [12, 23] {
@@ -464,9 +465,9 @@ fn auto_k_finds_more_clusters_than_its_first_ceiling() {
             .iter()
             .map(|&b| (b < objects).then_some(b))
             .collect();
-        // The ceilings searched: 10, then doubled while the gap is at the
-        // ceiling's reach.
-        let searched = if objects < 20 { 21 } else { 41 };
+        // The ceilings searched: 10, then grown by half while the gap is at
+        // the ceiling's reach: 15 for 13 clusters, 23 and then 35 for 24.
+        let searched = if objects < 20 { 16 } else { 36 };
         for seed in 0..3 {
             let c = spectral(&blocks.sample(seed), &SpectralOptions::default()).unwrap();
             sane(&c, blocks.n());
