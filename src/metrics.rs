@@ -55,9 +55,9 @@ pub fn group_mean<L: PartialEq>(counts: &Counts, labels: &[L], label: &L) -> Opt
         {
             let quotients = counts.quotients();
             let sum = match counts.valid() {
-                CountMatrix::U8(a) => quotient_sum(a, &members, &quotients),
-                CountMatrix::U16(a) => quotient_sum(a, &members, &quotients),
-                CountMatrix::U32(a) => quotient_sum(a, &members, &quotients),
+                CountMatrix::U8(a) => columns_sum(a, &members, &quotients),
+                CountMatrix::U16(a) => columns_sum(a, &members, &quotients),
+                CountMatrix::U32(a) => columns_sum(a, &members, &quotients),
             };
             return sum / pairs as f64;
         }
@@ -82,7 +82,8 @@ const GROUP_ROWS: usize = 16;
 /// Most groups summed ahead of the sequential sum at once.
 const WAVE: usize = 64;
 
-/// `Σ_i Σ_j C[i][j]` over `members` (`i ≠ j`), row by row, added in order:
+/// `Σ_i Σ_j C[i][j]` over `members` (`i ≠ j`), row by row, added in order
+/// (each row's columns `pieces`, which hold the members in order):
 /// `C = counts / scenes` read as `quotients[count]`, the diagonal as
 /// `quotients[0] = +0.0`.
 ///
@@ -94,17 +95,22 @@ const WAVE: usize = 64;
 /// is added value by value, the groups after it summed again in the next
 /// binade's units. Every value is thus added as [`SequentialSum::add`]
 /// would add it: the loop's bits on any number of threads.
-fn quotient_sum<T: Copy + Into<u32> + Sync>(
+fn quotient_sum<T: Copy + Into<u32> + Sync, P: Columns>(
     counts: &Array2<T>,
     members: &[usize],
+    pieces: &[P],
     quotients: &[f64],
 ) -> f64 {
-    let pieces = pieces(members);
-    let codes = |i, piece: &Range<usize>| row_codes(counts, i, piece.clone());
+    let row = |i: usize| {
+        counts
+            .row(i)
+            .to_slice()
+            .expect("count matrices are in standard layout")
+    };
     let add_rows = |sum: &mut SequentialSum, rows: &[usize]| {
         for &i in rows {
-            for piece in &pieces {
-                sum.add(codes(i, piece));
+            for piece in pieces {
+                sum.add(piece.codes(row(i), i));
             }
         }
     };
@@ -126,11 +132,13 @@ fn quotient_sum<T: Copy + Into<u32> + Sync>(
         let totals: Vec<u64> = groups[next..groups.len().min(next + wave)]
             .par_iter()
             .map(|group| {
-                let piece_units = |(i, piece)| codes(i, piece).map(|c| increments[c]).sum::<u64>();
+                let units = |(i, piece): (usize, &P)| {
+                    piece.codes(row(i), i).map(|c| increments[c]).sum::<u64>()
+                };
                 group
                     .iter()
                     .flat_map(|&i| pieces.iter().map(move |piece| (i, piece)))
-                    .map(piece_units)
+                    .map(units)
                     .fold(0, u64::saturating_add)
             })
             .collect();
@@ -145,37 +153,71 @@ fn quotient_sum<T: Copy + Into<u32> + Sync>(
     sum.value()
 }
 
-/// `members` (increasing) as runs of consecutive columns, each of at most
-/// [`PIECE`] columns, in order: a row's codes at a run are one contiguous
-/// slice of it.
-fn pieces(members: &[usize]) -> Vec<Range<usize>> {
-    let mut pieces: Vec<Range<usize>> = Vec::new();
+/// [`quotient_sum`] over `members` (increasing), read in runs of consecutive
+/// columns when they run long (a large world's background: runs of about 46
+/// entries at 300²), each run one contiguous slice of a row, and otherwise
+/// (a preset's entries interleave) in chunks of the member list.
+fn columns_sum<T: Copy + Into<u32> + Sync>(
+    counts: &Array2<T>,
+    members: &[usize],
+    quotients: &[f64],
+) -> f64 {
+    let mut runs: Vec<Range<usize>> = Vec::new();
     for &j in members {
-        match pieces.last_mut() {
+        match runs.last_mut() {
             Some(last) if last.end == j && last.len() < PIECE => last.end += 1,
-            _ => pieces.push(j..j + 1),
+            _ => runs.push(j..j + 1),
         }
     }
-    pieces
+    if runs.len() * MIN_RUN <= members.len() {
+        quotient_sum(counts, members, &runs, quotients)
+    } else {
+        let chunks: Vec<&[usize]> = members.chunks(PIECE).collect();
+        quotient_sum(counts, members, &chunks, quotients)
+    }
 }
 
 /// Most columns of a piece: a chunk of codes the sequential sum takes at once.
 const PIECE: usize = 64;
 
-/// The codes (counts) of row `i` at the columns `piece`, the diagonal's 0.
-fn row_codes<T: Copy + Into<u32>>(
-    counts: &Array2<T>,
-    i: usize,
-    piece: Range<usize>,
-) -> impl Iterator<Item = usize> + Clone + '_ {
-    let row = counts.row(i);
-    let row = row
-        .to_slice()
-        .expect("count matrices are in standard layout");
-    row[piece.clone()]
-        .iter()
-        .zip(piece)
-        .map(move |(&c, j)| if j == i { 0 } else { c.into() as usize })
+/// The mean length of its runs from which a group's columns are read in runs.
+const MIN_RUN: usize = 8;
+
+/// A piece of a group's columns: the codes (counts) of a row at them, the
+/// diagonal's 0.
+trait Columns: Sync {
+    /// The codes of `row` (row `i`) at these columns, in order.
+    fn codes<'a, T: Copy + Into<u32>>(
+        &'a self,
+        row: &'a [T],
+        i: usize,
+    ) -> impl Iterator<Item = usize> + Clone + 'a;
+}
+
+/// A run of consecutive columns: one contiguous slice of the row.
+impl Columns for Range<usize> {
+    fn codes<'a, T: Copy + Into<u32>>(
+        &'a self,
+        row: &'a [T],
+        i: usize,
+    ) -> impl Iterator<Item = usize> + Clone + 'a {
+        row[self.clone()]
+            .iter()
+            .zip(self.clone())
+            .map(move |(&c, j)| if j == i { 0 } else { c.into() as usize })
+    }
+}
+
+/// A chunk of the member list: the row read at each.
+impl Columns for &[usize] {
+    fn codes<'a, T: Copy + Into<u32>>(
+        &'a self,
+        row: &'a [T],
+        i: usize,
+    ) -> impl Iterator<Item = usize> + Clone + 'a {
+        self.iter()
+            .map(move |&j| if j == i { 0 } else { row[j].into() as usize })
+    }
 }
 
 /// Block means of C for `objects` objects under `truth`.
@@ -217,22 +259,25 @@ mod tests {
             extra in 0usize..80,
             seed in any::<u64>(),
         ) {
-            let n = 1_100 + extra;
+            let n = 1_200 + extra;
             let values = Array2::from_shape_fn((n, n), |(i, j)| {
                 let (a, b) = (i.min(j) as u64, i.max(j) as u64);
                 let x = umwelt_world::mix(seed ^ (a << 32 | b)) % 1_000_000;
                 ((x as f64 / 1e6).powf(1.0 / spread) * f64::from(scenes)).round() as u32
             });
             let counts = Counts::from_parts(scenes, values);
-            let members: Vec<usize> = (0..n).filter(|&i| i % 17 != 3).collect();
-            prop_assert!(members.len() * members.len() >= PARALLEL_PAIRS);
-            let labels: Vec<bool> = (0..n).map(|i| i % 17 != 3).collect();
-            let pairs = (members.len() * (members.len() - 1)) as f64;
-            let expected = literal(&counts, &members) / pairs;
-            for threads in [1, 3] {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                let mean = pool.install(|| group_mean(&counts, &labels, &true)).unwrap();
-                prop_assert_eq!(mean.to_bits(), expected.to_bits(), "{} threads", threads);
+            // Runs of 16 columns (read as runs) and of 7 (read from the list).
+            for period in [17, 8] {
+                let labels: Vec<bool> = (0..n).map(|i| i % period != 3).collect();
+                let members: Vec<usize> = (0..n).filter(|&i| labels[i]).collect();
+                prop_assert!(members.len() * members.len() >= PARALLEL_PAIRS);
+                let pairs = (members.len() * (members.len() - 1)) as f64;
+                let expected = literal(&counts, &members) / pairs;
+                for threads in [1, 3] {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                    let mean = pool.install(|| group_mean(&counts, &labels, &true)).unwrap();
+                    prop_assert_eq!(mean.to_bits(), expected.to_bits(), "{} threads, period {}", threads, period);
+                }
             }
         }
     }
