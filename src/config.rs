@@ -398,7 +398,8 @@ pub struct ClusterConfig {
     /// k-means restarts; the one of least inertia is kept.
     #[serde(default = "default_restarts")]
     pub restarts: usize,
-    /// Largest k that `"auto"` may choose.
+    /// The first ceiling of `"auto"`'s eigengap search, which grows by half
+    /// while the search looks truncated (so `"auto"` may choose more).
     #[serde(default = "default_max_k")]
     pub max_k: usize,
     /// Which affinity is clustered: C itself (`"dense"`), C restricted to each
