@@ -12,6 +12,16 @@ fn run(preset: &str, out: &Path, extra: &[&str]) -> Output {
     umwelt(&args)
 }
 
+/// `umwelt replay LOG --out OUT`, which must succeed.
+fn replay(log: &Path, out: &Path) -> Output {
+    succeed(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn presets_are_listed_with_a_description() {
     let out = umwelt(&["presets"]);
@@ -198,12 +208,7 @@ fn a_recorded_run_replays_to_the_same_counts() {
             "recording changed {file}"
         );
     }
-    succeed(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--out",
-        replayed.to_str().unwrap(),
-    ]);
+    replay(&log, &replayed);
     assert_eq!(read(&plain, "counts.npy"), read(&replayed, "counts.npy"));
     assert_eq!(read(&plain, "C.npy"), read(&replayed, "C.npy"));
 
@@ -245,12 +250,7 @@ fn record_images_false_writes_a_lean_log_that_replays_the_same() {
             "--record",
             log.to_str().unwrap(),
         ]);
-        succeed(&[
-            "replay",
-            log.to_str().unwrap(),
-            "--out",
-            replayed.to_str().unwrap(),
-        ]);
+        replay(&log, &replayed);
         let bytes = std::fs::read(&log).unwrap();
         let summary = mcap::Summary::read(&bytes)
             .unwrap()
@@ -315,12 +315,7 @@ fn a_large_memory_logs_its_counts_in_row_blocks_that_replay_to_the_run_counts() 
         "--record",
         log.to_str().unwrap(),
     ]);
-    succeed(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--out",
-        replayed.to_str().unwrap(),
-    ]);
+    replay(&log, &replayed);
     let bytes = std::fs::read(&log).unwrap();
     let blocks: Vec<umwelt_record::schema::Counts> = mcap::MessageStream::new(&bytes)
         .unwrap()
@@ -382,12 +377,7 @@ fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
         for chunk in &summary.chunk_indexes {
             assert_eq!(chunk.compression, chunks, "{key}");
         }
-        succeed(&[
-            "replay",
-            log.to_str().unwrap(),
-            "--out",
-            replayed.to_str().unwrap(),
-        ]);
+        replay(&log, &replayed);
         assert_eq!(
             std::fs::read(plain.join("counts.npy")).unwrap(),
             std::fs::read(replayed.join("counts.npy")).unwrap(),
