@@ -12,6 +12,14 @@ fn run(preset: &str, out: &Path, extra: &[&str]) -> Output {
     umwelt(&args)
 }
 
+/// `umwelt run PRESET --out OUT EXTRA... --record LOG`, which must succeed.
+fn record(preset: &str, out: &Path, log: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", preset, "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--record", log.to_str().unwrap()]);
+    succeed(&args)
+}
+
 /// `umwelt replay LOG --out OUT`, which must succeed.
 fn replay(log: &Path, out: &Path) -> Output {
     succeed(&[
@@ -238,18 +246,7 @@ fn record_images_false_writes_a_lean_log_that_replays_the_same() {
         );
         let log = recorded.with_extension("mcap");
         let key = format!("record.images={images}");
-        succeed(&[
-            "run",
-            "sim2",
-            "--out",
-            recorded.to_str().unwrap(),
-            set[0],
-            set[1],
-            "--set",
-            &key,
-            "--record",
-            log.to_str().unwrap(),
-        ]);
+        record("sim2", &recorded, &log, &[set[0], set[1], "--set", &key]);
         replay(&log, &replayed);
         let bytes = std::fs::read(&log).unwrap();
         let summary = mcap::Summary::read(&bytes)
@@ -299,22 +296,21 @@ fn a_large_memory_logs_its_counts_in_row_blocks_that_replay_to_the_run_counts() 
     // 2 378 entries: 22.6 MB of counts, more than one 16 MiB block.
     let (recorded, replayed) = (tmp("blocks"), tmp("blocks-rep"));
     let log = recorded.with_extension("mcap");
-    succeed(&[
-        "run",
+    record(
         "sim2",
-        "--out",
-        recorded.to_str().unwrap(),
-        "--set",
-        "world.shape=[130,130]",
-        "--set",
-        "objects.count=5",
-        "--set",
-        "scenes.changes=30",
-        "--set",
-        "record.images=false",
-        "--record",
-        log.to_str().unwrap(),
-    ]);
+        &recorded,
+        &log,
+        &[
+            "--set",
+            "world.shape=[130,130]",
+            "--set",
+            "objects.count=5",
+            "--set",
+            "scenes.changes=30",
+            "--set",
+            "record.images=false",
+        ],
+    );
     replay(&log, &replayed);
     let bytes = std::fs::read(&log).unwrap();
     let blocks: Vec<umwelt_record::schema::Counts> = mcap::MessageStream::new(&bytes)
@@ -357,18 +353,12 @@ fn record_compression_sets_the_chunks_compression_and_every_log_replays() {
         let (recorded, replayed) = (tmp(&format!("rec-{key}")), tmp(&format!("rep-{key}")));
         let log = recorded.with_extension("mcap");
         let compression = format!("record.compression=\"{key}\"");
-        succeed(&[
-            "run",
+        record(
             "sim1",
-            "--out",
-            recorded.to_str().unwrap(),
-            set[0],
-            set[1],
-            "--set",
-            &compression,
-            "--record",
-            log.to_str().unwrap(),
-        ]);
+            &recorded,
+            &log,
+            &[set[0], set[1], "--set", &compression],
+        );
         let bytes = std::fs::read(&log).unwrap();
         let summary = mcap::Summary::read(&bytes)
             .unwrap()
