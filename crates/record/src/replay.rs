@@ -505,7 +505,9 @@ fn logged_counts(blocks: &[schema::Counts]) -> Result<schema::Counts, Damage> {
     for b in &order {
         let first = b.first_row as usize;
         let rows = b.valid.len().checked_div(n).unwrap_or(0);
-        if rows * n != b.valid.len() || (rows == 0 && (n > 0 || blocks.len() > 1)) {
+        // Whole rows, at least one; a memory of no entries is one empty block.
+        let whole = rows * n == b.valid.len() && (rows > 0 || (n == 0 && blocks.len() == 1));
+        if !whole {
             return Err(not_a_matrix(format!(
                 "the block from row {first} holds {} counts",
                 b.valid.len()
@@ -760,7 +762,9 @@ mod tests {
         other.scenes = 8;
         assert!(error(&[block(0, 0..2, 4), other]).contains("another 9 of 4"));
         assert_eq!(error(&[]), Damage::Missing("/counts").to_string());
-        // No entries: one empty block.
+        // No entries: one empty block, not two; an empty block of a memory is refused.
+        assert!(error(&[block(0, 0..0, 0), block(0, 0..0, 0)]).contains("holds 0 counts"));
+        assert!(error(&[block(0, 0..4, 4), block(4, 4..4, 4)]).contains("holds 0 counts"));
         assert_eq!(
             logged_counts(&[block(0, 0..0, 0)]).unwrap().valid,
             Vec::<u32>::new()
